@@ -1,0 +1,51 @@
+# rgsc: the two commands are `make reproduce` and `make test`; `make help` lists the rest.
+SHELL := /bin/bash
+.DEFAULT_GOAL := help
+
+PYTHON_SYS ?= python3.11
+VENV := .venv
+PY := $(VENV)/bin/python
+STAMP := $(VENV)/.installed
+PROFILE ?= paper
+EXTRAS ?= dev,ray
+KERNEL := rgsc
+
+.PHONY: help install test test-slow lint format reproduce figures lab bench clean
+
+help: ## Show this help
+	@grep -hE '^[a-zA-Z_-]+:.*?## ' $(MAKEFILE_LIST) | \
+		awk 'BEGIN {FS = ":.*?## "}; {printf "  \033[36m%-12s\033[0m %s\n", $$1, $$2}'
+	@echo "  Variables: PROFILE=smoke|quick|paper (default paper), RGSC_RUNS=<run store>"
+
+# The venv is rebuilt whenever pyproject.toml is newer than the stamp.
+$(STAMP): pyproject.toml
+	@command -v $(PYTHON_SYS) >/dev/null || { echo "need $(PYTHON_SYS) on PATH"; exit 1; }
+	test -x $(PY) || $(PYTHON_SYS) -m venv $(VENV)
+	$(PY) -m pip install -q -U pip setuptools wheel
+	$(PY) -m pip install -q torch==2.13.0
+	$(PY) -m pip install -q -e ".[$(EXTRAS)]"
+	$(PY) -m ipykernel install --sys-prefix --name $(KERNEL) --display-name "Python (rgsc)" >/dev/null
+	touch $(STAMP)
+
+install: $(STAMP) ## Create or refresh .venv from pyproject.toml
+	@true
+
+lint: $(STAMP) ## Run ruff (lint + format check)
+	$(VENV)/bin/ruff check .
+	$(VENV)/bin/ruff format --check .
+
+format: $(STAMP) ## Apply ruff fixes and formatting
+	$(VENV)/bin/ruff check --fix .
+	$(VENV)/bin/ruff format .
+
+test: $(STAMP) lint ## Run ruff and the test suite (slow checks excluded)
+	$(PY) -m pytest -q
+
+test-slow: $(STAMP) ## Run only the long checks (marker `slow`)
+	$(PY) -m pytest -q -m slow
+
+reproduce: $(STAMP) ## Run every experiment and notebook for PROFILE (default paper)
+	$(PY) -m rgsc run all --profile $(PROFILE)
+
+clean: ## Remove build outputs (keeps the run store)
+	rm -rf build reports .pytest_cache .ruff_cache
