@@ -160,14 +160,22 @@ def ballpush_error(
 
 
 def evaluate(
-    env_id: str, policy: Policy, test_settings: Sequence[Mapping[str, float]], **kw: Any
+    env_id: str,
+    policy: Policy,
+    test_settings: Sequence[Mapping[str, float]],
+    n_episodes: int | None = None,
 ) -> list[dict[str, Any]]:
     """Run ``env_id``'s protocol and return tidy rows: {test setting, metric, value}.
 
+    ``n_episodes`` is the number of test episodes per test setting (the ball-push protocol's
+    ``n_tests``); None keeps each protocol's default (6, or 50 for ball-push).
     Metrics: ``success`` (0/1) and ``mean_max_dev_deg`` for pendulums, ``success`` and
     ``survived_fraction`` for cart-pole, ``error`` for ball-push; ``mean_return`` for all.
     """
     settings = [dict(s) for s in test_settings]
+    kw: dict[str, Any] = {}
+    if n_episodes is not None:
+        kw["n_tests" if env_id == "rgsc/BallPush-v0" else "n_episodes"] = int(n_episodes)
     rows: list[dict[str, Any]] = []
     if env_id in PENDULUM_ENVS.values():
         engine = "gym" if env_id == PENDULUM_ENVS["gym"] else "pymunk"

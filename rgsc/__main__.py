@@ -1,0 +1,5 @@
+import sys
+
+from rgsc.cli import main
+
+sys.exit(main())

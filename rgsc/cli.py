@@ -1,0 +1,195 @@
+"""The ``rgsc`` command line (also ``python -m rgsc``).
+
+    rgsc train --env rgsc/Pendulum-v0 --physics mass=1 --steps 30000 --seed 0 --out DIR
+    rgsc run table1 --profile quick          # one experiment of the paper
+    rgsc run all --profile smoke             # all of them
+    rgsc status --profile quick              # done / total per experiment, time spent
+    rgsc export --profile quick --out DIR    # tidy CSVs
+
+Bad input (an unknown experiment, profile, env, method or physics key, a negative or
+non-numeric value, a budget of 0) is reported in one line on stderr with exit code 2, before
+anything in the store is touched.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+from typing import NoReturn
+
+EXIT_USAGE = 2
+
+
+class UsageError(Exception):
+    """Bad command-line input: reported in one line, exit code 2."""
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> NoReturn:  # one line, not argparse's usage block
+        raise UsageError(message)
+
+
+def _parse_physics(items: list[str]) -> dict[str, float]:
+    out: dict[str, float] = {}
+    for item in items:
+        name, sep, value = item.partition("=")
+        if not sep or not name:
+            raise UsageError(f"--physics expects NAME=VALUE, got {item!r}")
+        try:
+            out[name] = float(value)
+        except ValueError:
+            raise UsageError(f"physics value for {name!r} is not a number: {value!r}") from None
+    return out
+
+
+def _positive_int(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
+    if v < 1:
+        raise argparse.ArgumentTypeError(f"must be >= 1, got {text!r}")
+    return v
+
+
+def _nonneg_int(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
+    if v < 0:
+        raise argparse.ArgumentTypeError(f"must be >= 0, got {text!r}")
+    return v
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = _Parser(prog="rgsc", description="Reward-guided Stochastic Curriculum, reproduced.")
+    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    t = sub.add_parser("train", help="train one DDPG policy on one fixed setting")
+    t.add_argument("--env", required=True, help="env id, e.g. rgsc/Pendulum-v0")
+    t.add_argument("--physics", nargs="*", default=[], metavar="NAME=VALUE")
+    t.add_argument("--steps", type=_positive_int, required=True, help="env steps (whole episodes)")
+    t.add_argument("--seed", type=_nonneg_int, default=0)
+    t.add_argument("--out", type=Path, required=True, help="folder for the policy and curve")
+    t.add_argument("--eval-every", type=_nonneg_int, default=0, help="check success every N steps")
+    t.add_argument("--no-progress", action="store_true")
+
+    r = sub.add_parser("run", help="run an experiment of the paper (or 'all')")
+    r.add_argument("experiment", help="table1..table7, fig1, fig6, or all")
+    r.add_argument("--profile", default="paper", help="smoke, quick or paper")
+    r.add_argument("--workers", type=_positive_int, default=None)
+    r.add_argument("--executor", default=None, help="local (default) or ray")
+    r.add_argument("--save-weights", action="store_true", help="keep each run's actor weights")
+    r.add_argument("--no-progress", action="store_true")
+
+    s = sub.add_parser("status", help="done / total runs per experiment")
+    s.add_argument("--profile", default="paper")
+
+    e = sub.add_parser("export", help="write tidy CSVs of the finished runs")
+    e.add_argument("--profile", default="paper")
+    e.add_argument("--out", type=Path, required=True)
+    return p
+
+
+def _cmd_train(args: argparse.Namespace) -> int:
+    import rgsc  # noqa: F401  (registers envs)
+    from rgsc.envs import physics_keys
+
+    keys = physics_keys(args.env)
+    physics = _parse_physics(args.physics)
+    for k, v in physics.items():
+        if k not in keys:
+            raise UsageError(f"unknown physics key {k!r} for {args.env} (known: {', '.join(keys)})")
+        if not v > 0 or v == float("inf"):
+            raise UsageError(f"physics value {k}={v!r} must be a finite positive number")
+    from rgsc.agents.ddpg import train
+
+    train(
+        args.env,
+        physics,
+        total_steps=args.steps,
+        seed=args.seed,
+        eval_every=args.eval_every or None,
+        progress=not args.no_progress,
+        out=args.out,
+    )
+    print(f"saved policy and learning curve to {args.out}")
+    return 0
+
+
+def _experiment_names(name: str) -> list[str]:
+    from rgsc.experiments.profiles import EXPERIMENTS, get_experiment
+
+    if name == "all":
+        return list(EXPERIMENTS)
+    get_experiment(name)
+    return [name]
+
+
+def _cmd_run(args: argparse.Namespace) -> int:
+    from rgsc.experiments.executors import EXECUTORS, run_sweep
+    from rgsc.experiments.profiles import all_specs, experiment_specs, get_profile
+
+    get_profile(args.profile)
+    names = _experiment_names(args.experiment)
+    if args.executor is not None and args.executor not in EXECUTORS:
+        raise UsageError(f"unknown executor {args.executor!r} (known: {', '.join(EXECUTORS)})")
+    if args.experiment == "all":
+        specs = all_specs(args.profile)
+    else:
+        specs = experiment_specs(names[0], args.profile)
+    res = run_sweep(
+        specs,
+        executor=args.executor,
+        workers=args.workers,
+        save_weights=args.save_weights,
+        progress=not args.no_progress,
+        desc=f"{args.experiment} [{args.profile}]",
+    )
+    print(
+        f"{args.experiment} [{args.profile}]: {len(res.completed)} trained, {res.skipped} reused,"
+        f" {len(res.failures)} failed, {res.total} total"
+    )
+    for f in res.failures:
+        print(f"\nFAILED {f.spec.hash} {f.spec.canonical_json()}\n{f.error}\n{f.traceback}",
+              file=sys.stderr)  # fmt: skip
+    if res.interrupted:
+        print("interrupted: finished runs are kept; rerun to continue", file=sys.stderr)
+        return 130
+    return 0 if res.ok else 1
+
+
+def _cmd_status(args: argparse.Namespace) -> int:
+    from rgsc.experiments.results import status_table
+
+    print(status_table(args.profile).to_string(index=False))
+    return 0
+
+
+def _cmd_export(args: argparse.Namespace) -> int:
+    from rgsc.experiments.results import export
+
+    for path in export(args.profile, args.out):
+        print(path)
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    try:
+        args = build_parser().parse_args(argv)
+        handler = {"train": _cmd_train, "run": _cmd_run, "status": _cmd_status,
+                   "export": _cmd_export}[args.command]  # fmt: skip
+        return handler(args)
+    except (UsageError, ValueError) as e:
+        msg = str(e).splitlines()[0] if str(e) else type(e).__name__
+        print(f"rgsc: error: {msg}", file=sys.stderr)
+        return EXIT_USAGE
+    except KeyboardInterrupt:
+        print("rgsc: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

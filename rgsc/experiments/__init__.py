@@ -1,0 +1,34 @@
+"""The experiment layer: run specs, the paper's profiles, the run store and executors.
+
+    from rgsc.experiments import experiment_specs, run_sweep, RunStore
+    specs = experiment_specs("table1", "quick")
+    run_sweep(specs)                         # local pool; RGSC_EXECUTOR=ray for a cluster
+"""
+
+from rgsc.experiments.executors import SweepResult, run_sweep
+from rgsc.experiments.profiles import (
+    EXPERIMENTS,
+    PROFILES,
+    all_specs,
+    experiment_specs,
+    get_experiment,
+    get_profile,
+)
+from rgsc.experiments.spec import METHODS, CurriculumSpec, EvalSpec, RunSpec
+from rgsc.experiments.store import RunStore
+
+__all__ = [
+    "EXPERIMENTS",
+    "METHODS",
+    "PROFILES",
+    "CurriculumSpec",
+    "EvalSpec",
+    "RunSpec",
+    "RunStore",
+    "SweepResult",
+    "all_specs",
+    "experiment_specs",
+    "get_experiment",
+    "get_profile",
+    "run_sweep",
+]

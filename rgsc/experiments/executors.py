@@ -1,0 +1,190 @@
+"""Run many specs: a local process pool by default, a Ray cluster on request.
+
+* ``local`` (default): ``workers`` processes (default: the core count), each with one torch
+  thread — two single-threaded processes beat one two-threaded process by 1.5–1.8× here.
+* ``ray``: ``RGSC_EXECUTOR=ray``; ``RGSC_RAY_ADDRESS`` joins an existing cluster, otherwise
+  a local Ray instance starts. One CPU per run.
+
+Both call :func:`rgsc.experiments.runner.execute`, whose results depend only on the spec, so
+both executors give identical records. A tqdm bar counts runs done out of the total, with an
+ETA. A run that raises does not stop the sweep: failures are collected with their spec and
+traceback and returned. A worker killed by the OS (e.g. out of memory) is retried once in a
+fresh pool, then reported as failed. Ctrl-C cancels what is queued, stops the workers, and
+keeps every finished run (each is marked done only after all its files are written).
+"""
+
+from __future__ import annotations
+
+import multiprocessing as mp
+import os
+import traceback
+from collections import deque
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
+from dataclasses import dataclass, field
+from typing import Any
+
+from tqdm.auto import tqdm
+
+from rgsc.experiments.spec import RunSpec
+from rgsc.experiments.store import RunStore
+
+EXECUTORS = ("local", "ray")
+
+
+@dataclass
+class Failure:
+    spec: RunSpec
+    error: str
+    traceback: str
+
+
+@dataclass
+class SweepResult:
+    total: int
+    skipped: int = 0
+    completed: list[str] = field(default_factory=list)
+    failures: list[Failure] = field(default_factory=list)
+    interrupted: bool = False
+
+    @property
+    def ok(self) -> bool:
+        return not self.failures and not self.interrupted
+
+
+def _init_worker() -> None:
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+    import torch
+
+    torch.set_num_threads(1)
+
+
+def _run_one(spec_json: dict[str, Any], store_root: str, save_weights: bool) -> tuple:
+    """Worker entry point. Returns ("ok", hash, timings) or ("failed", hash, error, tb)."""
+    from rgsc.experiments.runner import execute
+
+    spec = RunSpec.from_json_dict(spec_json)
+    try:
+        timings = execute(spec, RunStore(store_root), save_weights=save_weights)
+        return ("ok", spec.hash, timings)
+    except Exception as e:  # noqa: BLE001 - a run's failure must not stop the sweep
+        return ("failed", spec.hash, f"{type(e).__name__}: {e}", traceback.format_exc())
+
+
+def default_workers() -> int:
+    return max(1, os.cpu_count() or 1)
+
+
+def run_sweep(
+    specs: list[RunSpec],
+    store: RunStore | None = None,
+    *,
+    executor: str | None = None,
+    workers: int | None = None,
+    save_weights: bool = False,
+    progress: bool = True,
+    desc: str = "runs",
+) -> SweepResult:
+    """Run every spec not already done in ``store``; return what happened."""
+    store = store or RunStore()
+    executor = executor or os.environ.get("RGSC_EXECUTOR", "local")
+    if executor not in EXECUTORS:
+        raise ValueError(f"unknown executor {executor!r} (known: {', '.join(EXECUTORS)})")
+    unique = list({s.hash: s for s in specs}.values())
+    done = store.done_hashes()
+    todo = [s for s in unique if s.hash not in done]
+    result = SweepResult(total=len(unique), skipped=len(unique) - len(todo))
+    bar = tqdm(
+        total=len(unique), initial=result.skipped, desc=desc, unit="run", disable=not progress
+    )
+    try:
+        if todo:
+            runner = _run_local if executor == "local" else _run_ray
+            runner(todo, store, workers or default_workers(), save_weights, result, bar)
+    except KeyboardInterrupt:
+        result.interrupted = True
+    finally:
+        bar.close()
+    return result
+
+
+def _record(result: SweepResult, spec: RunSpec, out: tuple, bar) -> None:
+    if out[0] == "ok":
+        result.completed.append(spec.hash)
+    else:
+        result.failures.append(Failure(spec, out[2], out[3]))
+    bar.update(1)
+
+
+def _run_local(todo, store, workers, save_weights, result, bar) -> None:
+    queue = deque(todo)
+    crashes: dict[str, int] = {}
+    ctx = mp.get_context("spawn")  # fresh interpreters: no forked torch or RNG state
+    while queue:
+        pool = ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_init_worker)
+        running: dict[Future, RunSpec] = {}
+        try:
+            while queue or running:
+                while queue and len(running) < workers:
+                    spec = queue.popleft()
+                    fut = pool.submit(_run_one, spec.to_json_dict(), str(store.root), save_weights)
+                    running[fut] = spec
+                finished, _ = wait(running, return_when=FIRST_COMPLETED)
+                for fut in finished:
+                    spec = running.pop(fut)
+                    _record(result, spec, fut.result(), bar)
+        except BrokenProcessPool:
+            # A worker died (killed by the OS). Every run in flight is suspect: retry each
+            # once in a fresh pool, then give up on it.
+            for spec in running.values():
+                crashes[spec.hash] = crashes.get(spec.hash, 0) + 1
+                if crashes[spec.hash] >= 2:
+                    err = "worker process died (killed by a signal or out of memory)"
+                    result.failures.append(Failure(spec, err, "(no traceback: the process died)"))
+                    bar.update(1)
+                else:
+                    queue.appendleft(spec)
+        except KeyboardInterrupt:
+            for proc in list(getattr(pool, "_processes", {}).values()):
+                proc.terminate()
+            pool.shutdown(wait=False, cancel_futures=True)
+            raise
+        finally:
+            pool.shutdown(wait=True, cancel_futures=True)
+
+
+def _run_ray(todo, store, workers, save_weights, result, bar) -> None:
+    try:
+        import ray
+    except ImportError:
+        raise ValueError("executor 'ray' needs ray: pip install 'rgsc[ray]'") from None
+    address = os.environ.get("RGSC_RAY_ADDRESS")
+    started_here = not ray.is_initialized()
+    if started_here:
+        kw: dict[str, Any] = {"address": address} if address else {"num_cpus": workers}
+        ray.init(include_dashboard=False, log_to_driver=False, **kw)
+    try:
+        remote = ray.remote(num_cpus=1, max_retries=0)(_ray_task)
+        refs = {remote.remote(s.to_json_dict(), str(store.root), save_weights): s for s in todo}
+        pending = list(refs)
+        while pending:
+            ready, pending = ray.wait(pending, num_returns=1)
+            for ref in ready:
+                spec = refs[ref]
+                try:
+                    out = ray.get(ref)
+                except Exception as e:  # noqa: BLE001 - e.g. the worker process crashed
+                    out = ("failed", spec.hash, f"{type(e).__name__}: {e}", traceback.format_exc())
+                _record(result, spec, out, bar)
+    except KeyboardInterrupt:
+        for ref in list(refs):
+            ray.cancel(ref, force=True)
+        raise
+    finally:
+        if started_here:
+            ray.shutdown()
+
+
+def _ray_task(spec_json: dict[str, Any], store_root: str, save_weights: bool) -> tuple:
+    _init_worker()
+    return _run_one(spec_json, store_root, save_weights)

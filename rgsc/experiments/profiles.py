@@ -1,0 +1,234 @@
+"""The paper's experiments as data, at three scales (profiles). One readable file.
+
+Every table and figure of the paper is an :class:`Experiment`: which env, which training
+settings and methods, which test settings, and how many trials. A :class:`Profile` sets the
+sizes: training budget per env, trials per experiment and method, and evaluation episodes.
+
+* ``paper`` — the paper's trials and settings. Train and test values exactly as in its
+  tables; trial counts from its captions and from what its success-rate denominators imply
+  (Table 3: 0.93 = 13/14 → 14 trials for joint, PER and RGSC; 0.85, 0.77, 0.69, 0.46 are
+  elevenths..sixths of 13 → 13 for TD-guided; Table 4: 0.83 = 5/6 → 6 for joint, 0.93 = 13/14
+  → 14 for RGSC; Table 6 and 7: sixths → 6). Budgets: long enough to converge (see
+  ``docs/decisions.md``: heavy pendulums need 60k+ steps; the learning curves are plotted).
+* ``quick`` — minutes per table on 2 cores, every table's shape kept (2 trials per cell).
+* ``smoke`` — the whole pipeline in under 3 minutes, for tests (1 trial, tiny budgets).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from itertools import product
+
+from rgsc.experiments.spec import RunSpec
+
+PENDULUM_TRAIN = [2.0, 4.0, 6.0, 8.0, 10.0]
+PENDULUM_TEST = [float(m) for m in range(1, 11)]
+BALL_MASSES = [2.0, 4.0, 6.0, 8.0, 10.0]
+CART_MASSES = [1.0, 3.0, 5.0]
+POLE_MASSES = [0.1, 0.25, 0.5, 1.0]
+#: Table 7's order: (pole, cart) pairs, pole-major, as the paper's row and column headings.
+CARTPOLE_SETTINGS = [{"pole_mass": p, "cart_mass": c} for p, c in product(POLE_MASSES, CART_MASSES)]
+
+
+@dataclass(frozen=True)
+class Experiment:
+    """One table or figure of the paper."""
+
+    name: str
+    title: str
+    env_id: str
+    kind: str
+    """``grid`` (one fixed run per train setting), ``methods`` (a comparison), ``curricula``."""
+    train_settings: list[dict[str, float]]
+    """Grid: the rows. Methods: the bandit's / joint sampler's settings of interest."""
+    test_settings: list[dict[str, float]]
+    metric: str
+    """``success`` (higher is better) or ``error`` (lower is better)."""
+    methods: tuple[str, ...] = ("fixed",)
+    grid: str | None = None
+    """For ``methods``: the grid experiment whose best row is the oracle."""
+    source: str | None = None
+    """For ``curricula``: the methods experiment whose RGSC runs are drawn."""
+    eps_beta: float = 0.05
+    """Exp3.S ε and β from the paper's Appendix B for this env."""
+
+
+def _masses(ms: list[float]) -> list[dict[str, float]]:
+    return [{"mass": m} for m in ms]
+
+
+EXPERIMENTS: dict[str, Experiment] = {
+    e.name: e
+    for e in [
+        Experiment("table1", "Table 1: gym pendulum, train × test mass (success rate)",
+                   "rgsc/Pendulum-v0", "grid", _masses(PENDULUM_TRAIN), _masses(PENDULUM_TEST),
+                   "success"),
+        Experiment("table2", "Table 2: ball-push, train × test mass (error)",
+                   "rgsc/BallPush-v0", "grid", _masses(BALL_MASSES), _masses(BALL_MASSES),
+                   "error"),
+        Experiment("table6", "Table 6: pymunk pendulum (for Unity's), train × test mass",
+                   "rgsc/PymunkPendulum-v0", "grid", _masses(PENDULUM_TRAIN),
+                   _masses(PENDULUM_TEST), "success"),
+        Experiment("table7", "Table 7: cart-pole, (pole, cart) train × test (success rate)",
+                   "rgsc/CartPoleContinuous-v0", "grid", CARTPOLE_SETTINGS, CARTPOLE_SETTINGS,
+                   "success", eps_beta=0.2),
+        Experiment("table3", "Table 3: pendulum methods (success rate)",
+                   "rgsc/Pendulum-v0", "methods", _masses(PENDULUM_TRAIN),
+                   _masses(PENDULUM_TEST), "success",
+                   methods=("joint", "per", "td", "rgsc"), grid="table1"),
+        Experiment("table4", "Table 4: cart-pole methods (success rate)",
+                   "rgsc/CartPoleContinuous-v0", "methods", CARTPOLE_SETTINGS,
+                   CARTPOLE_SETTINGS, "success", methods=("joint", "rgsc"), grid="table7",
+                   eps_beta=0.2),
+        Experiment("table5", "Table 5: ball-push methods (error)",
+                   "rgsc/BallPush-v0", "methods", _masses(BALL_MASSES), _masses(BALL_MASSES),
+                   "error", methods=("joint", "per", "rgsc"), grid="table2"),
+        Experiment("fig1", "Figure 1: two RGSC curricula (pendulum)",
+                   "rgsc/Pendulum-v0", "curricula", _masses(PENDULUM_TRAIN),
+                   _masses(PENDULUM_TEST), "success", methods=("rgsc",), source="table3"),
+        Experiment("fig6", "Figure 6: more RGSC curricula (pendulum)",
+                   "rgsc/Pendulum-v0", "curricula", _masses(PENDULUM_TRAIN),
+                   _masses(PENDULUM_TEST), "success", methods=("rgsc",), source="table3"),
+    ]
+}  # fmt: skip
+
+
+@dataclass(frozen=True)
+class Profile:
+    name: str
+    budget_episodes: dict[str, int]
+    """Training episodes per env id (pendulum episodes are 300 steps, cart-pole ≤ 500)."""
+    trials: dict[str, int | dict[str, int]]
+    """Trials per experiment; for ``methods`` experiments, per method."""
+    eval_episodes: dict[str, int]
+    """Test episodes per test setting, per env id."""
+    figure_runs: dict[str, int] = field(default_factory=lambda: {"fig1": 2, "fig6": 4})
+    """How many RGSC runs each curriculum figure shows."""
+    K: int = 3
+    """Initial states per bandit step."""
+    eval_every: int = 0
+    """Checkpoint evaluations every this many episodes (0: final only)."""
+
+
+_EVAL = {
+    "rgsc/Pendulum-v0": 6,
+    "rgsc/PymunkPendulum-v0": 6,
+    "rgsc/CartPoleContinuous-v0": 6,
+    "rgsc/BallPush-v0": 50,
+}
+
+PROFILES: dict[str, Profile] = {
+    "smoke": Profile(
+        "smoke",
+        budget_episodes={k: 4 for k in _EVAL},
+        trials={"table1": 1, "table2": 1, "table6": 1, "table7": 1,
+                "table3": {"joint": 1, "per": 1, "td": 1, "rgsc": 2},
+                "table4": {"joint": 1, "rgsc": 1}, "table5": {"joint": 1, "per": 1, "rgsc": 1}},
+        eval_episodes={"rgsc/Pendulum-v0": 2, "rgsc/PymunkPendulum-v0": 2,
+                       "rgsc/CartPoleContinuous-v0": 2, "rgsc/BallPush-v0": 5},
+        figure_runs={"fig1": 2, "fig6": 2},
+        K=2,
+    ),
+    "quick": Profile(
+        "quick",
+        budget_episodes={"rgsc/Pendulum-v0": 60, "rgsc/PymunkPendulum-v0": 60,
+                         "rgsc/CartPoleContinuous-v0": 60, "rgsc/BallPush-v0": 60},
+        trials={"table1": 2, "table2": 2, "table6": 2, "table7": 2,
+                "table3": {"joint": 2, "per": 2, "td": 2, "rgsc": 2},
+                "table4": {"joint": 2, "rgsc": 2}, "table5": {"joint": 2, "per": 2, "rgsc": 2}},
+        eval_episodes=_EVAL,
+        figure_runs={"fig1": 2, "fig6": 2},
+        eval_every=20,
+    ),
+    "paper": Profile(
+        "paper",
+        budget_episodes={"rgsc/Pendulum-v0": 400, "rgsc/PymunkPendulum-v0": 400,
+                         "rgsc/CartPoleContinuous-v0": 300, "rgsc/BallPush-v0": 400},
+        trials={"table1": 8, "table2": 6, "table6": 6, "table7": 6,
+                "table3": {"joint": 14, "per": 14, "td": 13, "rgsc": 14},
+                "table4": {"joint": 6, "rgsc": 14}, "table5": {"joint": 6, "per": 6, "rgsc": 6}},
+        eval_episodes=_EVAL,
+        figure_runs={"fig1": 2, "fig6": 6},
+        eval_every=50,
+    ),
+}  # fmt: skip
+
+
+def get_profile(name: str) -> Profile:
+    try:
+        return PROFILES[name]
+    except KeyError:
+        raise ValueError(f"unknown profile {name!r} (known: {', '.join(PROFILES)})") from None
+
+
+def get_experiment(name: str) -> Experiment:
+    try:
+        return EXPERIMENTS[name]
+    except KeyError:
+        known = ", ".join([*EXPERIMENTS, "all"])
+        raise ValueError(f"unknown experiment {name!r} (known: {known})") from None
+
+
+def _variables(settings: list[dict[str, float]]) -> dict[str, list[float]]:
+    """The per-variable value lists spanned by ``settings`` (sorted, unique)."""
+    keys = sorted(settings[0])
+    return {k: sorted({s[k] for s in settings}) for k in keys}
+
+
+def grid_specs(exp: Experiment, profile: Profile) -> list[RunSpec]:
+    """One ``fixed`` run per (train setting, trial)."""
+    n = profile.trials[exp.name]
+    assert isinstance(n, int)
+    return [
+        RunSpec.make(
+            exp.env_id, "fixed", {k: [v] for k, v in s.items()},
+            profile.budget_episodes[exp.env_id], seed=trial,
+            test_settings=exp.test_settings, n_episodes=profile.eval_episodes[exp.env_id],
+            eval_every=profile.eval_every,
+        )
+        for s in exp.train_settings
+        for trial in range(n)
+    ]  # fmt: skip
+
+
+def method_specs(exp: Experiment, profile: Profile, method: str) -> list[RunSpec]:
+    """The trials of one method of a comparison experiment."""
+    counts = profile.trials[exp.name]
+    assert isinstance(counts, dict)
+    agent = {"prioritized": True} if method == "per" else {}
+    curriculum = {"K": profile.K, "eps": exp.eps_beta, "beta": exp.eps_beta}
+    return [
+        RunSpec.make(
+            exp.env_id, method, _variables(exp.train_settings),
+            profile.budget_episodes[exp.env_id], seed=trial,
+            test_settings=exp.test_settings, n_episodes=profile.eval_episodes[exp.env_id],
+            eval_every=profile.eval_every, agent=agent,
+            curriculum=curriculum if method in ("rgsc", "td") else None,
+        )
+        for trial in range(counts[method])
+    ]  # fmt: skip
+
+
+def experiment_specs(name: str, profile: str | Profile) -> list[RunSpec]:
+    """Every run an experiment needs, including the grid its oracle comes from."""
+    prof = get_profile(profile) if isinstance(profile, str) else profile
+    exp = get_experiment(name)
+    if exp.kind == "grid":
+        return grid_specs(exp, prof)
+    if exp.kind == "methods":
+        specs = experiment_specs(exp.grid, prof) if exp.grid else []
+        for m in exp.methods:
+            specs += method_specs(exp, prof, m)
+        return specs
+    # curricula figures draw the first few RGSC runs of their source comparison
+    src = get_experiment(exp.source)
+    return method_specs(src, prof, "rgsc")[: prof.figure_runs[exp.name]]
+
+
+def all_specs(profile: str | Profile) -> list[RunSpec]:
+    """Every distinct run of every experiment (shared runs, e.g. a grid and its oracle, once)."""
+    seen: dict[str, RunSpec] = {}
+    for name in EXPERIMENTS:
+        for s in experiment_specs(name, profile):
+            seen.setdefault(s.hash, s)
+    return list(seen.values())

@@ -1,0 +1,149 @@
+"""From run records to the paper's tables: tidy rows, grids, the oracle, method comparisons.
+
+Everything here reads the store and never trains. Rows are tidy: one row per (method, train
+setting, test setting, trial, metric), so any table is a groupby away.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from rgsc.experiments.profiles import (
+    EXPERIMENTS,
+    Experiment,
+    experiment_specs,
+    get_experiment,
+    get_profile,
+)
+from rgsc.experiments.runner import setting_label
+from rgsc.experiments.spec import RunSpec
+from rgsc.experiments.store import RunStore, atomic_write_text
+
+HIGHER_IS_BETTER = {"success": True, "error": False}
+
+
+def _done_specs(specs: list[RunSpec], store: RunStore) -> list[RunSpec]:
+    done = store.done_hashes()
+    return [s for s in specs if s.hash in done]
+
+
+def collect(experiment: str, profile: str, store: RunStore | None = None) -> pd.DataFrame:
+    """Tidy evaluation rows of every finished run an experiment uses."""
+    store = store or RunStore()
+    frames = []
+    for spec in _done_specs(experiment_specs(experiment, profile), store):
+        df = store.load_eval(spec)
+        df["hash"] = spec.hash
+        frames.append(df)
+    if not frames:
+        return pd.DataFrame(columns=["method", "train", "test", "trial", "metric", "value", "hash"])
+    return pd.concat(frames, ignore_index=True)
+
+
+def collect_curves(experiment: str, profile: str, store: RunStore | None = None) -> pd.DataFrame:
+    """Learning curves (one row per training episode) of every finished run, with labels."""
+    store = store or RunStore()
+    frames = []
+    for spec in _done_specs(experiment_specs(experiment, profile), store):
+        df = store.load_curve(spec)
+        df["method"], df["train"], df["trial"] = spec.method, spec.train_label, spec.seed
+        frames.append(df)
+    return pd.concat(frames, ignore_index=True) if frames else pd.DataFrame()
+
+
+def _labels(settings: list[dict[str, float]]) -> list[str]:
+    return [setting_label(s) for s in settings]
+
+
+def grid_table(df: pd.DataFrame, exp: Experiment) -> pd.DataFrame:
+    """Train × test table of the mean metric over trials (a success rate, or a mean error)."""
+    sub = df[(df["metric"] == exp.metric) & (df["method"] == "fixed")]
+    table = sub.pivot_table(index="train", columns="test", values="value", aggfunc="mean")
+    rows = [r for r in _labels(exp.train_settings) if r in table.index]
+    cols = [c for c in _labels(exp.test_settings) if c in table.columns]
+    table = table.reindex(index=rows, columns=cols)
+    table["Avg"] = table.mean(axis=1)
+    return table
+
+
+def oracle_label(grid: pd.DataFrame, metric: str) -> str:
+    """The best train setting by row average (the paper's oracle)."""
+    avg = grid["Avg"]
+    return str(avg.idxmax() if HIGHER_IS_BETTER[metric] else avg.idxmin())
+
+
+def method_table(df: pd.DataFrame, exp: Experiment, grid_df: pd.DataFrame) -> pd.DataFrame:
+    """Test setting × method table, with the oracle column taken from the grid's best row."""
+    grid = grid_table(grid_df, get_experiment(exp.grid))
+    cols = {}
+    if len(grid):
+        best = oracle_label(grid, exp.metric)
+        cols["oracle"] = grid.loc[best].drop("Avg")
+    sub = df[df["metric"] == exp.metric]
+    for m in exp.methods:
+        s = sub[sub["method"] == m].groupby("test")["value"].mean()
+        if len(s):
+            cols[m] = s
+    table = pd.DataFrame(cols).reindex(_labels(exp.test_settings))
+    table.loc["Avg"] = table.mean(axis=0)
+    return table
+
+
+def trial_scores(df: pd.DataFrame, metric: str) -> pd.DataFrame:
+    """Per (method, train, trial): the metric averaged over test settings (for intervals)."""
+    sub = df[df["metric"] == metric]
+    return sub.groupby(["method", "train", "trial"], as_index=False)["value"].mean()
+
+
+def bootstrap_ci(
+    values: np.ndarray, *, n_boot: int = 2000, level: float = 0.95, seed: int = 0
+) -> tuple[float, float, float]:
+    """(mean, low, high): a percentile bootstrap interval of the mean over trials."""
+    v = np.asarray(values, dtype=float)
+    if v.size == 0:
+        return (float("nan"),) * 3
+    rng = np.random.default_rng(seed)
+    means = rng.choice(v, size=(n_boot, v.size), replace=True).mean(axis=1)
+    lo, hi = np.quantile(means, [(1 - level) / 2, 1 - (1 - level) / 2])
+    return float(v.mean()), float(lo), float(hi)
+
+
+def status_table(profile: str, store: RunStore | None = None) -> pd.DataFrame:
+    """Done / total runs per experiment, and the training time spent on the done ones."""
+    get_profile(profile)
+    store = store or RunStore()
+    done = store.done_hashes()
+    rows = []
+    for name, exp in EXPERIMENTS.items():
+        specs = experiment_specs(name, profile)
+        finished = [s for s in specs if s.hash in done]
+        secs = sum(store.load_json(s, "timings.json")["total_s"] for s in finished)
+        rows.append({"experiment": name, "done": len(finished), "total": len(specs),
+                     "hours": round(secs / 3600, 3), "title": exp.title})  # fmt: skip
+    return pd.DataFrame(rows)
+
+
+def export(profile: str, out: str | Path, store: RunStore | None = None) -> list[Path]:
+    """Write tidy CSVs (evaluation rows and learning curves) per experiment under ``out``."""
+    get_profile(profile)
+    store = store or RunStore()
+    out = Path(out)
+    written = []
+    for name in EXPERIMENTS:
+        df = collect(name, profile, store)
+        p = out / f"{name}_eval.csv"
+        atomic_write_text(p, df.to_csv(index=False))
+        written.append(p)
+        curves = collect_curves(name, profile, store)
+        if len(curves):
+            p = out / f"{name}_curves.csv"
+            atomic_write_text(p, curves.to_csv(index=False))
+            written.append(p)
+    p = out / "status.json"
+    atomic_write_text(p, json.dumps(status_table(profile, store).to_dict("records"), indent=1))
+    written.append(p)
+    return written

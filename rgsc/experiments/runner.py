@@ -1,0 +1,143 @@
+"""Execute one run spec end to end: build the agent and curriculum, train, evaluate, record.
+
+This is what every executor calls, in whatever process it runs. It writes only through the
+store's atomic helpers, and marks the run done last, so an interrupted run is never mistaken
+for a finished one.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from itertools import product
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from rgsc.experiments.spec import RunSpec
+from rgsc.experiments.store import RunStore, atomic_write_json, atomic_write_text
+
+
+class RunClaimedError(RuntimeError):
+    """Another process is training this run right now."""
+
+
+class NonFiniteError(RuntimeError):
+    """Training produced NaN or inf in a loss or a parameter."""
+
+
+def settings_of(spec: RunSpec) -> list[dict[str, float]]:
+    """Every training setting a run's variables span (their product)."""
+    names = [k for k, _ in spec.variables]
+    return [
+        dict(zip(names, vals, strict=True)) for vals in product(*(v for _, v in spec.variables))
+    ]
+
+
+def setting_label(setting: dict[str, float]) -> str:
+    return ",".join(f"{k}={v:g}" for k, v in sorted(setting.items()))
+
+
+def make_curriculum(spec: RunSpec):
+    """The curriculum a spec's method names (see ``rgsc.curriculum``)."""
+    from rgsc.curriculum import BanditCurriculum, FixedCurriculum, JointCurriculum
+
+    settings = settings_of(spec)
+    if spec.method == "fixed":
+        return FixedCurriculum(settings[0])
+    if spec.method in ("joint", "per"):
+        return JointCurriculum(settings, seed=spec.seed)
+    c = spec.curriculum
+    kw: dict[str, Any] = {"eps": c.eps, "beta": c.beta, "seed": spec.seed, "multi": c.multi}
+    if c.eta is not None:
+        kw["eta"] = c.eta
+    return BanditCurriculum(spec.variables_dict, **kw)
+
+
+def _tidy(spec: RunSpec, rows: list[dict[str, Any]], **extra: Any) -> list[dict[str, Any]]:
+    out = []
+    for r in rows:
+        row = {
+            "method": spec.method,
+            "train": spec.train_label,
+            "test": setting_label(r["test"]),
+            "trial": spec.seed,
+            **extra,
+            "metric": r["metric"],
+            "value": r["value"],
+        }
+        row.update({f"test_{k}": v for k, v in r["test"].items()})
+        out.append(row)
+    return out
+
+
+def execute(spec: RunSpec, store: RunStore, *, save_weights: bool = False) -> dict[str, Any]:
+    """Train and evaluate ``spec`` into ``store``; return its timings. Skips a done run."""
+    from rgsc.agents import DDPG, DDPGConfig
+    from rgsc.curriculum import train_with_curriculum
+    from rgsc.evaluation import evaluate
+
+    with store.claim(spec) as claimed:
+        if not claimed:
+            raise RunClaimedError(f"run {spec.hash} is being trained by another process")
+        if store.is_done(spec):
+            return store.load_json(spec, "timings.json")
+        d = store.begin(spec)
+        t_start = time.perf_counter()
+        config = DDPGConfig(**spec.agent_dict)
+        agent = DDPG.for_env(spec.env_id, config, seed=spec.seed)
+        curriculum = make_curriculum(spec)
+        checkpoints: list[dict[str, Any]] = []
+        eval_s = 0.0
+
+        def eval_hook(episode: int) -> None:
+            nonlocal eval_s
+            t0 = time.perf_counter()
+            rows = evaluate(spec.env_id, agent.policy(), spec.test_settings, spec.eval.n_episodes)
+            checkpoints.extend(_tidy(spec, rows, episode=episode, env_step=agent.global_step))
+            eval_s += time.perf_counter() - t0
+
+        every = spec.eval.every_episodes
+        result = train_with_curriculum(
+            agent,
+            spec.env_id,
+            curriculum,
+            method=spec.method,
+            budget_episodes=spec.budget_episodes,
+            K=spec.curriculum.K,
+            episodes_per_step=spec.curriculum.episodes_per_step,
+            seed=spec.seed,
+            eval_hook=eval_hook if every > 0 else None,
+            eval_every=every,
+        )
+        train_s = time.perf_counter() - t_start - eval_s
+        curve = pd.DataFrame(result.curve)
+        if not np.all(np.isfinite(curve["return"].to_numpy(dtype=float))):
+            raise NonFiniteError("non-finite episode return during training")
+
+        t0 = time.perf_counter()
+        rows = evaluate(spec.env_id, agent.policy(), spec.test_settings, spec.eval.n_episodes)
+        final_eval_s = time.perf_counter() - t0
+        if any(not math.isfinite(r["value"]) for r in rows):
+            raise NonFiniteError("non-finite evaluation metric")
+
+        atomic_write_text(d / "curve.csv", curve.to_csv(index=False))
+        atomic_write_text(d / "eval.csv", pd.DataFrame(_tidy(spec, rows)).to_csv(index=False))
+        if checkpoints:
+            atomic_write_text(d / "checkpoints.csv", pd.DataFrame(checkpoints).to_csv(index=False))
+        atomic_write_json(d / "curriculum.json", result.history_dict())
+        timings = {
+            "train_s": train_s,
+            "curriculum_eval_s": float(result.curriculum_eval_s),
+            "checkpoint_eval_s": eval_s,
+            "final_eval_s": final_eval_s,
+            "total_s": time.perf_counter() - t_start,
+            "env_steps": int(agent.global_step),
+            "episodes": int(len(curve)),
+        }
+        atomic_write_json(d / "timings.json", timings)
+        if save_weights:
+            agent.save_policy(d / "policy", env_id=spec.env_id, physics=settings_of(spec)[0])
+        store.finish(spec)
+        return timings

@@ -1,0 +1,259 @@
+"""Run specs: one training run (env, method, settings, agent, budget, seed, evaluation) as data.
+
+A spec's identity is the SHA-256 of its *canonical JSON*: keys sorted, no whitespace, floats
+as Python writes them, and **every field whose value equals its default left out**. That last
+rule is what keeps old hashes stable: adding a field with a default does not change the hash
+of any spec that leaves it at the default, so existing run records stay valid. Changing a
+default, on the other hand, changes the meaning of old records and must come with a new field
+name (documented in ``docs/decisions.md``).
+
+Agent settings are stored the same way: ``agent`` holds only overrides of
+:class:`rgsc.agents.DDPGConfig`'s defaults.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+from rgsc.envs import ENVS, physics_keys
+
+METHODS = ("fixed", "joint", "per", "td", "rgsc")
+
+
+def _check_values(name: str, values: Any) -> list[float]:
+    if isinstance(values, int | float) and not isinstance(values, bool):
+        values = [values]
+    if not isinstance(values, list | tuple) or not values:
+        raise ValueError(f"values of {name!r} must be a non-empty list of numbers, got {values!r}")
+    out = []
+    for v in values:
+        if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v) or v <= 0:
+            raise ValueError(f"{name} must be a finite positive number, got {v!r}")
+        out.append(float(v))
+    return out
+
+
+@dataclass(frozen=True)
+class CurriculumSpec:
+    """Parameters of the bandit curricula (``rgsc`` and ``td``); ignored by other methods."""
+
+    K: int = 3
+    """Initial states sampled per bandit step (Algorithm 1's K)."""
+    episodes_per_step: int = 1
+    """Training episodes on each of the K initial states per bandit step."""
+    eps: float = 0.05
+    """Exp3.S exploration ε (paper: 0.05 pendulum and ball-push, 0.2 cart-pole)."""
+    beta: float = 0.05
+    """Exp3.S β (paper: 0.05 pendulum and ball-push, 0.2 cart-pole)."""
+    eta: float | None = None
+    """Exp3.S step size η; None takes the curriculum module's documented default."""
+    multi: bool = True
+    """One bandit per variable (eqs. 5–6) when the env has several variables."""
+
+
+@dataclass(frozen=True)
+class EvalSpec:
+    """Which test settings the final policy is evaluated on, and the protocol's sizes."""
+
+    test_settings: tuple[tuple[tuple[str, float], ...], ...]
+    """Test physics settings, each a sorted tuple of (name, value) pairs."""
+    n_episodes: int = 6
+    """Test episodes per test setting (6 for the pendulums and cart-pole, 50 for ball-push)."""
+    every_episodes: int = 0
+    """Also evaluate every this many training episodes (0: only at the end), for curves."""
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """One training run. Two specs with equal canonical JSON are the same run."""
+
+    env_id: str
+    """Gymnasium id of the training env, e.g. ``rgsc/Pendulum-v0``."""
+    method: str
+    """``fixed``, ``joint``, ``per``, ``td`` or ``rgsc``."""
+    variables: tuple[tuple[str, tuple[float, ...]], ...]
+    """Training settings of interest: (physics name, values). ``fixed`` has one value each."""
+    budget_episodes: int
+    """Training episodes (pre/post curriculum evaluations are not training)."""
+    seed: int
+    """Seeds the agent, noise, replay, curriculum and training initial states."""
+    eval: EvalSpec
+    """How the trained policy is evaluated."""
+    agent: tuple[tuple[str, Any], ...] = ()
+    """Overrides of :class:`rgsc.agents.DDPGConfig` defaults, as sorted (name, value) pairs."""
+    curriculum: CurriculumSpec = field(default_factory=CurriculumSpec)
+    """Bandit parameters, used by ``rgsc`` and ``td``."""
+
+    def __post_init__(self) -> None:
+        if self.env_id not in ENVS:
+            raise ValueError(f"unknown env {self.env_id!r} (known: {', '.join(ENVS)})")
+        if self.method not in METHODS:
+            raise ValueError(f"unknown method {self.method!r} (known: {', '.join(METHODS)})")
+        keys = physics_keys(self.env_id)
+        for name, values in self.variables:
+            if name not in keys:
+                raise ValueError(
+                    f"unknown physics key {name!r} for {self.env_id} (known: {', '.join(keys)})"
+                )
+            _check_values(name, list(values))
+        if not self.variables:
+            raise ValueError("a run needs at least one training variable")
+        if self.method == "fixed" and any(len(v) != 1 for _, v in self.variables):
+            raise ValueError(f"method 'fixed' takes one value per variable, got {self.variables}")
+        if isinstance(self.budget_episodes, bool) or not isinstance(self.budget_episodes, int):
+            raise ValueError(f"budget_episodes must be an integer, got {self.budget_episodes!r}")
+        if self.budget_episodes < 1:
+            raise ValueError(f"budget_episodes must be >= 1, got {self.budget_episodes!r}")
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
+            raise ValueError(f"seed must be a non-negative integer, got {self.seed!r}")
+        if self.eval.n_episodes < 1:
+            raise ValueError(f"eval n_episodes must be >= 1, got {self.eval.n_episodes!r}")
+        for s in self.eval.test_settings:
+            for name, v in s:
+                if name not in keys:
+                    raise ValueError(f"unknown physics key {name!r} in test settings")
+                _check_values(name, [v])
+
+    # -- construction -------------------------------------------------------------------
+    @classmethod
+    def make(
+        cls,
+        env_id: str,
+        method: str,
+        variables: dict[str, Any],
+        budget_episodes: int,
+        seed: int,
+        test_settings: list[dict[str, float]],
+        *,
+        n_episodes: int = 6,
+        eval_every: int = 0,
+        agent: dict[str, Any] | None = None,
+        curriculum: dict[str, Any] | None = None,
+    ) -> RunSpec:
+        """Friendly constructor from plain dicts and lists (the JSON shape)."""
+        if not isinstance(variables, dict):
+            raise ValueError(f"variables must be a mapping, got {variables!r}")
+        var = tuple(sorted((k, tuple(_check_values(k, v))) for k, v in variables.items()))
+        tests = tuple(
+            tuple(sorted((k, float(v)) for k, v in dict(s).items())) for s in test_settings
+        )
+        from rgsc.agents import DDPGConfig  # late: keeps spec import light
+
+        agent = dict(agent or {})
+        defaults = dataclasses.asdict(DDPGConfig())
+        for k in agent:
+            if k not in defaults:
+                raise ValueError(f"unknown agent setting {k!r}")
+        DDPGConfig(**agent)  # validates the values
+        agent_t = tuple(
+            sorted(
+                (k, _tuplify(v)) for k, v in agent.items() if _tuplify(v) != _tuplify(defaults[k])
+            )
+        )
+        try:
+            cur = CurriculumSpec(**(curriculum or {}))
+        except TypeError as e:
+            raise ValueError(f"bad curriculum settings {curriculum!r}: {e}") from None
+        return cls(
+            env_id=env_id,
+            method=method,
+            variables=var,
+            budget_episodes=budget_episodes,
+            seed=seed,
+            eval=EvalSpec(tests, n_episodes=n_episodes, every_episodes=eval_every),
+            agent=agent_t,
+            curriculum=cur,
+        )
+
+    # -- views --------------------------------------------------------------------------
+    @property
+    def variables_dict(self) -> dict[str, list[float]]:
+        return {k: list(v) for k, v in self.variables}
+
+    @property
+    def agent_dict(self) -> dict[str, Any]:
+        return {k: (list(v) if isinstance(v, tuple) else v) for k, v in self.agent}
+
+    @property
+    def test_settings(self) -> list[dict[str, float]]:
+        return [dict(s) for s in self.eval.test_settings]
+
+    @property
+    def train_label(self) -> str:
+        """Short label of the training settings: ``mass=4``, ``cart_mass=1,pole_mass=0.1``."""
+        if self.method == "fixed":
+            return ",".join(f"{k}={_fmt(v[0])}" for k, v in self.variables)
+        return self.method
+
+    def to_json_dict(self) -> dict[str, Any]:
+        """The canonical dict: plain JSON types, default-valued fields omitted (hash rule)."""
+        return _strip_defaults(self)
+
+    def canonical_json(self) -> str:
+        return json.dumps(self.to_json_dict(), sort_keys=True, separators=(",", ":"))
+
+    @property
+    def hash(self) -> str:
+        return hashlib.sha256(self.canonical_json().encode()).hexdigest()[:16]
+
+    @classmethod
+    def from_json_dict(cls, d: dict[str, Any]) -> RunSpec:
+        """Inverse of :meth:`to_json_dict` (a stored ``spec.json``)."""
+        try:
+            ev = d["eval"]
+            return cls.make(
+                env_id=d["env_id"],
+                method=d["method"],
+                variables=d["variables"],
+                budget_episodes=d["budget_episodes"],
+                seed=d["seed"],
+                test_settings=ev["test_settings"],
+                n_episodes=ev.get("n_episodes", 6),
+                eval_every=ev.get("every_episodes", 0),
+                agent=d.get("agent"),
+                curriculum=d.get("curriculum"),
+            )
+        except (KeyError, TypeError) as e:
+            raise ValueError(f"broken run spec: missing or bad field {e}") from None
+
+
+def _fmt(v: float) -> str:
+    return f"{v:g}"
+
+
+def _tuplify(v: Any) -> Any:
+    return tuple(_tuplify(x) for x in v) if isinstance(v, list | tuple) else v
+
+
+def _strip_defaults(obj: Any) -> Any:
+    """Plain JSON of a (nested) dataclass with default-valued fields left out."""
+    if dataclasses.is_dataclass(obj):
+        out = {}
+        for f in dataclasses.fields(obj):
+            value = getattr(obj, f.name)
+            if f.default is not dataclasses.MISSING and value == f.default:
+                continue
+            if f.default_factory is not dataclasses.MISSING and value == f.default_factory():
+                continue
+            out[f.name] = _strip_defaults(value)
+        return out
+    if obj is None or isinstance(obj, bool | int | float | str):
+        return obj
+    if (
+        isinstance(obj, tuple)
+        and obj
+        and all(isinstance(x, tuple) and len(x) == 2 and isinstance(x[0], str) for x in obj)
+    ):
+        return {k: _strip_defaults(v) for k, v in obj}  # sorted (name, value) pairs
+    if isinstance(obj, tuple | list):
+        return [_strip_defaults(x) for x in obj]
+    raise TypeError(f"cannot serialise {obj!r}")
+
+
+def _is_pair(x: Any) -> bool:
+    return isinstance(x, tuple) and len(x) == 2 and isinstance(x[0], str)

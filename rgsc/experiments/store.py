@@ -1,0 +1,199 @@
+"""The run store: one directory per spec hash, atomic files, a checksummed completion marker.
+
+Layout of ``<store>/<hash>/``::
+
+    spec.json         the canonical spec (written first)
+    curve.csv         learning curve: one row per training episode
+    checkpoints.csv   tidy evaluation rows at checkpoints (when the spec asks for them)
+    eval.csv          tidy evaluation rows of the final policy
+    curriculum.json   the curriculum's history (probabilities at every bandit step)
+    timings.json      wall-clock seconds: training, curriculum evaluations, final evaluation
+    policy/           the actor weights + config JSON (optional)
+    DONE              completion marker: JSON with the SHA-256 of every file above
+
+Promises:
+
+* Every file is written atomically: a temp file in the same directory, fsync, ``os.replace``.
+  A crash leaves either the old file or the new one, never half of one.
+* A run is done only when ``DONE`` exists *and* every checksum in it matches. Anything else
+  (no marker, a truncated file, a checksum mismatch, a spec that does not hash to its
+  directory name) is a partial or corrupted run: it is reported with a warning and redone.
+* A run is claimed with an exclusive ``flock`` on ``<hash>.lock`` while it is being trained,
+  so two sweeps on one store never train or write the same run at once.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import fcntl
+import hashlib
+import json
+import os
+import shutil
+import tempfile
+import warnings
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+
+from rgsc.experiments.spec import RunSpec
+from rgsc.paths import runs_dir
+
+MARKER = "DONE"
+
+
+class StoreError(RuntimeError):
+    """The store cannot be written (read-only, disk full, ...)."""
+
+
+def atomic_write_bytes(path: Path, data: bytes) -> None:
+    """Write ``data`` to ``path`` atomically (temp file + fsync + rename)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        raise
+
+
+def atomic_write_text(path: Path, text: str) -> None:
+    atomic_write_bytes(path, text.encode())
+
+
+def atomic_write_json(path: Path, obj: Any) -> None:
+    atomic_write_text(path, json.dumps(obj, indent=1, sort_keys=True, default=_json_default))
+
+
+def _json_default(o: Any) -> Any:
+    import numpy as np
+
+    if isinstance(o, np.integer):
+        return int(o)
+    if isinstance(o, np.floating):
+        return float(o)
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    raise TypeError(f"not JSON serialisable: {type(o).__name__}")
+
+
+def _sha256(path: Path) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for chunk in iter(lambda: f.read(1 << 20), b""):
+            h.update(chunk)
+    return h.hexdigest()
+
+
+class RunStore:
+    """A folder of runs keyed by spec hash. Defaults to ``$RGSC_RUNS`` or ``runs/``."""
+
+    def __init__(self, root: str | os.PathLike | None = None):
+        self.root = Path(root) if root is not None else runs_dir()
+
+    def run_dir(self, spec: RunSpec) -> Path:
+        return self.root / spec.hash
+
+    # -- state ----------------------------------------------------------------------------
+    def is_done(self, spec: RunSpec, *, warn: bool = True) -> bool:
+        """True when the run's marker exists and every recorded checksum matches."""
+        d = self.run_dir(spec)
+        problem = self._check(d, spec)
+        if problem is None:
+            return True
+        if warn and problem != "missing":
+            warnings.warn(f"run {spec.hash} is {problem}; it will be redone", stacklevel=2)
+        return False
+
+    def _check(self, d: Path, spec: RunSpec | None = None) -> str | None:
+        if not d.exists():
+            return "missing"
+        marker = d / MARKER
+        if not marker.exists():
+            return "partial (no completion marker)"
+        try:
+            files = json.loads(marker.read_text())["files"]
+        except (ValueError, KeyError, TypeError, OSError):
+            return "corrupted (unreadable completion marker)"
+        for name, digest in files.items():
+            p = d / name
+            if not p.is_file():
+                return f"corrupted ({name} missing)"
+            if _sha256(p) != digest:
+                return f"corrupted ({name} does not match its checksum)"
+        try:
+            stored = RunSpec.from_json_dict(json.loads((d / "spec.json").read_text()))
+        except (ValueError, OSError):
+            return "corrupted (unreadable spec.json)"
+        if stored.hash != d.name or (spec is not None and stored.hash != spec.hash):
+            return "corrupted (spec.json does not hash to its directory)"
+        return None
+
+    def done_hashes(self) -> set[str]:
+        """Hashes of every complete, intact run (unrelated files and folders are ignored)."""
+        if not self.root.exists():
+            return set()
+        return {
+            d.name
+            for d in self.root.iterdir()
+            if d.is_dir() and not d.name.startswith(".") and self._check(d) is None
+        }
+
+    # -- claiming and writing ---------------------------------------------------------------
+    @contextlib.contextmanager
+    def claim(self, spec: RunSpec, *, blocking: bool = False) -> Iterator[bool]:
+        """Exclusive claim on a run. Yields False when another process holds it."""
+        try:
+            self.root.mkdir(parents=True, exist_ok=True)
+            fd = os.open(self.root / f".{spec.hash}.lock", os.O_CREAT | os.O_RDWR, 0o644)
+        except OSError as e:
+            raise StoreError(f"cannot write to run store {self.root}: {e.strerror}") from None
+        try:
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX | (0 if blocking else fcntl.LOCK_NB))
+            except BlockingIOError:
+                yield False
+                return
+            yield True
+        finally:
+            os.close(fd)  # closing releases the lock
+
+    def begin(self, spec: RunSpec) -> Path:
+        """Start (or restart) a run: clear any partial directory, write ``spec.json``."""
+        d = self.run_dir(spec)
+        try:
+            if d.exists():
+                shutil.rmtree(d)
+            d.mkdir(parents=True)
+            atomic_write_text(d / "spec.json", spec.canonical_json() + "\n")
+        except OSError as e:
+            raise StoreError(f"cannot write to run store {self.root}: {e.strerror}") from None
+        return d
+
+    def finish(self, spec: RunSpec) -> None:
+        """Write the completion marker with the checksum of every file in the run."""
+        d = self.run_dir(spec)
+        files = {
+            str(p.relative_to(d)): _sha256(p)
+            for p in sorted(d.rglob("*"))
+            if p.is_file() and p.name != MARKER and not p.name.startswith(".")
+        }
+        atomic_write_json(d / MARKER, {"hash": spec.hash, "files": files})
+
+    # -- reading ----------------------------------------------------------------------------
+    def load_eval(self, spec: RunSpec) -> pd.DataFrame:
+        return pd.read_csv(self.run_dir(spec) / "eval.csv")
+
+    def load_curve(self, spec: RunSpec) -> pd.DataFrame:
+        return pd.read_csv(self.run_dir(spec) / "curve.csv")
+
+    def load_json(self, spec: RunSpec, name: str) -> Any:
+        return json.loads((self.run_dir(spec) / name).read_text())
