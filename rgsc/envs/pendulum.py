@@ -39,12 +39,18 @@ def angle_normalize(x: Any) -> Any:
 def pendulum_step(th: Any, thdot: Any, u: Any, mass: Any) -> tuple[Any, Any, Any]:
     """One Pendulum-v1 Euler step; works elementwise on scalars or arrays.
 
-    ``u`` must already be clipped to ``[-MAX_TORQUE, MAX_TORQUE]``. Returns
-    ``(new_th, new_thdot, reward)`` where the reward is computed from the state *before* the
-    step, as Gymnasium does.
+    ``u`` is the torque as float32 (the action space's dtype), already clipped to
+    ``[-MAX_TORQUE, MAX_TORQUE]``; ``th``, ``thdot`` and ``mass`` are float64. Returns
+    ``(new_th, new_thdot, reward)``, the reward computed from the state *before* the step.
+
+    The torque terms are evaluated in float32, as Gymnasium's Pendulum-v1 evaluates them for a
+    float32 action (NumPy 2 promotion); this keeps trajectories bit-identical to Gymnasium's,
+    where a rounding difference of 1e-8 would otherwise grow to 1e-2 over an episode.
     """
-    cost = angle_normalize(th) ** 2 + 0.1 * thdot**2 + 0.001 * (u**2)
-    accel = 3 * GRAVITY / (2 * LENGTH) * np.sin(th) + 3.0 / (mass * LENGTH**2) * u
+    u = np.asarray(u, dtype=np.float32)[()]  # a scalar stays a NumPy scalar, as in Gymnasium
+    torque_coef = np.asarray(3.0 / (mass * LENGTH**2), dtype=np.float32)
+    cost = angle_normalize(th) ** 2 + 0.1 * thdot**2 + np.float32(0.001) * (u**2)
+    accel = 3 * GRAVITY / (2 * LENGTH) * np.sin(th) + torque_coef * u
     new_thdot = np.clip(thdot + accel * DT, -MAX_SPEED, MAX_SPEED)
     new_th = th + new_thdot * DT
     return new_th, new_thdot, -cost
@@ -94,7 +100,8 @@ class PendulumEnv(PhysicsMixin, gym.Env):
 
     ## Action Space
 
-    A `ndarray` of shape `(1,)`, the torque at the pivot, clipped to the bounds.
+    A `ndarray` of shape `(1,)`, the torque at the pivot, rounded to float32 (the space's
+    dtype) and clipped to the bounds, so trajectories equal Pendulum-v1's for float32 actions.
 
     | Num | Action | Min  | Max |
     |-----|--------|------|-----|
@@ -189,7 +196,7 @@ class PendulumEnv(PhysicsMixin, gym.Env):
         if self.state is None:
             raise RuntimeError("call reset() before step()")
         a = check_action(action, self.action_space.shape)
-        u = np.clip(a[0], -MAX_TORQUE, MAX_TORQUE)
+        u = np.clip(np.float32(a[0]), -MAX_TORQUE, MAX_TORQUE)
         th, thdot = self.state
         new_th, new_thdot, reward = pendulum_step(th, thdot, u, self.m)
         self.state = np.array([new_th, new_thdot])
@@ -237,15 +244,28 @@ def render_pendulum(th: float, mass: float, torque: float | None, size: int = 50
 
     # Faint circle the bob travels on, and a mark at upright (the goal).
     r_path = LENGTH * scale
-    draw.ellipse([c - r_path, c - r_path, c + r_path, c + r_path], outline=(225, 225, 225), width=ss)
-    draw.line([c, c - r_path - 0.12 * scale, c, c - r_path + 0.12 * scale], fill=(150, 200, 150), width=2 * ss)
+    draw.ellipse(
+        [c - r_path, c - r_path, c + r_path, c + r_path], outline=(225, 225, 225), width=ss
+    )
+    draw.line(
+        [c, c - r_path - 0.12 * scale, c, c - r_path + 0.12 * scale],
+        fill=(150, 200, 150),
+        width=2 * ss,
+    )
 
     # Rod (a rotated rectangle) and bob.
     ux, uy = (tip[0] - c) / r_path, (tip[1] - c) / r_path
     px, py = -uy * rod_w / 2, ux * rod_w / 2
-    rod = [(c + px, c + py), (tip[0] + px, tip[1] + py), (tip[0] - px, tip[1] - py), (c - px, c - py)]
+    rod = [
+        (c + px, c + py),
+        (tip[0] + px, tip[1] + py),
+        (tip[0] - px, tip[1] - py),
+        (c - px, c - py),
+    ]
     draw.polygon(rod, fill=(204, 77, 77))
-    draw.ellipse([tip[0] - bob_r, tip[1] - bob_r, tip[0] + bob_r, tip[1] + bob_r], fill=(170, 50, 50))
+    draw.ellipse(
+        [tip[0] - bob_r, tip[1] - bob_r, tip[0] + bob_r, tip[1] + bob_r], fill=(170, 50, 50)
+    )
 
     # Torque arrow: an arc around the pivot, counter-clockwise for positive torque.
     if torque is not None and abs(torque) > 1e-3:
@@ -255,12 +275,10 @@ def render_pendulum(th: float, mass: float, torque: float | None, size: int = 50
         # PIL angles are in degrees clockwise from +x (image y points down).
         start = -90.0 + 45.0
         end = start + sweep
-        if torque > 0:  # counter-clockwise on screen: draw the arc, head at its start
-            draw.arc([c - r_arc, c - r_arc, c + r_arc, c + r_arc], start, end, fill=(60, 60, 200), width=4 * ss)
-            head_deg, direction = start, -1.0
-        else:
-            draw.arc([c - r_arc, c - r_arc, c + r_arc, c + r_arc], start, end, fill=(60, 60, 200), width=4 * ss)
-            head_deg, direction = end, 1.0
+        box = [c - r_arc, c - r_arc, c + r_arc, c + r_arc]
+        draw.arc(box, start, end, fill=(60, 60, 200), width=4 * ss)
+        # Positive torque turns counter-clockwise on screen, i.e. towards decreasing PIL angle.
+        head_deg, direction = (start, -1.0) if torque > 0 else (end, 1.0)
         a = math.radians(head_deg)
         hx, hy = c + r_arc * math.cos(a), c + r_arc * math.sin(a)
         # Tangent in the direction of travel (PIL angle increases clockwise on screen).
@@ -351,9 +369,9 @@ class PendulumBatch:
             raise ValueError(
                 f"actions must have shape ({self.num_envs}, {self.act_dim}), got shape {a.shape}"
             )
-        u = np.clip(a.reshape(self.num_envs), -MAX_TORQUE, MAX_TORQUE)
-        if not np.all(np.isfinite(u)):
+        if not np.all(np.isfinite(a)):
             raise ValueError(f"actions must be finite, got {actions!r}")
+        u = np.clip(a.reshape(self.num_envs).astype(np.float32), -MAX_TORQUE, MAX_TORQUE)
         alive = ~self.done
         th, thdot = self._state[:, 0], self._state[:, 1]
         new_th, new_thdot, reward = pendulum_step(th, thdot, u, self.mass)

@@ -1,0 +1,187 @@
+"""Experiment layer without training: spec hashing, profiles, store integrity, CLI errors."""
+
+from __future__ import annotations
+
+import json
+import warnings
+
+import pytest
+
+from rgsc.cli import main
+from rgsc.experiments import EXPERIMENTS, PROFILES, RunSpec, RunStore, experiment_specs
+from rgsc.experiments.profiles import all_specs
+from rgsc.experiments.spec import CurriculumSpec
+from rgsc.experiments.store import atomic_write_text
+
+
+def _spec(**kw) -> RunSpec:
+    args = dict(
+        env_id="rgsc/Pendulum-v0",
+        method="fixed",
+        variables={"mass": [4.0]},
+        budget_episodes=10,
+        seed=0,
+        test_settings=[{"mass": 1.0}, {"mass": 2.0}],
+    )
+    args.update(kw)
+    return RunSpec.make(**args)
+
+
+def test_hash_is_stable_and_golden():
+    a, b = _spec(), _spec()
+    assert a.hash == b.hash and len(a.hash) == 16
+    # Golden value: this changes only if the canonical form changes, which would orphan
+    # every stored run. Update it deliberately, with a note in docs/decisions.md.
+    assert a.canonical_json() == (
+        '{"budget_episodes":10,"env_id":"rgsc/Pendulum-v0","eval":{"test_settings":'
+        '[{"mass":1.0},{"mass":2.0}]},"method":"fixed","seed":0,"variables":{"mass":[4.0]}}'
+    )
+
+
+def test_default_valued_fields_do_not_enter_the_hash():
+    base = _spec()
+    # Explicitly passing defaults (agent and curriculum) gives the same hash ...
+    from rgsc.agents import DDPGConfig
+
+    same = _spec(agent={"actor_lr": DDPGConfig().actor_lr}, curriculum={"K": CurriculumSpec().K})
+    assert same.hash == base.hash
+    # ... and any real change does not.
+    assert _spec(seed=1).hash != base.hash
+    assert _spec(agent={"actor_lr": 1e-3}).hash != base.hash
+    assert _spec(n_episodes=3).hash != base.hash
+
+
+def test_json_round_trip():
+    s = _spec(method="rgsc", variables={"mass": [2, 4, 6]}, curriculum={"K": 2, "eps": 0.1})
+    back = RunSpec.from_json_dict(json.loads(s.canonical_json()))
+    assert back == s and back.hash == s.hash
+
+
+@pytest.mark.parametrize(
+    "kw, needle",
+    [
+        ({"env_id": "rgsc/Nope-v0"}, "rgsc/Nope-v0"),
+        ({"method": "magic"}, "magic"),
+        ({"variables": {"masss": [1.0]}}, "masss"),
+        ({"variables": {"mass": [-1.0]}}, "-1.0"),
+        ({"variables": {"mass": ["heavy"]}}, "heavy"),
+        ({"budget_episodes": 0}, "0"),
+        ({"seed": -3}, "-3"),
+        ({"method": "fixed", "variables": {"mass": [1.0, 2.0]}}, "fixed"),
+        ({"agent": {"actor_lr": -1.0}}, "-1.0"),
+        ({"agent": {"not_a_field": 1}}, "not_a_field"),
+    ],
+)
+def test_bad_specs_name_the_value(kw, needle):
+    with pytest.raises(ValueError, match=None) as e:
+        _spec(**kw)
+    assert needle in str(e.value)
+    assert "\n" not in str(e.value)
+
+
+def test_profiles_cover_every_experiment_with_the_papers_shapes():
+    for prof in PROFILES:
+        for name, exp in EXPERIMENTS.items():
+            specs = experiment_specs(name, prof)
+            assert specs, (prof, name)
+            assert all(s.env_id == exp.env_id or exp.kind == "methods" for s in specs)
+    paper = {n: experiment_specs(n, "paper") for n in EXPERIMENTS}
+    assert len(paper["table1"]) == 5 * 8  # 5 train masses × 8 trials (Table 1 caption)
+    assert len(paper["table7"]) == 12 * 6
+    t3 = [s for s in paper["table3"] if s.method != "fixed"]
+    assert sorted({s.method for s in t3}) == ["joint", "per", "rgsc", "td"]
+    assert sum(s.method == "rgsc" for s in t3) == 14 and sum(s.method == "td" for s in t3) == 13
+    assert all(dict(s.agent).get("prioritized") for s in t3 if s.method == "per")
+    # Table 4's bandit: cart-pole's ε, β (Appendix B) and both variables.
+    t4 = [s for s in paper["table4"] if s.method == "rgsc"]
+    assert t4[0].curriculum.eps == 0.2 and len(t4[0].variables) == 2
+    # shared runs are not duplicated
+    hashes = [s.hash for s in all_specs("smoke")]
+    assert len(hashes) == len(set(hashes))
+
+
+def _fake_run(store: RunStore, spec: RunSpec) -> None:
+    d = store.begin(spec)
+    atomic_write_text(d / "eval.csv", "method,metric,value\nfixed,success,1.0\n")
+    atomic_write_text(d / "timings.json", '{"total_s": 1.0}')
+    store.finish(spec)
+
+
+def test_store_detects_partial_and_corrupted_runs(tmp_path):
+    store = RunStore(tmp_path)
+    spec = _spec()
+    assert not store.is_done(spec)
+    _fake_run(store, spec)
+    assert store.is_done(spec) and store.done_hashes() == {spec.hash}
+    # an unrelated file and folder are ignored
+    (tmp_path / "notes.txt").write_text("hello")
+    (tmp_path / "junk").mkdir()
+    assert store.done_hashes() == {spec.hash}
+    # truncation -> corrupted, with a warning
+    eval_csv = store.run_dir(spec) / "eval.csv"
+    eval_csv.write_text(eval_csv.read_text()[:10])
+    with pytest.warns(UserWarning, match="corrupted"):
+        assert not store.is_done(spec)
+    # a missing marker -> partial
+    _fake_run(store, spec)
+    (store.run_dir(spec) / "DONE").unlink()
+    with pytest.warns(UserWarning, match="partial"):
+        assert not store.is_done(spec)
+    # a broken marker
+    _fake_run(store, spec)
+    (store.run_dir(spec) / "DONE").write_text("{not json")
+    with pytest.warns(UserWarning, match="marker"):
+        assert not store.is_done(spec)
+
+
+def test_claim_is_exclusive(tmp_path):
+    store = RunStore(tmp_path)
+    spec = _spec()
+    with store.claim(spec) as first:
+        assert first
+        with store.claim(spec) as second:  # a second open file description: flock conflicts
+            assert not second
+    with store.claim(spec) as again:
+        assert again
+
+
+def test_atomic_write_leaves_no_temp_files(tmp_path):
+    p = tmp_path / "a" / "b.json"
+    atomic_write_text(p, "x")
+    atomic_write_text(p, "y")
+    assert p.read_text() == "y"
+    assert [q.name for q in p.parent.iterdir()] == ["b.json"]
+
+
+@pytest.mark.parametrize(
+    "argv, needle",
+    [
+        (["run", "table99", "--profile", "smoke"], "table99"),
+        (["run", "table1", "--profile", "huge"], "huge"),
+        (["run", "table1", "--profile", "smoke", "--executor", "slurm"], "slurm"),
+        (["run", "table1", "--workers", "0"], "0"),
+        (["train", "--env", "rgsc/Nope-v0", "--steps", "10", "--out", "x"], "rgsc/Nope-v0"),
+        (["train", "--env", "rgsc/Pendulum-v0", "--physics", "mass=-1", "--steps", "10",
+          "--out", "x"], "-1"),
+        (["train", "--env", "rgsc/Pendulum-v0", "--physics", "mass=abc", "--steps", "10",
+          "--out", "x"], "abc"),
+        (["train", "--env", "rgsc/Pendulum-v0", "--physics", "masss=2", "--steps", "10",
+          "--out", "x"], "masss"),
+        (["train", "--env", "rgsc/Pendulum-v0", "--steps", "0", "--out", "x"], "0"),
+        (["status", "--profile", "nope"], "nope"),
+        (["frobnicate"], "frobnicate"),
+    ],
+)  # fmt: skip
+def test_cli_bad_input_is_one_line_exit_2_and_store_untouched(
+    argv, needle, tmp_path, monkeypatch, capsys
+):
+    monkeypatch.setenv("RGSC_RUNS", str(tmp_path / "store"))
+    monkeypatch.chdir(tmp_path)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        code = main(argv)
+    err = capsys.readouterr().err
+    assert code == 2
+    assert err.count("\n") == 1 and err.startswith("rgsc: error:") and needle in err
+    assert not (tmp_path / "store").exists()
+    assert not (tmp_path / "x").exists()
