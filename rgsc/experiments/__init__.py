@@ -1,8 +1,8 @@
 """The experiment layer: run specs, the paper's profiles, the run store and executors.
 
-    from rgsc.experiments import experiment_specs, run_sweep, RunStore
-    specs = experiment_specs("table1", "quick")
-    run_sweep(specs)                         # local pool; RGSC_EXECUTOR=ray for a cluster
+from rgsc.experiments import experiment_specs, run_sweep, RunStore
+specs = experiment_specs("table1", "quick")
+run_sweep(specs)                         # local pool; RGSC_EXECUTOR=ray for a cluster
 """
 
 from rgsc.experiments.executors import SweepResult, run_sweep

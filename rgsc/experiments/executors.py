@@ -91,8 +91,8 @@ def run_sweep(
     if executor not in EXECUTORS:
         raise ValueError(f"unknown executor {executor!r} (known: {', '.join(EXECUTORS)})")
     unique = list({s.hash: s for s in specs}.values())
-    done = store.done_hashes()
-    todo = [s for s in unique if s.hash not in done]
+    # Checked here, in the parent, so partial or corrupted runs are warned about once.
+    todo = [s for s in unique if not store.is_done(s)]
     result = SweepResult(total=len(unique), skipped=len(unique) - len(todo))
     bar = tqdm(
         total=len(unique), initial=result.skipped, desc=desc, unit="run", disable=not progress

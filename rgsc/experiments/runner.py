@@ -9,12 +9,13 @@ from __future__ import annotations
 
 import math
 import time
-from itertools import product
 from typing import Any
 
 import numpy as np
 import pandas as pd
 
+from rgsc.curriculum import make_curriculum, product_settings, train_with_curriculum
+from rgsc.curriculum.loop import setting_label
 from rgsc.experiments.spec import RunSpec
 from rgsc.experiments.store import RunStore, atomic_write_json, atomic_write_text
 
@@ -29,30 +30,17 @@ class NonFiniteError(RuntimeError):
 
 def settings_of(spec: RunSpec) -> list[dict[str, float]]:
     """Every training setting a run's variables span (their product)."""
-    names = [k for k, _ in spec.variables]
-    return [
-        dict(zip(names, vals, strict=True)) for vals in product(*(v for _, v in spec.variables))
-    ]
+    return product_settings(spec.variables_dict)
 
 
-def setting_label(setting: dict[str, float]) -> str:
-    return ",".join(f"{k}={v:g}" for k, v in sorted(setting.items()))
-
-
-def make_curriculum(spec: RunSpec):
+def curriculum_for(spec: RunSpec):
     """The curriculum a spec's method names (see ``rgsc.curriculum``)."""
-    from rgsc.curriculum import BanditCurriculum, FixedCurriculum, JointCurriculum
-
-    settings = settings_of(spec)
-    if spec.method == "fixed":
-        return FixedCurriculum(settings[0])
-    if spec.method in ("joint", "per"):
-        return JointCurriculum(settings, seed=spec.seed)
     c = spec.curriculum
-    kw: dict[str, Any] = {"eps": c.eps, "beta": c.beta, "seed": spec.seed, "multi": c.multi}
+    kw: dict[str, Any] = {"eps": c.eps, "beta": c.beta, "multi": c.multi}
+    kw["importance"] = c.importance
     if c.eta is not None:
         kw["eta"] = c.eta
-    return BanditCurriculum(spec.variables_dict, **kw)
+    return make_curriculum(spec.method, spec.variables_dict, seed=spec.seed, **kw)
 
 
 def _tidy(spec: RunSpec, rows: list[dict[str, Any]], **extra: Any) -> list[dict[str, Any]]:
@@ -74,8 +62,7 @@ def _tidy(spec: RunSpec, rows: list[dict[str, Any]], **extra: Any) -> list[dict[
 
 def execute(spec: RunSpec, store: RunStore, *, save_weights: bool = False) -> dict[str, Any]:
     """Train and evaluate ``spec`` into ``store``; return its timings. Skips a done run."""
-    from rgsc.agents import DDPG, DDPGConfig
-    from rgsc.curriculum import train_with_curriculum
+    from rgsc.agents import DDPG
     from rgsc.evaluation import evaluate
 
     with store.claim(spec) as claimed:
@@ -85,9 +72,9 @@ def execute(spec: RunSpec, store: RunStore, *, save_weights: bool = False) -> di
             return store.load_json(spec, "timings.json")
         d = store.begin(spec)
         t_start = time.perf_counter()
-        config = DDPGConfig(**spec.agent_dict)
+        config = spec.agent_config()
         agent = DDPG.for_env(spec.env_id, config, seed=spec.seed)
-        curriculum = make_curriculum(spec)
+        curriculum = curriculum_for(spec)
         checkpoints: list[dict[str, Any]] = []
         eval_s = 0.0
 
@@ -126,7 +113,13 @@ def execute(spec: RunSpec, store: RunStore, *, save_weights: bool = False) -> di
         atomic_write_text(d / "eval.csv", pd.DataFrame(_tidy(spec, rows)).to_csv(index=False))
         if checkpoints:
             atomic_write_text(d / "checkpoints.csv", pd.DataFrame(checkpoints).to_csv(index=False))
-        atomic_write_json(d / "curriculum.json", result.history_dict())
+        history = result.history_dict()
+        # Wall-clock numbers live in timings.json only, so the history is deterministic.
+        history.pop("timings", None)
+        for step in history.get("bandit_steps", []):
+            for key in [k for k in step if k.endswith("_s")]:
+                del step[key]
+        atomic_write_json(d / "curriculum.json", history)
         timings = {
             "train_s": train_s,
             "curriculum_eval_s": float(result.curriculum_eval_s),

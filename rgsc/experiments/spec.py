@@ -54,6 +54,8 @@ class CurriculumSpec:
     """Exp3.S step size η; None takes the curriculum module's documented default."""
     multi: bool = True
     """One bandit per variable (eqs. 5–6) when the env has several variables."""
+    importance: str = "joint"
+    """Multi-variable importance weight: ``joint`` (eq. 5, the paper) or ``marginal``."""
 
 
 @dataclass(frozen=True)
@@ -149,7 +151,7 @@ class RunSpec:
         for k in agent:
             if k not in defaults:
                 raise ValueError(f"unknown agent setting {k!r}")
-        DDPGConfig(**agent)  # validates the values
+        DDPGConfig(**{k: _tuplify(v) for k, v in agent.items()})  # validates the values
         agent_t = tuple(
             sorted(
                 (k, _tuplify(v)) for k, v in agent.items() if _tuplify(v) != _tuplify(defaults[k])
@@ -178,6 +180,12 @@ class RunSpec:
     @property
     def agent_dict(self) -> dict[str, Any]:
         return {k: (list(v) if isinstance(v, tuple) else v) for k, v in self.agent}
+
+    def agent_config(self):
+        """The :class:`rgsc.agents.DDPGConfig` this run trains with."""
+        from rgsc.agents import DDPGConfig
+
+        return DDPGConfig(**dict(self.agent))
 
     @property
     def test_settings(self) -> list[dict[str, float]]:

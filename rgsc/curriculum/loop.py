@@ -1,0 +1,391 @@
+"""The training loop shared by every method: ``fixed``, ``joint``, ``per``, ``td``, ``rgsc``.
+
+``fixed`` / ``joint`` / ``per`` — one training episode per curriculum draw::
+
+    idx, setting = curriculum.next_setting(); env.unwrapped.set_physics(**setting)
+    agent.train_episodes(env, 1, seeds=[s])
+
+(``per`` is DDPG with prioritized replay under joint sampling; the agent's config carries
+``prioritized=True``, the loop treats it like ``joint``.)
+
+``rgsc`` — Algorithm 1. Per bandit step ``t``:
+
+1. draw a setting from the curriculum (eq. 1 / eqs. 5-6);
+2. draw K initial-state seeds from the loop's own generator (Algorithm 1, line 5);
+3. ``R_pre[k]``: return of the noise-free actor from initial state ``k`` (one batched
+   :func:`rgsc.rollout.rollout`);
+4. train: ``episodes_per_step`` passes over the K initial states, i.e. ``K ·
+   episodes_per_step`` ordinary training episodes (exploration noise, replay, updates as the
+   agent trains), the ``j``-th starting from ``reset(seed=seeds[j mod K])``;
+5. ``R_post[k]``: the same evaluation after training, on the same initial states;
+6. raw payoff ``δR = mean_k(R_post[k] − R_pre[k])``, given to ``curriculum.feedback``, which
+   scales it (eq. 4) and updates the bandit (eq. 2 / 6).
+
+``td`` — the same loop with the payoff from the critic instead: the transitions of step 3's
+rollout (every step with ``alive``: obs, action, reward, next obs, terminated) are scored by
+``agent.td_errors`` before and after step 4, and ``payoff = mean|TD|_pre − mean|TD|_post``
+(a *decrease* of the TD error on the setting's transitions counts as progress). No post-training
+rollout is run for ``td``.
+
+Budget: counted in *training* episodes only; the pre/post evaluations are not training and
+are timed separately (``curriculum_eval_s``). The last bandit step is cut short when the
+budget does not divide by ``K · episodes_per_step``: it trains only the remaining episodes
+(the first ones of its schedule) and still evaluates on all K initial states.
+
+Training initial-state seeds (every method) come from the loop's own generator, seeded from
+``seed`` on a stream distinct from a curriculum seeded with the same number, and lie below
+:data:`rgsc.evaluation.EVAL_SEED`, so they never coincide with evaluation seeds.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from rgsc.curriculum.exp3s import DEFAULT_BETA, DEFAULT_EPS, DEFAULT_ETA
+from rgsc.curriculum.samplers import (
+    BanditCurriculum,
+    Curriculum,
+    FixedCurriculum,
+    HistoryRow,
+    JointCurriculum,
+    product_settings,
+)
+from rgsc.rollout import rollout
+
+METHODS = ("fixed", "joint", "per", "td", "rgsc")
+BANDIT_METHODS = ("td", "rgsc")
+#: Training seeds are drawn from [0, TRAIN_SEED_HIGH); evaluation seeds start there.
+try:
+    from rgsc.evaluation import EVAL_SEED as TRAIN_SEED_HIGH
+except ImportError:  # pragma: no cover - evaluation module missing
+    TRAIN_SEED_HIGH = 1_000_000_000
+#: Spawn key that separates the loop's generator from a curriculum seeded with the same seed.
+_LOOP_STREAM = 0x100F
+
+
+@dataclass
+class CurriculumResult:
+    """What :func:`train_with_curriculum` returns."""
+
+    method: str
+    env_id: str
+    budget_episodes: int
+    K: int
+    episodes_per_step: int
+    seed: int | None
+    curve: list[dict[str, Any]] = field(default_factory=list)
+    """One row per training episode: ``episode`` (1-based), ``env_step`` (training env steps
+    at the episode's end, counted by this loop), ``setting_index``, ``setting`` (a label such
+    as ``"cart_mass=1,pole_mass=0.1"``), the physics values as their own columns,
+    ``return``, ``length``, ``bandit_step`` (0 for non-bandit methods) and ``wall_time``
+    (seconds since the loop started, at the end of the ``train_episodes`` call that ran the
+    episode)."""
+    bandit_steps: list[dict[str, Any]] = field(default_factory=list)
+    """``rgsc`` / ``td``: one row per bandit step (seeds, R_pre, R_post, TD pre/post, payoff,
+    episodes trained, timings)."""
+    history: list[HistoryRow] = field(default_factory=list)
+    """The curriculum's history (see :mod:`rgsc.curriculum.samplers`)."""
+    evals: list[tuple[int, Any]] = field(default_factory=list)
+    """``(episodes_done, value)`` for every ``eval_hook`` call that returned something."""
+    train_s: float = 0.0
+    """Seconds inside ``agent.train_episodes``."""
+    curriculum_eval_s: float = 0.0
+    """Seconds in the curriculum's pre/post evaluations (rollouts, TD errors): its overhead."""
+    hook_s: float = 0.0
+    """Seconds inside ``eval_hook``."""
+    total_s: float = 0.0
+    env_steps: int = 0
+    """Training env steps taken by this loop."""
+    agent_global_step: int = 0
+    """``agent.global_step`` at the end."""
+
+    @property
+    def episodes(self) -> int:
+        return len(self.curve)
+
+    @property
+    def overhead(self) -> float:
+        """Curriculum evaluation time relative to training time."""
+        return self.curriculum_eval_s / self.train_s if self.train_s > 0 else float("nan")
+
+    def history_dict(self) -> dict[str, Any]:
+        """The curriculum history and per-step records, JSON-serialisable."""
+        return {
+            "method": self.method,
+            "env_id": self.env_id,
+            "budget_episodes": self.budget_episodes,
+            "K": self.K,
+            "episodes_per_step": self.episodes_per_step,
+            "seed": self.seed,
+            "history": [r.to_dict() for r in self.history],
+            "bandit_steps": [_jsonable(r) for r in self.bandit_steps],
+            "timings": {
+                "train_s": self.train_s,
+                "curriculum_eval_s": self.curriculum_eval_s,
+                "hook_s": self.hook_s,
+                "total_s": self.total_s,
+            },
+            "env_steps": self.env_steps,
+        }
+
+    def curve_frame(self):
+        """The learning curve as a :class:`pandas.DataFrame`."""
+        import pandas as pd
+
+        return pd.DataFrame(self.curve)
+
+    def history_frame(self):
+        """The curriculum history as a DataFrame, one ``p_<i>`` column per setting."""
+        import pandas as pd
+
+        rows = []
+        for r in self.history:
+            row = {
+                "step": r.step,
+                "index": r.index,
+                "raw_payoff": r.raw_payoff,
+                "scaled_payoff": r.scaled_payoff,
+            }
+            row.update({f"p_{i}": float(p) for i, p in enumerate(r.probabilities)})
+            rows.append(row)
+        return pd.DataFrame(rows)
+
+
+def setting_label(setting: dict[str, float]) -> str:
+    """``"name=value,..."`` with the names sorted, e.g. ``"cart_mass=1,pole_mass=0.1"``."""
+    return ",".join(f"{k}={v:g}" for k, v in sorted(setting.items()))
+
+
+def _jsonable(x: Any) -> Any:
+    if isinstance(x, dict):
+        return {k: _jsonable(v) for k, v in x.items()}
+    if isinstance(x, list | tuple):
+        return [_jsonable(v) for v in x]
+    if isinstance(x, np.ndarray):
+        return x.tolist()
+    if isinstance(x, np.generic):
+        return x.item()
+    return x
+
+
+def make_curriculum(
+    method: str,
+    variables: dict[str, Sequence[float]],
+    *,
+    seed: int | None = None,
+    eps: float = DEFAULT_EPS,
+    beta: float = DEFAULT_BETA,
+    eta: float = DEFAULT_ETA,
+    multi: bool = True,
+    importance: str = "joint",
+) -> Curriculum:
+    """The curriculum ``method`` uses over the product of ``variables``' values.
+
+    ``fixed`` needs exactly one value per variable.
+    """
+    if method not in METHODS:
+        raise ValueError(f"unknown method {method!r} (known: {', '.join(METHODS)})")
+    settings = product_settings(variables)
+    if method == "fixed":
+        if len(settings) != 1:
+            raise ValueError(f"method 'fixed' takes one value per variable, got {variables!r}")
+        return FixedCurriculum(settings[0])
+    if method in ("joint", "per"):
+        return JointCurriculum(settings, seed=seed)
+    return BanditCurriculum(
+        variables, eps=eps, beta=beta, eta=eta, seed=seed, multi=multi, importance=importance
+    )
+
+
+def _transitions(ro) -> tuple[np.ndarray, ...]:
+    """The real steps of a Rollout as flat transition arrays (obs, act, rew, next, term)."""
+    alive = ro.alive
+    return (
+        np.ascontiguousarray(ro.obs[:, :-1][alive], dtype=np.float32),
+        np.ascontiguousarray(ro.actions[alive], dtype=np.float32),
+        np.ascontiguousarray(ro.rewards[alive], dtype=np.float32),
+        np.ascontiguousarray(ro.obs[:, 1:][alive], dtype=np.float32),
+        np.ascontiguousarray(ro.terminated[alive], dtype=bool),
+    )
+
+
+def _check_positive_int(name: str, value: Any) -> int:
+    if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < 1:
+        raise ValueError(f"{name} must be an integer >= 1, got {value!r}")
+    return int(value)
+
+
+def train_with_curriculum(
+    agent: Any,
+    env_id: str,
+    curriculum: Curriculum,
+    method: str,
+    budget_episodes: int,
+    K: int = 3,
+    episodes_per_step: int = 1,
+    seed: int | None = 0,
+    progress: Callable[[int, int], None] | Any | None = None,
+    eval_hook: Callable[[int], Any] | None = None,
+    eval_every: int | None = None,
+    env: gym.Env | None = None,
+) -> CurriculumResult:
+    """Train ``agent`` for ``budget_episodes`` training episodes under ``curriculum``.
+
+    ``method`` is one of :data:`METHODS` (see the module docstring). ``rgsc`` and ``td``
+    need a curriculum that takes feedback (:class:`BanditCurriculum`); the others one that
+    does not. ``K`` and ``episodes_per_step`` are used by ``rgsc`` / ``td`` only.
+
+    ``progress`` is called after every chunk of training (an episode, or a bandit step's
+    episodes): ``progress(episodes_done, budget_episodes)`` for a plain callable, or
+    ``progress.update(n_new_episodes)`` for a tqdm-like bar. ``eval_hook(episodes_done)`` is
+    called after the chunk in which ``episodes_done`` reaches or passes a multiple of
+    ``eval_every`` (after every chunk when ``eval_every`` is None or 0); its time is kept out
+    of the training and curriculum timings, and a non-None return is kept in
+    ``result.evals``.
+
+    ``env`` defaults to ``gymnasium.make(env_id, **curriculum.settings[0])``; the physics of
+    each episode are set with ``env.unwrapped.set_physics(**setting)`` before its reset.
+    """
+    if method not in METHODS:
+        raise ValueError(f"unknown method {method!r} (known: {', '.join(METHODS)})")
+    budget = _check_positive_int("budget_episodes", budget_episodes)
+    K = _check_positive_int("K", K)
+    per_step = _check_positive_int("episodes_per_step", episodes_per_step)
+    wants_feedback = method in BANDIT_METHODS
+    if bool(getattr(curriculum, "uses_feedback", False)) != wants_feedback:
+        kind = "a bandit curriculum" if wants_feedback else "a curriculum that takes no feedback"
+        raise ValueError(f"method {method!r} needs {kind}, got {type(curriculum).__name__}")
+    if eval_every is not None and (isinstance(eval_every, bool) or eval_every < 0):
+        raise ValueError(f"eval_every must be None or an integer >= 0, got {eval_every!r}")
+
+    rng = np.random.default_rng(
+        np.random.SeedSequence(seed, spawn_key=(_LOOP_STREAM,)) if seed is not None else None
+    )
+    if env is None:
+        env = gym.make(env_id, **curriculum.settings[0])
+    result = CurriculumResult(method, env_id, budget, K, per_step, seed)
+    t_start = time.perf_counter()
+    done = 0
+    last_eval_mark = 0
+    progress_done = 0
+
+    def draw_seeds(n: int) -> list[int]:
+        return [int(s) for s in rng.integers(0, TRAIN_SEED_HIGH, size=n)]
+
+    def train(setting_index: int, setting: dict, seeds: list[int], bandit_step: int) -> None:
+        nonlocal done
+        env.unwrapped.set_physics(**setting)
+        t0 = time.perf_counter()
+        tr = agent.train_episodes(env, len(seeds), seeds=seeds)
+        result.train_s += time.perf_counter() - t0
+        wall = time.perf_counter() - t_start
+        returns = np.asarray(tr.episode_returns, dtype=np.float64).reshape(-1)
+        lengths = np.asarray(tr.episode_lengths).reshape(-1)
+        if returns.size != len(seeds) or lengths.size != len(seeds):
+            raise RuntimeError(
+                f"agent.train_episodes ran {returns.size} episodes ({lengths.size} lengths), "
+                f"{len(seeds)} were asked for"
+            )
+        for ret, length in zip(returns, lengths, strict=True):
+            done += 1
+            result.env_steps += int(length)
+            result.curve.append(
+                {
+                    "episode": done,
+                    "env_step": result.env_steps,
+                    "setting_index": int(setting_index),
+                    "setting": setting_label(setting),
+                    **{k: float(v) for k, v in setting.items()},
+                    "return": float(ret),
+                    "length": int(length),
+                    "bandit_step": bandit_step,
+                    "wall_time": wall,
+                }
+            )
+
+    def after_chunk() -> None:
+        nonlocal last_eval_mark, progress_done
+        if progress is not None:
+            if hasattr(progress, "update"):  # a tqdm-like bar
+                progress.update(done - progress_done)
+            else:
+                progress(done, budget)
+            progress_done = done
+        if eval_hook is None:
+            return
+        if eval_every:
+            mark = done // int(eval_every)
+            if mark <= last_eval_mark:
+                return
+            last_eval_mark = mark
+        t0 = time.perf_counter()
+        value = eval_hook(done)
+        result.hook_s += time.perf_counter() - t0
+        if value is not None:
+            result.evals.append((done, value))
+
+    if not wants_feedback:
+        while done < budget:
+            index, setting = curriculum.next_setting()
+            train(index, setting, draw_seeds(1), 0)
+            after_chunk()
+    else:
+        step = 0
+        while done < budget:
+            step += 1
+            index, setting = curriculum.next_setting()
+            seeds = draw_seeds(K)
+            n_train = min(K * per_step, budget - done)
+            schedule = (seeds * per_step)[:n_train]
+            row: dict[str, Any] = {"step": step, "index": index, "setting": dict(setting)}
+            row["seeds"] = seeds
+            t0 = time.perf_counter()
+            pre = rollout(agent.policy(), env_id, [setting] * K, seeds)
+            row["return_pre"] = pre.returns.tolist()
+            if method == "td":
+                trans = _transitions(pre)
+                td_pre = float(np.mean(np.abs(agent.td_errors(*trans))))
+            eval_s = time.perf_counter() - t0
+
+            t1 = time.perf_counter()
+            train(index, setting, schedule, step)
+            train_s = time.perf_counter() - t1
+
+            t0 = time.perf_counter()
+            if method == "rgsc":
+                post = rollout(agent.policy(), env_id, [setting] * K, seeds)
+                row["return_post"] = post.returns.tolist()
+                payoff = float(np.mean(post.returns - pre.returns))
+                row["td_pre"] = row["td_post"] = None
+            else:
+                td_post = float(np.mean(np.abs(agent.td_errors(*trans))))
+                row["return_post"] = None
+                row["td_pre"], row["td_post"] = td_pre, td_post
+                payoff = td_pre - td_post
+            eval_s += time.perf_counter() - t0
+            result.curriculum_eval_s += eval_s
+            if not np.isfinite(payoff):
+                raise FloatingPointError(
+                    f"non-finite {method} payoff {payoff!r} at bandit step {step}"
+                )
+            curriculum.feedback(index, payoff)
+            row.update(
+                payoff=payoff,
+                train_episodes=n_train,
+                eval_s=eval_s,
+                train_s=train_s,
+                episodes_done=done,
+            )
+            result.bandit_steps.append(row)
+            after_chunk()
+
+    result.history = list(curriculum.history)
+    result.total_s = time.perf_counter() - t_start
+    result.agent_global_step = int(getattr(agent, "global_step", 0))
+    return result
