@@ -18,6 +18,8 @@ import sys
 from pathlib import Path
 from typing import NoReturn
 
+from rgsc.experiments.store import StoreError as StoreErrorType
+
 EXIT_USAGE = 2
 
 
@@ -182,6 +184,9 @@ def main(argv: list[str] | None = None) -> int:
         handler = {"train": _cmd_train, "run": _cmd_run, "status": _cmd_status,
                    "export": _cmd_export}[args.command]  # fmt: skip
         return handler(args)
+    except StoreErrorType as e:
+        print(f"rgsc: error: {e}", file=sys.stderr)
+        return 1
     except (UsageError, ValueError) as e:
         msg = str(e).splitlines()[0] if str(e) else type(e).__name__
         print(f"rgsc: error: {msg}", file=sys.stderr)
@@ -189,6 +194,9 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("rgsc: interrupted", file=sys.stderr)
         return 130
+    except OSError as e:  # includes StoreError's causes: a read-only or full disk
+        print(f"rgsc: error: {e}", file=sys.stderr)
+        return 1
 
 
 if __name__ == "__main__":

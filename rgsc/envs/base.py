@@ -18,7 +18,7 @@ import numpy as np
 
 def check_positive(name: str, value: Any) -> float:
     """Return ``value`` as a float; ``ValueError`` naming it unless it is finite and > 0."""
-    if isinstance(value, bool):
+    if isinstance(value, bool | str | bytes):  # "1" is a typo in a config, not a mass
         raise ValueError(f"{name} must be a finite positive number, got {value!r}")
     try:
         v = float(value)

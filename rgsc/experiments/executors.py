@@ -66,7 +66,8 @@ def _run_one(spec_json: dict[str, Any], store_root: str, save_weights: bool) -> 
     spec = RunSpec.from_json_dict(spec_json)
     try:
         timings = execute(spec, RunStore(store_root), save_weights=save_weights)
-        return ("ok", spec.hash, timings)
+        # "skipped": another sweep finished this run while we waited for its claim.
+        return ("skipped" if timings.get("skipped") else "ok", spec.hash, timings)
     except Exception as e:  # noqa: BLE001 - a run's failure must not stop the sweep
         return ("failed", spec.hash, f"{type(e).__name__}: {e}", traceback.format_exc())
 
@@ -93,6 +94,8 @@ def run_sweep(
     unique = list({s.hash: s for s in specs}.values())
     # Checked here, in the parent, so partial or corrupted runs are warned about once.
     todo = [s for s in unique if not store.is_done(s)]
+    if todo:
+        store.check_writable()  # fail once, clearly, before any worker starts
     result = SweepResult(total=len(unique), skipped=len(unique) - len(todo))
     bar = tqdm(
         total=len(unique), initial=result.skipped, desc=desc, unit="run", disable=not progress
@@ -111,6 +114,8 @@ def run_sweep(
 def _record(result: SweepResult, spec: RunSpec, out: tuple, bar) -> None:
     if out[0] == "ok":
         result.completed.append(spec.hash)
+    elif out[0] == "skipped":
+        result.skipped += 1
     else:
         result.failures.append(Failure(spec, out[2], out[3]))
     bar.update(1)
@@ -118,39 +123,44 @@ def _record(result: SweepResult, spec: RunSpec, out: tuple, bar) -> None:
 
 def _run_local(todo, store, workers, save_weights, result, bar) -> None:
     queue = deque(todo)
-    crashes: dict[str, int] = {}
+    suspects: deque[RunSpec] = deque()
+    while queue or suspects:
+        if suspects:
+            # A pool broke: rerun each run that was in flight alone, so only the run that
+            # really kills its worker is reported, not its innocent neighbours.
+            spec = suspects.popleft()
+            if _pool_round(deque([spec]), 1, store, save_weights, result, bar):
+                err = "worker process died (killed by a signal, or out of memory)"
+                result.failures.append(Failure(spec, err, "(no traceback: the process died)"))
+                bar.update(1)
+        else:
+            suspects.extend(_pool_round(queue, workers, store, save_weights, result, bar))
+
+
+def _pool_round(queue, workers, store, save_weights, result, bar) -> list[RunSpec]:
+    """Run ``queue`` in one pool until empty; if the pool breaks, return the runs in flight."""
     ctx = mp.get_context("spawn")  # fresh interpreters: no forked torch or RNG state
-    while queue:
-        pool = ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_init_worker)
-        running: dict[Future, RunSpec] = {}
-        try:
-            while queue or running:
-                while queue and len(running) < workers:
-                    spec = queue.popleft()
-                    fut = pool.submit(_run_one, spec.to_json_dict(), str(store.root), save_weights)
-                    running[fut] = spec
-                finished, _ = wait(running, return_when=FIRST_COMPLETED)
-                for fut in finished:
-                    spec = running.pop(fut)
-                    _record(result, spec, fut.result(), bar)
-        except BrokenProcessPool:
-            # A worker died (killed by the OS). Every run in flight is suspect: retry each
-            # once in a fresh pool, then give up on it.
-            for spec in running.values():
-                crashes[spec.hash] = crashes.get(spec.hash, 0) + 1
-                if crashes[spec.hash] >= 2:
-                    err = "worker process died (killed by a signal or out of memory)"
-                    result.failures.append(Failure(spec, err, "(no traceback: the process died)"))
-                    bar.update(1)
-                else:
-                    queue.appendleft(spec)
-        except KeyboardInterrupt:
-            for proc in list(getattr(pool, "_processes", {}).values()):
-                proc.terminate()
-            pool.shutdown(wait=False, cancel_futures=True)
-            raise
-        finally:
-            pool.shutdown(wait=True, cancel_futures=True)
+    pool = ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_init_worker)
+    running: dict[Future, RunSpec] = {}
+    try:
+        while queue or running:
+            while queue and len(running) < workers:
+                spec = queue.popleft()
+                fut = pool.submit(_run_one, spec.to_json_dict(), str(store.root), save_weights)
+                running[fut] = spec
+            finished, _ = wait(running, return_when=FIRST_COMPLETED)
+            for fut in finished:
+                out = fut.result()  # raises BrokenProcessPool if a worker died
+                _record(result, running.pop(fut), out, bar)
+        return []
+    except BrokenProcessPool:
+        return list(running.values())
+    except KeyboardInterrupt:
+        for proc in list((getattr(pool, "_processes", None) or {}).values()):
+            proc.terminate()
+        raise
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)
 
 
 def _run_ray(todo, store, workers, save_weights, result, bar) -> None:

@@ -8,6 +8,8 @@ for a finished one.
 from __future__ import annotations
 
 import math
+import os
+import signal
 import time
 from typing import Any
 
@@ -17,15 +19,15 @@ import pandas as pd
 from rgsc.curriculum import make_curriculum, product_settings, train_with_curriculum
 from rgsc.curriculum.loop import setting_label
 from rgsc.experiments.spec import RunSpec
-from rgsc.experiments.store import RunStore, atomic_write_json, atomic_write_text
-
-
-class RunClaimedError(RuntimeError):
-    """Another process is training this run right now."""
+from rgsc.experiments.store import RunStore, StoreError, atomic_write_json, atomic_write_text
 
 
 class NonFiniteError(RuntimeError):
-    """Training produced NaN or inf in a loss or a parameter."""
+    """Training produced NaN or inf in a parameter, a return or a metric."""
+
+    def __init__(self, message: str, env_step: int):
+        super().__init__(message)
+        self.env_step = env_step
 
 
 def settings_of(spec: RunSpec) -> list[dict[str, float]]:
@@ -60,77 +62,142 @@ def _tidy(spec: RunSpec, rows: list[dict[str, Any]], **extra: Any) -> list[dict[
     return out
 
 
+def _all_finite(agent: Any) -> bool:
+    import torch
+
+    with torch.no_grad():
+        return all(
+            bool(torch.isfinite(p).all())
+            for net in (agent.actor, agent.critic)
+            for p in net.parameters()
+        )
+
+
+def _fault(spec: RunSpec) -> str | None:
+    """Test-only fault injection: ``RGSC_FAULT_INJECT=<kind>:<hash>[,...]``.
+
+    Kinds: ``raise`` (an exception in the run), ``kill`` (the worker process dies with
+    SIGKILL, as under the OOM killer), ``nan`` (a parameter becomes NaN after the first
+    chunk of training). Unset in normal use.
+    """
+    for item in os.environ.get("RGSC_FAULT_INJECT", "").split(","):
+        kind, _, target = item.partition(":")
+        if target == spec.hash:
+            return kind
+    return None
+
+
 def execute(spec: RunSpec, store: RunStore, *, save_weights: bool = False) -> dict[str, Any]:
-    """Train and evaluate ``spec`` into ``store``; return its timings. Skips a done run."""
+    """Train and evaluate ``spec`` into ``store``; return its timings. Skips a done run.
+
+    The run is claimed (an exclusive lock) for its whole duration. A second process that
+    wants the same run waits for the claim, then finds it done and skips it, so two sweeps
+    on one store never train or write the same run twice.
+    """
+    with store.claim(spec, blocking=True):
+        if store.is_done(spec, warn=False):
+            return {**store.load_json(spec, "timings.json"), "skipped": True}
+        d = store.begin(spec)
+        try:
+            return _train_and_record(spec, store, d, save_weights)
+        except NonFiniteError as e:
+            atomic_write_json(d / "FAILED.json", {"error": str(e), "env_step": e.env_step})
+            raise
+        except OSError as e:
+            raise StoreError(f"cannot write run {spec.hash} to {store.root}: {e.strerror}") from e
+
+
+class _Guard:
+    """Called after every chunk of training: stops a run whose parameters stop being finite."""
+
+    def __init__(self, agent: Any, fault: str | None):
+        self.agent, self.fault = agent, fault
+
+    def __call__(self, done: int, total: int) -> None:
+        if self.fault == "nan":
+            import torch
+
+            with torch.no_grad():
+                next(self.agent.actor.parameters()).fill_(float("nan"))
+            self.fault = None
+        if not _all_finite(self.agent):
+            raise NonFiniteError(
+                f"non-finite parameter after {done} episodes (env step {self.agent.global_step})",
+                env_step=int(self.agent.global_step),
+            )
+
+
+def _train_and_record(spec: RunSpec, store: RunStore, d, save_weights: bool) -> dict[str, Any]:
     from rgsc.agents import DDPG
     from rgsc.evaluation import evaluate
 
-    with store.claim(spec) as claimed:
-        if not claimed:
-            raise RunClaimedError(f"run {spec.hash} is being trained by another process")
-        if store.is_done(spec):
-            return store.load_json(spec, "timings.json")
-        d = store.begin(spec)
-        t_start = time.perf_counter()
-        config = spec.agent_config()
-        agent = DDPG.for_env(spec.env_id, config, seed=spec.seed)
-        curriculum = curriculum_for(spec)
-        checkpoints: list[dict[str, Any]] = []
-        eval_s = 0.0
+    fault = _fault(spec)
+    if fault == "raise":
+        raise RuntimeError(f"injected fault in run {spec.hash}")
+    if fault == "kill":
+        os.kill(os.getpid(), signal.SIGKILL)
+    t_start = time.perf_counter()
+    config = spec.agent_config()
+    agent = DDPG.for_env(spec.env_id, config, seed=spec.seed)
+    curriculum = curriculum_for(spec)
+    checkpoints: list[dict[str, Any]] = []
+    eval_s = 0.0
 
-        def eval_hook(episode: int) -> None:
-            nonlocal eval_s
-            t0 = time.perf_counter()
-            rows = evaluate(spec.env_id, agent.policy(), spec.test_settings, spec.eval.n_episodes)
-            checkpoints.extend(_tidy(spec, rows, episode=episode, env_step=agent.global_step))
-            eval_s += time.perf_counter() - t0
-
-        every = spec.eval.every_episodes
-        result = train_with_curriculum(
-            agent,
-            spec.env_id,
-            curriculum,
-            method=spec.method,
-            budget_episodes=spec.budget_episodes,
-            K=spec.curriculum.K,
-            episodes_per_step=spec.curriculum.episodes_per_step,
-            seed=spec.seed,
-            eval_hook=eval_hook if every > 0 else None,
-            eval_every=every,
-        )
-        train_s = time.perf_counter() - t_start - eval_s
-        curve = pd.DataFrame(result.curve)
-        if not np.all(np.isfinite(curve["return"].to_numpy(dtype=float))):
-            raise NonFiniteError("non-finite episode return during training")
-
+    def eval_hook(episode: int) -> None:
+        nonlocal eval_s
         t0 = time.perf_counter()
         rows = evaluate(spec.env_id, agent.policy(), spec.test_settings, spec.eval.n_episodes)
-        final_eval_s = time.perf_counter() - t0
-        if any(not math.isfinite(r["value"]) for r in rows):
-            raise NonFiniteError("non-finite evaluation metric")
+        checkpoints.extend(_tidy(spec, rows, episode=episode, env_step=agent.global_step))
+        eval_s += time.perf_counter() - t0
 
-        atomic_write_text(d / "curve.csv", curve.to_csv(index=False))
-        atomic_write_text(d / "eval.csv", pd.DataFrame(_tidy(spec, rows)).to_csv(index=False))
-        if checkpoints:
-            atomic_write_text(d / "checkpoints.csv", pd.DataFrame(checkpoints).to_csv(index=False))
-        history = result.history_dict()
-        # Wall-clock numbers live in timings.json only, so the history is deterministic.
-        history.pop("timings", None)
-        for step in history.get("bandit_steps", []):
-            for key in [k for k in step if k.endswith("_s")]:
-                del step[key]
-        atomic_write_json(d / "curriculum.json", history)
-        timings = {
-            "train_s": train_s,
-            "curriculum_eval_s": float(result.curriculum_eval_s),
-            "checkpoint_eval_s": eval_s,
-            "final_eval_s": final_eval_s,
-            "total_s": time.perf_counter() - t_start,
-            "env_steps": int(agent.global_step),
-            "episodes": int(len(curve)),
-        }
-        atomic_write_json(d / "timings.json", timings)
-        if save_weights:
-            agent.save_policy(d / "policy", env_id=spec.env_id, physics=settings_of(spec)[0])
-        store.finish(spec)
-        return timings
+    every = spec.eval.every_episodes
+    result = train_with_curriculum(
+        agent,
+        spec.env_id,
+        curriculum,
+        method=spec.method,
+        budget_episodes=spec.budget_episodes,
+        K=spec.curriculum.K,
+        episodes_per_step=spec.curriculum.episodes_per_step,
+        seed=spec.seed,
+        progress=_Guard(agent, fault),
+        eval_hook=eval_hook if every > 0 else None,
+        eval_every=every,
+    )
+    train_s = time.perf_counter() - t_start - eval_s
+    curve = pd.DataFrame(result.curve)
+    if not np.all(np.isfinite(curve["return"].to_numpy(dtype=float))):
+        raise NonFiniteError("non-finite episode return", env_step=int(agent.global_step))
+
+    t0 = time.perf_counter()
+    rows = evaluate(spec.env_id, agent.policy(), spec.test_settings, spec.eval.n_episodes)
+    final_eval_s = time.perf_counter() - t0
+    if any(not math.isfinite(r["value"]) for r in rows):
+        raise NonFiniteError("non-finite evaluation metric", env_step=int(agent.global_step))
+
+    atomic_write_text(d / "curve.csv", curve.to_csv(index=False))
+    atomic_write_text(d / "eval.csv", pd.DataFrame(_tidy(spec, rows)).to_csv(index=False))
+    if checkpoints:
+        atomic_write_text(d / "checkpoints.csv", pd.DataFrame(checkpoints).to_csv(index=False))
+    history = result.history_dict()
+    # Wall-clock numbers live in timings.json only, so the history is deterministic.
+    history.pop("timings", None)
+    for step in history.get("bandit_steps", []):
+        for key in [k for k in step if k.endswith("_s")]:
+            del step[key]
+    atomic_write_json(d / "curriculum.json", history)
+    timings = {
+        "train_s": train_s,
+        "curriculum_eval_s": float(result.curriculum_eval_s),
+        "checkpoint_eval_s": eval_s,
+        "final_eval_s": final_eval_s,
+        "total_s": time.perf_counter() - t_start,
+        "env_steps": int(agent.global_step),
+        "episodes": int(len(curve)),
+        "pid": os.getpid(),
+    }
+    atomic_write_json(d / "timings.json", timings)
+    if save_weights:
+        agent.save_policy(d / "policy", env_id=spec.env_id, physics=settings_of(spec)[0])
+    store.finish(spec)
+    return timings

@@ -118,6 +118,8 @@ class RunStore:
             return "missing"
         marker = d / MARKER
         if not marker.exists():
+            if (d / "FAILED.json").exists():
+                return "a failed run (FAILED.json)"
             return "partial (no completion marker)"
         try:
             files = json.loads(marker.read_text())["files"]
@@ -148,6 +150,15 @@ class RunStore:
         }
 
     # -- claiming and writing ---------------------------------------------------------------
+    def check_writable(self) -> None:
+        """Raise :class:`StoreError` with a clear message unless the store can be written."""
+        try:
+            self.root.mkdir(parents=True, exist_ok=True)
+            atomic_write_bytes(self.root / ".write-test", b"ok")
+            os.unlink(self.root / ".write-test")
+        except OSError as e:
+            raise StoreError(f"cannot write to run store {self.root}: {e.strerror}") from None
+
     @contextlib.contextmanager
     def claim(self, spec: RunSpec, *, blocking: bool = False) -> Iterator[bool]:
         """Exclusive claim on a run. Yields False when another process holds it."""
