@@ -1,0 +1,209 @@
+"""Deterministic policies: the actor network, saving it, and loading it without the trainer.
+
+A saved policy is a folder with two files:
+
+* ``actor.pt``: the actor's ``state_dict`` (loaded with ``torch.load(weights_only=True)``);
+* ``policy.json``: everything needed to rebuild the actor (``obs_dim``, ``act_dim``, action
+  bounds, hidden sizes) plus provenance (env id, physics trained on, training config).
+
+Each file is written atomically (temp file in the same folder, then ``os.replace``), and
+``policy.json`` is written last, so a folder with a ``policy.json`` has a complete actor.
+"""
+
+from __future__ import annotations
+
+import itertools
+import json
+import os
+import tempfile
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from torch import nn
+
+FORMAT = "rgsc-policy"
+FORMAT_VERSION = 1
+ACTOR_FILE = "actor.pt"
+META_FILE = "policy.json"
+
+
+def fan_in_uniform_(layer: nn.Linear, generator: torch.Generator, bound: float | None = None):
+    """Lillicrap et al.'s init: weights and biases ~ U[-b, b], ``b = 1/√fan_in`` by default."""
+    b = 1.0 / float(layer.in_features) ** 0.5 if bound is None else float(bound)
+    with torch.no_grad():
+        nn.init.uniform_(layer.weight, -b, b, generator=generator)
+        nn.init.uniform_(layer.bias, -b, b, generator=generator)
+
+
+class Actor(nn.Module):
+    """``obs → h1 → h2 → … → act``: ReLU hidden layers, then ``tanh`` scaled to the bounds.
+
+    The output is ``offset + scale · tanh(·)`` with ``scale = (high − low)/2`` and
+    ``offset = (high + low)/2`` (for the usual symmetric bounds, ``high · tanh``).
+    """
+
+    def __init__(
+        self,
+        obs_dim: int,
+        act_dim: int,
+        action_low: Sequence[float] | np.ndarray,
+        action_high: Sequence[float] | np.ndarray,
+        hidden_sizes: Sequence[int] = (400, 300),
+        *,
+        generator: torch.Generator | None = None,
+        final_init: float = 3e-3,
+    ):
+        super().__init__()
+        low = torch.as_tensor(np.asarray(action_low, dtype=np.float32).reshape(act_dim))
+        high = torch.as_tensor(np.asarray(action_high, dtype=np.float32).reshape(act_dim))
+        self.obs_dim = int(obs_dim)
+        self.act_dim = int(act_dim)
+        self.hidden_sizes = tuple(int(h) for h in hidden_sizes)
+        sizes = (self.obs_dim, *self.hidden_sizes)
+        self.hidden = nn.ModuleList(nn.Linear(a, b) for a, b in itertools.pairwise(sizes))
+        self.out = nn.Linear(sizes[-1], self.act_dim)
+        self.register_buffer("action_scale", (high - low) / 2.0)
+        self.register_buffer("action_offset", (high + low) / 2.0)
+        if generator is not None:
+            for layer in self.hidden:
+                fan_in_uniform_(layer, generator)
+            fan_in_uniform_(self.out, generator, final_init)
+
+    def forward(self, obs: torch.Tensor) -> torch.Tensor:
+        x = obs
+        for layer in self.hidden:
+            x = torch.relu(layer(x))
+        return torch.addcmul(self.action_offset, self.action_scale, torch.tanh(self.out(x)))
+
+
+class Policy:
+    """A deterministic policy ``obs (n, obs_dim) -> actions (n, act_dim)`` (numpy float32).
+
+    Wraps an :class:`Actor`; from :meth:`rgsc.agents.DDPG.policy` it shares the live
+    agent's weights, from :func:`load_policy` it owns a loaded copy. A 1-d observation gives
+    a 1-d action. Evaluation runs under ``torch.inference_mode``.
+    """
+
+    def __init__(self, actor: Actor, metadata: dict[str, Any] | None = None):
+        self.actor = actor
+        self.metadata = dict(metadata or {})
+
+    @property
+    def obs_dim(self) -> int:
+        return self.actor.obs_dim
+
+    @property
+    def act_dim(self) -> int:
+        return self.actor.act_dim
+
+    @property
+    def action_low(self) -> np.ndarray:
+        a = self.actor
+        return (a.action_offset - a.action_scale).cpu().numpy()
+
+    @property
+    def action_high(self) -> np.ndarray:
+        a = self.actor
+        return (a.action_offset + a.action_scale).cpu().numpy()
+
+    @property
+    def device(self) -> torch.device:
+        return self.actor.action_scale.device
+
+    def __call__(self, obs: np.ndarray) -> np.ndarray:
+        x = np.asarray(obs, dtype=np.float32)
+        single = x.ndim == 1
+        if x.shape[-1] != self.obs_dim or x.ndim > 2:
+            raise ValueError(f"obs must have shape (n, {self.obs_dim}), got shape {x.shape}")
+        t = torch.from_numpy(np.ascontiguousarray(x.reshape(-1, self.obs_dim)))
+        with torch.inference_mode():
+            a = self.actor(t.to(self.device)).cpu().numpy()
+        return a[0] if single else a
+
+    def save(self, path: str | os.PathLike, **metadata: Any) -> Path:
+        """Save this policy as a folder (see :func:`save_policy`)."""
+        meta = {**self.metadata, **metadata}
+        return save_policy(path, self.actor, metadata=meta)
+
+
+def _atomic_write(path: Path, write: Callable[[Any], None], mode: str = "wb") -> None:
+    """Write ``path`` via a temp file in the same folder and ``os.replace``."""
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, mode) as f:
+            write(f)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except FileNotFoundError:
+            pass
+        raise
+
+
+def _jsonable(x: Any) -> Any:
+    if isinstance(x, dict):
+        return {str(k): _jsonable(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_jsonable(v) for v in x]
+    if isinstance(x, np.ndarray):
+        return _jsonable(x.tolist())
+    if isinstance(x, np.generic):
+        return x.item()
+    return x
+
+
+def save_policy(
+    path: str | os.PathLike, actor: Actor, *, metadata: dict[str, Any] | None = None
+) -> Path:
+    """Write ``actor`` to the folder ``path`` (created if needed); returns the folder.
+
+    ``metadata`` (JSON-serialisable: env id, physics, config, ...) is stored in
+    ``policy.json`` next to the network description.
+    """
+    folder = Path(path)
+    folder.mkdir(parents=True, exist_ok=True)
+    state = {k: v.detach().cpu() for k, v in actor.state_dict().items()}
+    _atomic_write(folder / ACTOR_FILE, lambda f: torch.save(state, f))
+    meta = {
+        **_jsonable(metadata or {}),
+        "format": FORMAT,
+        "format_version": FORMAT_VERSION,
+        "obs_dim": actor.obs_dim,
+        "act_dim": actor.act_dim,
+        "action_low": _jsonable((actor.action_offset - actor.action_scale).cpu().numpy()),
+        "action_high": _jsonable((actor.action_offset + actor.action_scale).cpu().numpy()),
+        "hidden_sizes": list(actor.hidden_sizes),
+    }
+    text = json.dumps(meta, indent=2, sort_keys=True, allow_nan=False) + "\n"
+    _atomic_write(folder / META_FILE, lambda f: f.write(text), mode="w")
+    return folder
+
+
+def load_policy(path: str | os.PathLike, device: str | torch.device = "cpu") -> Policy:
+    """Load a policy folder written by :func:`save_policy` (needs only the actor network)."""
+    folder = Path(path)
+    meta_path = folder / META_FILE
+    if not meta_path.is_file():
+        raise FileNotFoundError(f"no {META_FILE} in {folder} (not a saved policy?)")
+    meta = json.loads(meta_path.read_text())
+    if meta.get("format") != FORMAT:
+        raise ValueError(f"{meta_path} is not an {FORMAT} file (format={meta.get('format')!r})")
+    actor = Actor(
+        meta["obs_dim"],
+        meta["act_dim"],
+        meta["action_low"],
+        meta["action_high"],
+        meta["hidden_sizes"],
+    )
+    state = torch.load(folder / ACTOR_FILE, map_location="cpu", weights_only=True)
+    actor.load_state_dict(state)
+    actor.to(device).eval()
+    for p in actor.parameters():
+        p.requires_grad_(False)
+    return Policy(actor, meta)
