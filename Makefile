@@ -44,8 +44,15 @@ test: $(STAMP) lint ## Run ruff and the test suite (slow checks excluded)
 test-slow: $(STAMP) ## Run only the long checks (marker `slow`)
 	$(PY) -m pytest -q -m slow
 
-reproduce: $(STAMP) ## Run every experiment and notebook for PROFILE (default paper)
+reproduce: $(STAMP) ## Train every experiment for PROFILE, then run every notebook and HTML report
 	$(PY) -m rgsc run all --profile $(PROFILE)
+	$(PY) -m rgsc.reporting.pipeline --profile $(PROFILE)
+
+figures: $(STAMP) ## Re-run the notebooks from the run store, without training (tables, figures, HTML)
+	$(PY) -m rgsc.reporting.pipeline --profile $(PROFILE) --no-train
+
+lab: $(STAMP) ## Open the notebooks in JupyterLab (kernel "rgsc")
+	$(VENV)/bin/jupyter lab notebooks
 
 clean: ## Remove build outputs (keeps the run store)
 	rm -rf build reports .pytest_cache .ruff_cache

@@ -1,0 +1,22 @@
+"""Reports: the paper's tables and figures regenerated from the run store, beside the paper's.
+
+* :mod:`rgsc.reporting.paper` — the paper's Tables 1–7 (``data/paper``).
+* :mod:`rgsc.reporting.tables` — our tables, the paper's and the difference, shaded like it.
+* :mod:`rgsc.reporting.figures` — curriculum heatmaps, learning curves, tables as heatmaps.
+* :mod:`rgsc.reporting.claims` — the paper's claims, each with a verdict and an interval.
+* :mod:`rgsc.reporting.pipeline` — runs the notebooks in ``notebooks/`` (papermill) and
+  turns them into HTML reports (``python -m rgsc.reporting.pipeline --profile P``).
+
+The notebooks start from :class:`ReportContext` (profile, run store, output folders, and the
+profile + machine label every output carries).
+"""
+
+import warnings
+
+# tqdm.auto (the sweep's progress bar) warns in kernels without ipywidgets; reports pass
+# progress=False, so the warning is noise in every notebook.
+warnings.filterwarnings("ignore", message="IProgress not found")
+
+from rgsc.reporting.context import ReportContext, machine_info, machine_label  # noqa: E402
+
+__all__ = ["ReportContext", "machine_info", "machine_label"]

@@ -1,0 +1,160 @@
+"""What every report notebook shares: the profile, the run store, where outputs go, and the
+label (profile + machine) that every table and figure carries.
+
+    ctx = ReportContext.create("smoke", runs_dir="", results_dir="", figures_dir="")
+
+Empty strings mean the defaults: ``$RGSC_RUNS`` or ``runs/`` for the store,
+``data/results/<profile>/`` and ``figures/<profile>/`` for outputs.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import html
+import json
+import os
+import platform
+from dataclasses import dataclass, field
+from functools import cache
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+
+from rgsc.experiments.profiles import experiment_specs, get_profile
+from rgsc.experiments.store import RunStore, atomic_write_text
+from rgsc.paths import FIGURES, RESULTS
+
+
+@cache
+def machine_info() -> dict[str, Any]:
+    """The machine running this process: host name, CPU model, core count, OS, Python."""
+    cpu = platform.processor() or platform.machine()
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.lower().startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    return {
+        "node": platform.node(),
+        "cpu": cpu,
+        "cores": os.cpu_count() or 1,
+        "os": f"{platform.system()} {platform.release()}",
+        "python": platform.python_version(),
+    }
+
+
+def machine_label() -> str:
+    m = machine_info()
+    return f"{m['node']} ({m['cpu']}, {m['cores']} cores)"
+
+
+@dataclass
+class ReportContext:
+    profile: str
+    store: RunStore
+    results_dir: Path
+    figures_dir: Path
+    created: str = field(
+        default_factory=lambda: _dt.datetime.now().astimezone().isoformat(timespec="seconds")
+    )
+
+    @classmethod
+    def create(
+        cls,
+        profile: str,
+        runs_dir: str = "",
+        results_dir: str = "",
+        figures_dir: str = "",
+    ) -> ReportContext:
+        """Validate ``profile``; resolve the store and output folders (created if missing).
+
+        The store is passed explicitly to everything that reads or trains (nothing here
+        changes ``$RGSC_RUNS``).
+        """
+        get_profile(profile)
+        store = RunStore(Path(runs_dir).expanduser().resolve() if runs_dir else None)
+        res = Path(results_dir).expanduser() if results_dir else RESULTS / profile
+        fig = Path(figures_dir).expanduser() if figures_dir else FIGURES / profile
+        res.mkdir(parents=True, exist_ok=True)
+        fig.mkdir(parents=True, exist_ok=True)
+        return cls(profile, store, res.resolve(), fig.resolve())
+
+    # -- labels ------------------------------------------------------------------------------
+    @property
+    def label(self) -> str:
+        """``profile smoke · made on <host> (<cpu>, N cores) · <time>``: on every output."""
+        return f"profile {self.profile} · made on {machine_label()} · {self.created}"
+
+    def provenance(self, **extra: Any) -> dict[str, Any]:
+        return {
+            "profile": self.profile,
+            "machine": machine_info(),
+            "created": self.created,
+            "run_store": str(self.store.root),
+            **extra,
+        }
+
+    def __repr__(self) -> str:
+        return (
+            f"ReportContext({self.label}; store {self.store.root}; results {self.results_dir};"
+            f" figures {self.figures_dir})"
+        )
+
+    def _repr_html_(self) -> str:
+        rows = {
+            "profile": self.profile,
+            "machine": machine_label(),
+            "created": self.created,
+            "run store": str(self.store.root),
+            "results": str(self.results_dir),
+            "figures": str(self.figures_dir),
+        }
+        body = "".join(
+            f"<tr><th style='text-align:left'>{html.escape(k)}</th>"
+            f"<td style='text-align:left'>{html.escape(v)}</td></tr>"
+            for k, v in rows.items()
+        )
+        return f"<table>{body}</table>"
+
+    # -- runs --------------------------------------------------------------------------------
+    def status(self, *experiments: str) -> pd.DataFrame:
+        """Finished / needed runs of each experiment in this context's store."""
+        done = self.store.done_hashes()
+        rows = []
+        for name in experiments:
+            specs = {s.hash for s in experiment_specs(name, self.profile)}
+            rows.append({"experiment": name, "done": len(specs & done), "total": len(specs)})
+        return pd.DataFrame(rows)
+
+    def check_sweep(self, result: Any) -> Any:
+        """Raise (naming every failed run) unless a :func:`run_sweep` result is ok."""
+        print(
+            f"sweep: {len(result.completed)} trained, {result.skipped} reused, "
+            f"{len(result.failures)} failed, {result.total} total"
+        )
+        if result.interrupted:
+            raise RuntimeError("the sweep was interrupted; rerun to continue")
+        if result.failures:
+            lines = [
+                f"{f.spec.hash} ({f.spec.method}, {f.spec.train_label}): {f.error}"
+                for f in result.failures
+            ]
+            raise RuntimeError(f"{len(result.failures)} run(s) failed: " + "; ".join(lines))
+        return result
+
+    # -- outputs -----------------------------------------------------------------------------
+    def result_path(self, name: str) -> Path:
+        return self.results_dir / name
+
+    def save_table(self, frame: pd.DataFrame, stem: str, index: bool = True, **meta: Any) -> Path:
+        """Write ``<results>/<stem>.csv`` and its provenance ``<stem>.meta.json``."""
+        path = self.result_path(f"{stem}.csv")
+        atomic_write_text(path, frame.to_csv(index=index))
+        atomic_write_text(
+            self.result_path(f"{stem}.meta.json"),
+            json.dumps(self.provenance(**meta), indent=1, default=str) + "\n",
+        )
+        return path

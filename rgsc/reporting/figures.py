@@ -1,0 +1,417 @@
+"""Figures from the run store (seaborn), saved as PNG and SVG under ``figures/<profile>/``.
+
+* :func:`curriculum_heatmaps` — Figures 1 and 6: one panel per RGSC run, the probability the
+  curriculum gave each setting (rows) at each bandit step (columns).
+* :func:`curriculum_means` — the mean curriculum over every RGSC run of Tables 3–5 (cart-pole:
+  one panel per variable's bandit, its marginal).
+* :func:`learning_curves` — training return per method and setting, mean ± 95% bootstrap
+  interval over trials (episodes binned so runs line up).
+* :func:`checkpoint_curves` — the test metric at training checkpoints (profiles with
+  ``eval_every``), mean ± interval over trials.
+* :func:`table_figure` — a table report drawn as heatmaps: ours | paper | ours − paper.
+
+Every figure carries the context's label (profile and machine) as a footer.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib.pyplot as plt
+import numpy as np
+import pandas as pd
+import seaborn as sns
+
+from rgsc.experiments.profiles import experiment_specs, get_experiment
+from rgsc.experiments.results import HIGHER_IS_BETTER, collect_curves
+from rgsc.experiments.runner import setting_label, settings_of
+from rgsc.reporting.context import ReportContext
+from rgsc.reporting.tables import AVG, METHOD_NAMES, TableReport, pretty_label
+
+FORMATS = ("png", "svg")
+
+
+def save_figure(fig: plt.Figure, ctx: ReportContext, stem: str) -> list[Path]:
+    """Add the context's label as a footer and write ``<figures>/<stem>.{png,svg}``."""
+    fig.text(0.995, 0.003, ctx.label, ha="right", va="bottom", fontsize=7, color="#666")
+    paths = []
+    for fmt in FORMATS:
+        p = ctx.figures_dir / f"{stem}.{fmt}"
+        fig.savefig(p, dpi=130, bbox_inches="tight", metadata=_metadata(fmt, ctx, stem))
+        paths.append(p)
+    plt.close(fig)
+    return paths
+
+
+def _metadata(fmt: str, ctx: ReportContext, stem: str) -> dict[str, str]:
+    desc = f"rgsc {stem}; {ctx.label}"
+    if fmt == "png":
+        return {"Title": stem, "Description": desc, "Software": "rgsc"}
+    return {"Title": stem, "Description": desc, "Creator": "rgsc"}
+
+
+def _empty(ctx: ReportContext, stem: str, title: str, message: str) -> plt.Figure:
+    fig, ax = plt.subplots(figsize=(6, 2.2))
+    ax.axis("off")
+    ax.set_title(title)
+    ax.text(0.5, 0.5, message, ha="center", va="center", transform=ax.transAxes, color="#a00")
+    save_figure(fig, ctx, stem)
+    return fig
+
+
+# -- curricula -----------------------------------------------------------------------------
+def curriculum_frame(names: list[str] | str, ctx: ReportContext) -> pd.DataFrame:
+    """Tidy curriculum histories of the finished RGSC/TD runs of ``names``.
+
+    One row per (run, bandit step, arm): ``experiment``, ``run`` (hash), ``trial``, ``step``,
+    ``variable`` (``joint`` for the distribution over settings, else the physics key of a
+    per-variable bandit's marginal), ``setting`` (label), ``probability``, ``drawn`` (whether
+    this arm's setting was drawn at this step).
+    """
+    names = [names] if isinstance(names, str) else list(names)
+    done = ctx.store.done_hashes()
+    rows = []
+    for name in names:
+        for spec in experiment_specs(name, ctx.profile):
+            if spec.method not in ("rgsc", "td") or spec.hash not in done:
+                continue
+            hist = ctx.store.load_json(spec, "curriculum.json").get("history", [])
+            settings = settings_of(spec)
+            var_names = [k for k, _ in spec.variables]
+            for h in hist:
+                probs = h["probabilities"]
+                if len(probs) != len(settings):
+                    raise ValueError(
+                        f"run {spec.hash}: {len(probs)} probabilities for {len(settings)} settings"
+                    )
+                drawn = settings[int(h["index"])]
+                for i, p in enumerate(probs):
+                    rows.append(
+                        {
+                            "experiment": name,
+                            "run": spec.hash,
+                            "method": spec.method,
+                            "trial": spec.seed,
+                            "step": int(h["step"]),
+                            "variable": "joint",
+                            "setting": setting_label(settings[i]),
+                            "probability": float(p),
+                            "drawn": i == int(h["index"]),
+                        }
+                    )
+                marg = h.get("marginals") or []
+                if len(var_names) > 1:
+                    for k, m in zip(var_names, marg, strict=False):
+                        values = dict(spec.variables)[k]
+                        for v, p in zip(values, m, strict=True):
+                            rows.append(
+                                {
+                                    "experiment": name,
+                                    "run": spec.hash,
+                                    "method": spec.method,
+                                    "trial": spec.seed,
+                                    "step": int(h["step"]),
+                                    "variable": k,
+                                    "setting": setting_label({k: v}),
+                                    "probability": float(p),
+                                    "drawn": drawn[k] == v,
+                                }
+                            )
+    cols = [
+        "experiment",
+        "run",
+        "method",
+        "trial",
+        "step",
+        "variable",
+        "setting",
+        "probability",
+        "drawn",
+    ]
+    return pd.DataFrame(rows, columns=cols)
+
+
+def _heat(ax, sub: pd.DataFrame, order: list[str], env_id: str, cbar: bool, vmax: float) -> None:
+    mat = sub.pivot_table(index="setting", columns="step", values="probability", aggfunc="mean")
+    mat = mat.reindex([o for o in order if o in mat.index])
+    mat.index = [pretty_label(i, env_id) for i in mat.index]
+    sns.heatmap(
+        mat,
+        ax=ax,
+        cmap="magma",
+        vmin=0.0,
+        vmax=vmax,
+        cbar=cbar,
+        cbar_kws={"label": "probability"} if cbar else None,
+        xticklabels="auto",
+    )
+    ax.set_xlabel("bandit step")
+
+
+def curriculum_heatmaps(name: str, ctx: ReportContext) -> plt.Figure:
+    """Figure 1 / 6: one heatmap per RGSC run (probability per setting × bandit step)."""
+    exp = get_experiment(name)
+    stem = f"{name}_curricula"
+    df = curriculum_frame(name, ctx)
+    df = df[df["variable"] == "joint"]
+    if df.empty:
+        return _empty(ctx, stem, exp.title, "no finished RGSC runs in the store")
+    runs = list(dict.fromkeys(df["run"]))
+    n = len(runs)
+    ncol = min(n, 3)
+    nrow = int(np.ceil(n / ncol))
+    fig, axes = plt.subplots(nrow, ncol, figsize=(4.6 * ncol, 2.9 * nrow), squeeze=False)
+    order = [setting_label(s) for s in exp.train_settings]
+    vmax = float(df["probability"].max())
+    for ax, run in zip(axes.ravel(), runs, strict=False):
+        sub = df[df["run"] == run]
+        _heat(ax, sub, order, exp.env_id, cbar=True, vmax=vmax)
+        ax.set_title(f"trial {int(sub['trial'].iloc[0])} (run {run[:8]})", fontsize=10)
+        ax.set_ylabel("train mass")
+    for ax in axes.ravel()[n:]:
+        ax.axis("off")
+    fig.suptitle(f"{exp.title}: curriculum probability per setting over bandit steps")
+    fig.tight_layout()
+    save_figure(fig, ctx, stem)
+    return fig
+
+
+def curriculum_means(
+    ctx: ReportContext,
+    sources: tuple[str, ...] = ("table3", "table4", "table5"),
+    stem: str = "curricula_mean",
+) -> plt.Figure:
+    """The mean RGSC curriculum over trials per comparison (cart-pole: per-variable marginals)."""
+    df = curriculum_frame(list(sources), ctx)
+    df = df[df["method"] == "rgsc"]
+    panels = []
+    for name in sources:
+        sub = df[df["experiment"] == name]
+        if sub.empty:
+            continue
+        variables = [v for v in dict.fromkeys(sub["variable"]) if v != "joint"] or ["joint"]
+        for v in variables:
+            panels.append((name, v, sub[sub["variable"] == v]))
+    if not panels:
+        return _empty(ctx, stem, "mean RGSC curricula", "no finished RGSC runs in the store")
+    fig, axes = plt.subplots(1, len(panels), figsize=(4.6 * len(panels), 3.1), squeeze=False)
+    for ax, (name, v, sub) in zip(axes.ravel(), panels, strict=True):
+        exp = get_experiment(name)
+        order = list(dict.fromkeys(sub.sort_values("setting")["setting"]))
+        order.sort(key=lambda s: list(_values(s)))
+        _heat(
+            ax,
+            sub,
+            order,
+            exp.env_id if v == "joint" else "",
+            cbar=True,
+            vmax=float(sub.groupby(["setting", "step"])["probability"].mean().max()),
+        )
+        n = sub["run"].nunique()
+        what = "setting" if v == "joint" else v.replace("_", " ")
+        ax.set_title(
+            f"{name} ({exp.env_id.split('/')[-1]}): {what}, mean of {n} run(s)", fontsize=9
+        )
+        ax.set_ylabel(what)
+    fig.suptitle("Mean RGSC curriculum over trials (probability per setting × bandit step)")
+    fig.tight_layout()
+    save_figure(fig, ctx, stem)
+    return fig
+
+
+def _values(label: str) -> tuple[float, ...]:
+    return tuple(float(p.split("=")[1]) for p in label.split(","))
+
+
+# -- learning curves -----------------------------------------------------------------------
+def _binned(curves: pd.DataFrame, by: list[str], n_bins: int) -> pd.DataFrame:
+    ep_max = int(curves["episode"].max())
+    width = max(1, int(np.ceil(ep_max / n_bins)))
+    c = curves.assign(bin=(curves["episode"] - 1) // width)
+    out = c.groupby([*by, "trial", "bin"], as_index=False)["return"].mean()
+    out["episode"] = (out["bin"] + 0.5) * width
+    return out
+
+
+def learning_curves(name: str, ctx: ReportContext, n_bins: int = 25) -> plt.Figure:
+    """Training return, mean ± 95% bootstrap interval over trials.
+
+    Grid experiments: one panel, one line per train setting. Comparisons: one panel per
+    training setting drawn, one line per method (the oracle's grid runs are left out).
+    """
+    exp = get_experiment(name)
+    stem = f"{name}_curves"
+    curves = collect_curves(name, ctx.profile, ctx.store)
+    if exp.kind == "methods" and len(curves):
+        curves = curves[curves["method"].isin(exp.methods)]
+    if curves.empty:
+        return _empty(ctx, stem, exp.title, "no finished runs in the store")
+    keys = sorted(exp.train_settings[0])
+    curves = curves.assign(
+        drawn=[setting_label({k: r[k] for k in keys}) for _, r in curves[keys].iterrows()]
+    )
+    kw = {"errorbar": ("ci", 95), "n_boot": 500, "seed": 0, "marker": "o", "markersize": 3}
+    if exp.kind == "grid":
+        data = _binned(curves, ["train"], n_bins)
+        order = [setting_label(s) for s in exp.train_settings]
+        data["train setting"] = [pretty_label(t, exp.env_id) for t in data["train"]]
+        hue_order = [pretty_label(t, exp.env_id) for t in order if t in set(data["train"])]
+        fig, ax = plt.subplots(figsize=(7.5, 4.2))
+        sns.lineplot(
+            data=data,
+            x="episode",
+            y="return",
+            hue="train setting",
+            hue_order=hue_order,
+            palette="viridis",
+            ax=ax,
+            **kw,
+        )
+        ax.set_title(f"{exp.title}: training return")
+        ax.legend(title="train setting", fontsize=7, ncol=2 if len(hue_order) > 6 else 1)
+    else:
+        data = _binned(curves, ["method", "drawn"], n_bins)
+        data["method"] = [METHOD_NAMES.get(m, m) for m in data["method"]]
+        order = [setting_label(s) for s in exp.train_settings]
+        data["setting"] = pd.Categorical(
+            [pretty_label(d, exp.env_id) for d in data["drawn"]],
+            [pretty_label(o, exp.env_id) for o in order],
+        )
+        col_wrap = min(4, data["setting"].nunique())
+        g = sns.relplot(
+            data=data,
+            x="episode",
+            y="return",
+            hue="method",
+            col="setting",
+            col_wrap=col_wrap,
+            kind="line",
+            height=2.4,
+            aspect=1.35,
+            facet_kws={"sharey": False},
+            **kw,
+        )
+        g.set_titles("setting {col_name}")
+        g.figure.suptitle(f"{exp.title}: training return per setting drawn", y=1.02)
+        fig = g.figure
+    save_figure(fig, ctx, stem)
+    return fig
+
+
+def checkpoint_frame(name: str, ctx: ReportContext) -> pd.DataFrame:
+    """Tidy checkpoint evaluations (``checkpoints.csv``) of the finished runs of ``name``."""
+    done = ctx.store.done_hashes()
+    frames = []
+    for spec in experiment_specs(name, ctx.profile):
+        p = ctx.store.run_dir(spec) / "checkpoints.csv"
+        if spec.hash in done and p.exists():
+            frames.append(pd.read_csv(p))
+    return pd.concat(frames, ignore_index=True) if frames else pd.DataFrame()
+
+
+def checkpoint_curves(name: str, ctx: ReportContext) -> plt.Figure | None:
+    """The table's metric (averaged over test settings) at training checkpoints, per train
+    setting / method, mean ± 95% interval over trials. None (nothing saved) when the profile
+    records no checkpoints."""
+    exp = get_experiment(name)
+    ck = checkpoint_frame(name, ctx)
+    if ck.empty:
+        print(f"{name}: no checkpoint evaluations in profile {ctx.profile!r} (eval_every = 0)")
+        return None
+    ck = ck[ck["metric"] == exp.metric]
+    if exp.kind == "methods":
+        ck = ck[ck["method"].isin(exp.methods)]
+    per_run = ck.groupby(["method", "train", "trial", "episode"], as_index=False)["value"].mean()
+    hue = "train" if exp.kind == "grid" else "method"
+    per_run[hue] = [pretty_label(v, exp.env_id) for v in per_run[hue]]
+    fig, ax = plt.subplots(figsize=(7.5, 4.2))
+    sns.lineplot(
+        data=per_run,
+        x="episode",
+        y="value",
+        hue=hue,
+        ax=ax,
+        errorbar=("ci", 95),
+        n_boot=500,
+        seed=0,
+        palette="viridis" if hue == "train" else None,
+        marker="o",
+        markersize=3,
+    )
+    better = "higher" if HIGHER_IS_BETTER[exp.metric] else "lower"
+    ax.set_ylabel(f"{exp.metric} (mean over test settings; {better} is better)")
+    ax.set_title(f"{exp.title}: test {exp.metric} during training")
+    save_figure(fig, ctx, f"{name}_checkpoints")
+    return fig
+
+
+# -- tables as pictures --------------------------------------------------------------------
+def table_figure(report: TableReport, ctx: ReportContext | None = None) -> plt.Figure:
+    """Ours | paper | ours − paper as heatmaps (darker is worse), saved as ``<name>_table``."""
+    ctx = ctx or report.ctx
+    higher = HIGHER_IS_BETTER[report.metric]
+    frames = [("ours", report.ours)]
+    if report.paper is not None:
+        frames += [("paper", report.paper), ("ours − paper", report.diff)]
+    vmax = report._shared_vmax()
+    width = max(4.0, 0.55 * report.ours.shape[1] + 2.0)
+    height = max(2.6, 0.4 * report.ours.shape[0] + 1.2)
+    fig, axes = plt.subplots(1, len(frames), figsize=(width * len(frames), height), squeeze=False)
+    for ax, (title, frame) in zip(axes.ravel(), frames, strict=True):
+        disp = report.display_frame(frame)
+        is_diff = title.startswith("ours −")
+        if is_diff:
+            vals = disp.to_numpy(dtype=float)
+            m = max(float(np.nanmax(np.abs(vals))) if np.isfinite(vals).any() else 1.0, 0.1)
+            cmap, vmin, vm = ("RdBu" if higher else "RdBu_r"), -m, m
+        elif higher:  # darker is worse: 0 is dark grey, 1 white
+            cmap, vmin, vm = "Greys_r", -0.3, vmax
+        else:  # 0 white, the largest error dark grey
+            cmap, vmin, vm = "Greys", 0.0, 1.3 * vmax
+        sns.heatmap(
+            disp.astype(float),
+            ax=ax,
+            annot=True,
+            fmt=".2f",
+            cmap=cmap,
+            vmin=vmin,
+            vmax=vm,
+            cbar=False,
+            linewidths=0.5,
+            linecolor="#ddd",
+            annot_kws={"fontsize": 7},
+        )
+        ax.set_title(title)
+        ax.set_ylabel(disp.index.name)
+        ax.set_xlabel("")
+        if AVG in frame.columns:
+            ax.axvline(list(frame.columns).index(AVG), color="k", lw=1)
+    fig.suptitle(report.caption)
+    fig.tight_layout()
+    save_figure(fig, ctx, f"{report.name}_table")
+    return fig
+
+
+def compute_figure(compute: pd.DataFrame, ctx: ReportContext, stem: str = "compute") -> plt.Figure:
+    """Training seconds: RGSC (one policy) vs the oracle's grid (∏N policies), per task."""
+    if compute.empty or compute["oracle_train_s"].isna().all():
+        return _empty(ctx, stem, "compute cost", "no finished runs in the store")
+    data = compute.reset_index().melt(
+        id_vars=["task"],
+        value_vars=["oracle_train_s", "rgsc_train_s"],
+        var_name="what",
+        value_name="seconds",
+    )
+    data["what"] = data["what"].map(
+        {
+            "oracle_train_s": "oracle grid (∏N policies)",
+            "rgsc_train_s": "RGSC (1 policy + curriculum)",
+        }
+    )
+    fig, ax = plt.subplots(figsize=(6.5, 3.4))
+    sns.barplot(data=data, x="task", y="seconds", hue="what", ax=ax)
+    ax.set_ylabel("seconds per trial (timings.json)")
+    ax.set_title("Compute: RGSC vs the oracle's grid search")
+    fig.tight_layout()
+    save_figure(fig, ctx, stem)
+    return fig

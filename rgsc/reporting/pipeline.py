@@ -1,0 +1,412 @@
+"""Run every report notebook in order (papermill), then turn each into HTML (nbconvert).
+
+    python -m rgsc.reporting.pipeline --profile smoke            # train what is missing, report
+    python -m rgsc.reporting.pipeline --profile paper --no-train # report from the store only
+
+Order and outputs come from ``notebooks/manifest.json`` (written by
+``scripts/make_notebooks.py``). For each notebook:
+
+1. papermill executes it with the parameters ``profile``, ``runs_dir``, ``results_dir``,
+   ``figures_dir`` and ``train`` on the kernel ``rgsc``; the executed copy goes to
+   ``build/notebooks/<profile>/`` (the sources are never written);
+2. every output the manifest declares for it must exist afterwards;
+3. nbconvert writes ``reports/<profile>/<name>.html``.
+
+Finally ``reports/<profile>/index.html`` links every report and output. Bad arguments (an
+unknown profile or notebook, a missing kernel) are one line on stderr and exit code 2,
+before anything runs. A failing notebook stops the pipeline with exit code 1, naming the
+notebook, the cell and the error; its executed copy and HTML are still written.
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime as _dt
+import html
+import json
+import os
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, NoReturn
+
+from rgsc.paths import NOTEBOOKS, ROOT
+
+EXIT_USAGE = 2
+MANIFEST = NOTEBOOKS / "manifest.json"
+#: The parameters every notebook takes, with their types (checked against each notebook).
+PARAMETERS: dict[str, type] = {
+    "profile": str,
+    "runs_dir": str,
+    "results_dir": str,
+    "figures_dir": str,
+    "train": bool,
+}
+
+
+class UsageError(Exception):
+    """Bad pipeline input: one line, exit code 2."""
+
+
+class NotebookFailed(RuntimeError):
+    """A notebook raised, or did not write an output it declares."""
+
+
+def load_manifest(path: str | Path = MANIFEST) -> dict[str, Any]:
+    return json.loads(Path(path).read_text())
+
+
+@dataclass
+class Dirs:
+    results: Path
+    figures: Path
+    reports: Path
+    executed: Path
+
+    def fmt(self, template: str) -> Path:
+        return Path(
+            template.format(
+                results=self.results,
+                figures=self.figures,
+                reports=self.reports,
+                executed=self.executed,
+            )
+        )
+
+
+def resolve_dirs(
+    profile: str,
+    manifest: dict[str, Any] | None = None,
+    *,
+    results: str | Path | None = None,
+    figures: str | Path | None = None,
+    reports: str | Path | None = None,
+    executed: str | Path | None = None,
+) -> Dirs:
+    """The output folders: the given ones, else the manifest's defaults under the repo root."""
+    d = (manifest or load_manifest())["dirs"]
+
+    def pick(given, key):
+        p = Path(given).expanduser() if given else ROOT / d[key].format(profile=profile)
+        return p.resolve()
+
+    return Dirs(
+        pick(results, "results"),
+        pick(figures, "figures"),
+        pick(reports, "reports"),
+        pick(executed, "executed"),
+    )
+
+
+def expected_outputs(
+    manifest: dict[str, Any], dirs: Dirs, *, optional: bool = False
+) -> dict[str, list[Path]]:
+    """Per notebook, the files it declares (its optional ones too when ``optional``)."""
+    out = {}
+    for nb in manifest["notebooks"]:
+        items = list(nb["outputs"]) + (list(nb.get("optional_outputs", [])) if optional else [])
+        out[nb["name"]] = [dirs.fmt(t) for t in items]
+    return out
+
+
+@dataclass
+class Step:
+    name: str
+    title: str
+    makes: list[str]
+    status: str = "not run"
+    seconds: float = float("nan")
+    error: str = ""
+    html: Path | None = None
+    executed: Path | None = None
+    outputs: list[Path] = field(default_factory=list)
+
+
+@dataclass
+class Config:
+    profile: str
+    train: bool = True
+    runs_dir: str = ""
+    results_dir: str = ""
+    figures_dir: str = ""
+    reports_dir: str = ""
+    executed_dir: str = ""
+    kernel: str = ""
+    only: list[str] = field(default_factory=list)
+    log_output: bool = False
+
+
+def validate(cfg: Config, manifest: dict[str, Any]) -> None:
+    """Raise :class:`UsageError` (one line) for anything that would fail later."""
+    from rgsc.experiments.profiles import get_profile
+
+    try:
+        get_profile(cfg.profile)
+    except ValueError as e:
+        raise UsageError(str(e)) from None
+    names = [nb["name"] for nb in manifest["notebooks"]]
+    for o in cfg.only:
+        if o not in names and not any(n.startswith(o) for n in names):
+            raise UsageError(f"unknown notebook {o!r} (known: {', '.join(names)})")
+    params = notebook_parameters(cfg)
+    for k, t in PARAMETERS.items():
+        if not isinstance(params[k], t):
+            raise UsageError(f"parameter {k} must be {t.__name__}, got {params[k]!r}")
+    kernel = cfg.kernel or manifest.get("kernel", "rgsc")
+    from jupyter_client.kernelspec import KernelSpecManager, NoSuchKernel
+
+    try:
+        KernelSpecManager().get_kernel_spec(kernel)
+    except NoSuchKernel:
+        raise UsageError(
+            f"no Jupyter kernel named {kernel!r}: run `make install` (it installs the kernel)"
+        ) from None
+    for nb in manifest["notebooks"]:
+        if not (ROOT / nb["path"]).is_file():
+            raise UsageError(f"notebook {nb['path']} is missing (scripts/make_notebooks.py)")
+
+
+def notebook_parameters(cfg: Config, dirs: Dirs | None = None) -> dict[str, Any]:
+    """What papermill passes to every notebook (the keys of :data:`PARAMETERS`)."""
+    runs = str(Path(cfg.runs_dir).expanduser().resolve()) if cfg.runs_dir else ""
+    return {
+        "profile": cfg.profile,
+        "runs_dir": runs,
+        "results_dir": str(dirs.results) if dirs else cfg.results_dir,
+        "figures_dir": str(dirs.figures) if dirs else cfg.figures_dir,
+        "train": bool(cfg.train),
+    }
+
+
+def _selected(cfg: Config, manifest: dict[str, Any]) -> list[dict[str, Any]]:
+    nbs = manifest["notebooks"]
+    if not cfg.only:
+        return list(nbs)
+    return [nb for nb in nbs if any(nb["name"] == o or nb["name"].startswith(o) for o in cfg.only)]
+
+
+def _to_html(executed: Path, target: Path) -> Path:
+    from nbconvert import HTMLExporter
+
+    body, _ = HTMLExporter().from_filename(str(executed))
+    target.parent.mkdir(parents=True, exist_ok=True)
+    target.write_text(body, encoding="utf-8")
+    return target
+
+
+def _describe_failure(name: str, e: BaseException) -> str:
+    from papermill.exceptions import PapermillExecutionError
+
+    if isinstance(e, PapermillExecutionError):
+        first = next((ln for ln in (e.source or "").splitlines() if ln.strip()), "")
+        return (
+            f"notebook {name} failed in cell {e.cell_index} (execution count "
+            f"{e.exec_count}): {e.ename}: {e.evalue} [cell starts: {first.strip()}]"
+        )
+    msg = str(e).strip().splitlines()[0] if str(e).strip() else ""
+    return f"notebook {name} failed: {type(e).__name__}: {msg}"
+
+
+def run_pipeline(
+    cfg: Config, *, manifest: dict[str, Any] | None = None, log=None
+) -> tuple[list[Step], Dirs]:
+    """Execute and convert every selected notebook; raise :class:`NotebookFailed` at the first
+    failure (after writing its executed copy, its HTML and the index)."""
+    import papermill as pm
+
+    log = log or (lambda msg: print(msg, file=sys.stderr, flush=True))
+    manifest = manifest or load_manifest()
+    validate(cfg, manifest)
+    dirs = resolve_dirs(
+        cfg.profile,
+        manifest,
+        results=cfg.results_dir,
+        figures=cfg.figures_dir,
+        reports=cfg.reports_dir,
+        executed=cfg.executed_dir,
+    )
+    for p in (dirs.results, dirs.figures, dirs.reports, dirs.executed):
+        p.mkdir(parents=True, exist_ok=True)
+    params = notebook_parameters(cfg, dirs)
+    kernel = cfg.kernel or manifest.get("kernel", "rgsc")
+    declared = expected_outputs(manifest, dirs)
+    optional = expected_outputs(manifest, dirs, optional=True)
+    selected = _selected(cfg, manifest)
+    steps = [Step(nb["name"], nb["title"], nb["makes"]) for nb in manifest["notebooks"]]
+    by_name = {s.name: s for s in steps}
+    started = time.perf_counter()
+    log(
+        f"pipeline: profile {cfg.profile}, train={cfg.train}, {len(selected)} notebook(s); "
+        f"store {params['runs_dir'] or os.environ.get('RGSC_RUNS', 'runs/ (default)')}"
+    )
+    try:
+        for i, nb in enumerate(selected, 1):
+            step = by_name[nb["name"]]
+            src = ROOT / nb["path"]
+            step.executed = dirs.executed / f"{nb['name']}.ipynb"
+            step.html = dirs.reports / f"{nb['name']}.html"
+            log(f"[{i}/{len(selected)}] {nb['name']} ...")
+            t0 = time.perf_counter()
+            error: BaseException | None = None
+            try:
+                pm.execute_notebook(
+                    str(src),
+                    str(step.executed),
+                    parameters=params,
+                    kernel_name=kernel,
+                    cwd=str(NOTEBOOKS),
+                    progress_bar=False,
+                    log_output=cfg.log_output,
+                )
+            except Exception as e:  # noqa: BLE001 - reported below, with the cell
+                error = e
+            step.seconds = time.perf_counter() - t0
+            if step.executed.exists():
+                try:
+                    _to_html(step.executed, step.html)
+                except Exception as e:  # noqa: BLE001
+                    error = error or e
+            if error is None:
+                missing = [p for p in declared[nb["name"]] if not p.exists()]
+                if missing:
+                    shown = ", ".join(str(p) for p in missing[:5])
+                    error = NotebookFailed(
+                        f"did not write {len(missing)} declared output(s): {shown}"
+                    )
+            step.outputs = [p for p in optional[nb["name"]] if p.exists()]
+            if error is not None:
+                step.status = "failed"
+                step.error = _describe_failure(nb["name"], error)
+                log(f"    FAILED after {step.seconds:.1f} s: {step.error}")
+                log(f"    executed copy: {step.executed}; report: {step.html}")
+                raise NotebookFailed(step.error)
+            step.status = "ok"
+            log(f"    ok in {step.seconds:.1f} s -> {step.html}")
+    finally:
+        index = write_index(steps, dirs, cfg, time.perf_counter() - started)
+        log(f"pipeline: index {index} ({time.perf_counter() - started:.1f} s in all)")
+    return steps, dirs
+
+
+def _rel(path: Path, start: Path) -> str:
+    return Path(os.path.relpath(path, start)).as_posix()
+
+
+def write_index(steps: list[Step], dirs: Dirs, cfg: Config, seconds: float) -> Path:
+    """``reports/<profile>/index.html``: every notebook's report, status, time and outputs."""
+    from rgsc.reporting.context import machine_label
+
+    now = _dt.datetime.now().astimezone().isoformat(timespec="seconds")
+    rows = []
+    for i, s in enumerate(steps, 1):
+        link = (
+            f"<a href='{html.escape(_rel(s.html, dirs.reports))}'>{html.escape(s.name)}</a>"
+            if s.html and s.html.exists()
+            else html.escape(s.name)
+        )
+        colour = {"ok": "#d8f0d8", "failed": "#f6d5d5"}.get(s.status, "#eee")
+        outs = " ".join(
+            f"<a href='{html.escape(_rel(p, dirs.reports))}'>{html.escape(p.name)}</a>"
+            for p in s.outputs
+        )
+        secs = f"{s.seconds:.1f}" if s.seconds == s.seconds else ""
+        rows.append(
+            f"<tr><td>{i}</td><td>{link}</td><td>{html.escape(s.title)}</td>"
+            f"<td>{html.escape(', '.join(s.makes))}</td>"
+            f"<td style='background:{colour}'>{html.escape(s.status)}</td><td>{secs}</td>"
+            f"<td style='font-size:80%'>{outs}</td></tr>"
+            + (
+                f"<tr><td></td><td colspan='6' style='color:#a00'>{html.escape(s.error)}</td></tr>"
+                if s.error
+                else ""
+            )
+        )
+    page = f"""<!DOCTYPE html>
+<html><head><meta charset="utf-8"><title>rgsc reports — profile {html.escape(cfg.profile)}</title>
+<style>body{{font-family:sans-serif;margin:2em}} table{{border-collapse:collapse}}
+td,th{{padding:.3em .6em;border-bottom:1px solid #ddd;vertical-align:top;text-align:left}}
+</style></head><body>
+<h1>rgsc: the paper's tables and figures, regenerated</h1>
+<p>profile <b>{html.escape(cfg.profile)}</b> · made on {html.escape(machine_label())} · {now} ·
+train={cfg.train} · {seconds:.1f} s</p>
+<p>results: {html.escape(str(dirs.results))}<br>figures: {html.escape(str(dirs.figures))}<br>
+executed notebooks: {html.escape(str(dirs.executed))}</p>
+<table><tr><th>#</th><th>report</th><th>what</th><th>makes</th><th>status</th><th>seconds</th>
+<th>outputs</th></tr>
+{"".join(rows)}
+</table></body></html>
+"""
+    path = dirs.reports / "index.html"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(page, encoding="utf-8")
+    return path
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> NoReturn:
+        raise UsageError(message)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = _Parser(prog="python -m rgsc.reporting.pipeline", description=__doc__.splitlines()[0])
+    p.add_argument("--profile", required=True, help="smoke, quick or paper")
+    p.add_argument(
+        "--no-train",
+        dest="train",
+        action="store_false",
+        help="report from the store only (train=False in every notebook)",
+    )
+    p.add_argument("--runs-dir", default="", help="run store (default $RGSC_RUNS or runs/)")
+    p.add_argument("--results-dir", default="", help="default data/results/<profile>/")
+    p.add_argument("--figures-dir", default="", help="default figures/<profile>/")
+    p.add_argument("--reports-dir", default="", help="default reports/<profile>/")
+    p.add_argument("--executed-dir", default="", help="default build/notebooks/<profile>/")
+    p.add_argument("--kernel", default="", help="Jupyter kernel (default: the manifest's, rgsc)")
+    p.add_argument(
+        "--only",
+        nargs="*",
+        default=[],
+        metavar="NOTEBOOK",
+        help="run only these notebooks (names or prefixes such as 01 05)",
+    )
+    p.add_argument("--log-output", action="store_true", help="stream the notebooks' output")
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    prog = "rgsc.reporting.pipeline"
+    try:
+        a = build_parser().parse_args(argv)
+        cfg = Config(
+            a.profile,
+            a.train,
+            a.runs_dir,
+            a.results_dir,
+            a.figures_dir,
+            a.reports_dir,
+            a.executed_dir,
+            a.kernel,
+            list(a.only),
+            a.log_output,
+        )
+        validate(cfg, load_manifest())
+    except UsageError as e:
+        print(
+            f"{prog}: error: {str(e).splitlines()[0] if str(e) else 'bad arguments'}",
+            file=sys.stderr,
+        )
+        return EXIT_USAGE
+    try:
+        run_pipeline(cfg)
+    except NotebookFailed as e:
+        print(f"{prog}: FAILED: {e}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print(f"{prog}: interrupted", file=sys.stderr)
+        return 130
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,130 @@
+"""A fabricated run store, for the reporting tests' plumbing only (never for results).
+
+Every run of a profile gets the files training writes (``eval.csv``, ``curve.csv``,
+``curriculum.json``, ``timings.json``) with made-up values that have known structure: heavier
+pendulums and carts generalise better, lighter balls do, RGSC beats joint, PER and TD, and
+RGSC costs one grid row. The store's own ``begin``/``finish`` mark each run done.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+
+from rgsc.experiments.profiles import all_specs
+from rgsc.experiments.runner import setting_label, settings_of
+from rgsc.experiments.spec import RunSpec
+from rgsc.experiments.store import RunStore, atomic_write_json, atomic_write_text
+
+QUALITY = {"fixed": None, "rgsc": 0.95, "joint": 0.7, "td": 0.6, "per": 0.5}
+
+
+def _success(spec: RunSpec, test: dict[str, float], rng: np.random.Generator) -> float:
+    """0/1 success with a planted structure."""
+    if spec.method != "fixed":
+        return float(rng.random() < QUALITY[spec.method])
+    train = settings_of(spec)[0]
+    if "mass" in train:  # pendulums: a policy handles test masses up to its train mass + 1
+        return float(test["mass"] <= train["mass"] + 1 or rng.random() < 0.1)
+    # cart-pole: heavier carts generalise better
+    return float(rng.random() < 0.15 + 0.15 * train["cart_mass"])
+
+
+def _error(spec: RunSpec, test: dict[str, float], rng: np.random.Generator) -> float:
+    base = {"rgsc": 0.4, "joint": 0.65, "per": 4.7}.get(spec.method)
+    if base is None:
+        base = 0.2 + 0.05 * settings_of(spec)[0]["mass"]
+    return float(base + 0.02 * rng.random())
+
+
+def _eval_rows(spec: RunSpec, rng: np.random.Generator) -> list[dict]:
+    rows = []
+    for t in spec.test_settings:
+        base = {
+            "method": spec.method,
+            "train": spec.train_label,
+            "test": setting_label(t),
+            "trial": spec.seed,
+        }
+        extra = {f"test_{k}": v for k, v in t.items()}
+        if spec.env_id == "rgsc/BallPush-v0":
+            rows.append({**base, "metric": "error", "value": _error(spec, t, rng), **extra})
+        else:
+            rows.append({**base, "metric": "success", "value": _success(spec, t, rng), **extra})
+        rows.append({**base, "metric": "mean_return", "value": float(-rng.random()), **extra})
+    return rows
+
+
+def _curve(spec: RunSpec, rng: np.random.Generator) -> pd.DataFrame:
+    settings = settings_of(spec)
+    rows = []
+    for ep in range(1, spec.budget_episodes + 1):
+        i = int(rng.integers(len(settings)))
+        rows.append(
+            {
+                "episode": ep,
+                "env_step": 300 * ep,
+                "setting_index": i,
+                "setting": str(settings[i]),
+                **settings[i],
+                "return": -1000.0 + 10 * ep + rng.normal(),
+                "length": 300,
+                "bandit_step": 0,
+                "wall_time": 0.1 * ep,
+            }
+        )
+    return pd.DataFrame(rows)
+
+
+def _history(spec: RunSpec, rng: np.random.Generator, steps: int) -> list[dict]:
+    settings = settings_of(spec)
+    n = len(settings)
+    out = []
+    for t in range(1, steps + 1):
+        w = np.linspace(0, 1, n) * t / steps * 3  # drifts towards the last setting
+        p = np.exp(w) / np.exp(w).sum()
+        p = 0.95 * p + 0.05 / n
+        idx = int(rng.choice(n, p=p))
+        shape = [len(v) for _, v in spec.variables]
+        marg = [
+            p.reshape(shape).sum(axis=tuple(j for j in range(len(shape)) if j != k)).tolist()
+            for k in range(len(shape))
+        ]
+        out.append(
+            {
+                "step": t,
+                "index": idx,
+                "raw_payoff": 0.0,
+                "scaled_payoff": 0.0,
+                "probabilities": p.tolist(),
+                "marginals": marg,
+            }
+        )
+    return out
+
+
+def fabricate_store(root, profile: str, *, steps: int = 12) -> RunStore:
+    """Fill ``root`` with a done, synthetic record of every run of ``profile``."""
+    store = RunStore(root)
+    for spec in all_specs(profile):
+        rng = np.random.default_rng(int(spec.hash, 16) % 2**32)
+        d = store.begin(spec)
+        atomic_write_text(d / "eval.csv", pd.DataFrame(_eval_rows(spec, rng)).to_csv(index=False))
+        atomic_write_text(d / "curve.csv", _curve(spec, rng).to_csv(index=False))
+        hist = _history(spec, rng, steps) if spec.method in ("rgsc", "td") else []
+        atomic_write_json(d / "curriculum.json", {"method": spec.method, "history": hist})
+        train_s = 10.0 + rng.random()
+        atomic_write_json(
+            d / "timings.json",
+            {
+                "train_s": train_s,
+                "curriculum_eval_s": 1.0 if spec.method in ("rgsc", "td") else 0.0,
+                "checkpoint_eval_s": 0.0,
+                "final_eval_s": 0.5,
+                "total_s": train_s + 1.5,
+                "env_steps": 300 * spec.budget_episodes,
+                "episodes": spec.budget_episodes,
+            },
+        )
+        store.finish(spec)
+    return store

@@ -1,0 +1,308 @@
+"""The report notebooks and their pipeline: clean sources, parameters papermill agrees with, a
+manifest covering every table and figure, loud failures, and (slow) the whole smoke pipeline."""
+
+from __future__ import annotations
+
+import ast
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import nbformat
+import pandas as pd
+import papermill as pm
+import pytest
+
+from rgsc.experiments import EXPERIMENTS
+from rgsc.paths import NOTEBOOKS, ROOT
+from rgsc.reporting import pipeline
+from tests.synthetic_store import fabricate_store
+
+SOURCES = sorted(NOTEBOOKS.glob("*.ipynb"))
+MANIFEST = pipeline.load_manifest()
+PY = sys.executable
+
+
+def _nb(path: Path) -> nbformat.NotebookNode:
+    return nbformat.read(path, as_version=4)
+
+
+def test_there_are_nine_numbered_notebooks():
+    assert [p.stem[:2] for p in SOURCES] == [f"{i:02d}" for i in range(1, 10)]
+    assert [f"notebooks/{p.name}" for p in SOURCES] == [n["path"] for n in MANIFEST["notebooks"]]
+
+
+@pytest.mark.parametrize("path", SOURCES, ids=lambda p: p.stem)
+def test_sources_have_no_outputs_and_the_rgsc_kernel(path):
+    nb = _nb(path)
+    nbformat.validate(nb)
+    assert nb.metadata["kernelspec"]["name"] == "rgsc"
+    for cell in nb.cells:
+        if cell.cell_type == "code":
+            assert cell.outputs == [], f"{path.name}: a cell has outputs"
+            assert cell.execution_count is None, f"{path.name}: a cell has an execution count"
+
+
+@pytest.mark.parametrize("path", SOURCES, ids=lambda p: p.stem)
+def test_parameters_cell_agrees_with_the_pipeline(path):
+    nb = _nb(path)
+    tagged = [c for c in nb.cells if "parameters" in c.metadata.get("tags", [])]
+    assert len(tagged) == 1, f"{path.name}: needs exactly one cell tagged 'parameters'"
+    inspected = pm.inspect_notebook(str(path))
+    passed = pipeline.notebook_parameters(pipeline.Config("smoke"))
+    assert set(inspected) == set(pipeline.PARAMETERS) == set(passed)
+    for name, info in inspected.items():
+        t = pipeline.PARAMETERS[name]
+        assert info["inferred_type_name"] == t.__name__, (path.name, name)
+        assert isinstance(passed[name], t)
+        assert isinstance(ast.literal_eval(info["default"]), t)
+    assert ast.literal_eval(inspected["profile"]["default"]) == "smoke"
+    assert MANIFEST["parameters"] == {k: t.__name__ for k, t in pipeline.PARAMETERS.items()}
+
+
+@pytest.mark.parametrize("path", SOURCES, ids=lambda p: p.stem)
+def test_notebooks_are_thin(path):
+    """Calls into rgsc only: no functions, classes, loops or imports from elsewhere."""
+    for cell in _nb(path).cells:
+        if cell.cell_type != "code":
+            continue
+        tree = ast.parse(cell.source)
+        for node in ast.walk(tree):
+            assert not isinstance(
+                node,
+                ast.FunctionDef
+                | ast.ClassDef
+                | ast.Lambda
+                | ast.For
+                | ast.While
+                | ast.AsyncFunctionDef,
+            ), (path.name, cell.source)
+            if isinstance(node, ast.Import):
+                raise AssertionError(f"{path.name}: plain import in {cell.source!r}")
+            if isinstance(node, ast.ImportFrom):
+                assert node.module.split(".")[0] == "rgsc", (path.name, node.module)
+
+
+def test_notebooks_match_their_generator():
+    r = subprocess.run(
+        [PY, str(ROOT / "scripts" / "make_notebooks.py"), "--check"], capture_output=True, text=True
+    )
+    assert r.returncode == 0, r.stdout + r.stderr
+
+
+def test_manifest_covers_every_table_and_figure_in_order():
+    wanted = {f"table{i}" for i in range(1, 8)} | {"fig1", "fig6"}
+    assert wanted <= set(MANIFEST["artifacts"])
+    order = [n["name"] for n in MANIFEST["notebooks"]]
+    for art, nb in MANIFEST["artifacts"].items():
+        assert nb in order, art
+        exp = EXPERIMENTS.get(art)
+        if exp is not None and exp.kind == "methods":  # its grid's notebook runs first
+            assert order.index(MANIFEST["artifacts"][exp.grid]) < order.index(nb), art
+        if exp is not None and exp.kind == "curricula":
+            assert order.index(MANIFEST["artifacts"][exp.source]) < order.index(nb), art
+    dirs = pipeline.resolve_dirs("smoke", MANIFEST)
+    outs = pipeline.expected_outputs(MANIFEST, dirs)
+    for nb in MANIFEST["notebooks"]:
+        assert dirs.reports / f"{nb['name']}.html" in outs[nb["name"]]
+    flat = [p.name for ps in outs.values() for p in ps]
+    for t in range(1, 8):
+        assert f"table{t}.csv" in flat
+    for f in ("fig1", "fig6"):
+        assert f"{f}_curricula.png" in flat and f"{f}_curricula.svg" in flat
+
+
+def test_default_dirs_are_per_profile():
+    d = pipeline.resolve_dirs("quick", MANIFEST)
+    assert d.results == ROOT / "data" / "results" / "quick"
+    assert d.figures == ROOT / "figures" / "quick"
+    assert d.reports == ROOT / "reports" / "quick"
+    assert d.executed == ROOT / "build" / "notebooks" / "quick"
+
+
+@pytest.mark.parametrize(
+    "argv, needle",
+    [
+        (["--profile", "nope"], "nope"),
+        ([], "--profile"),
+        (["--profile", "smoke", "--only", "42_nothing"], "42_nothing"),
+        (["--profile", "smoke", "--kernel", "no-such-kernel-xyz"], "no-such-kernel-xyz"),
+    ],
+)
+def test_bad_arguments_are_one_line_and_exit_2(argv, needle, capsys):
+    assert pipeline.main(argv) == 2
+    err = capsys.readouterr().err
+    assert needle in err and err.count("\n") == 1
+
+
+def test_a_failing_notebook_is_named_with_its_cell(tmp_path):
+    nb = nbformat.v4.new_notebook()
+    nb.metadata["kernelspec"] = {
+        "name": "rgsc",
+        "display_name": "Python (rgsc)",
+        "language": "python",
+    }
+    params = nbformat.v4.new_code_cell(
+        'profile: str = "smoke"\nruns_dir: str = ""\nresults_dir: str = ""\n'
+        'figures_dir: str = ""\ntrain: bool = True'
+    )
+    params.metadata["tags"] = ["parameters"]
+    nb.cells = [
+        params,
+        nbformat.v4.new_code_cell("x = 1"),
+        nbformat.v4.new_code_cell("raise ValueError('planted failure')"),
+    ]
+    src = tmp_path / "99_broken.ipynb"
+    nbformat.write(nb, src)
+    manifest = dict(
+        MANIFEST,
+        notebooks=[
+            {
+                "name": "99_broken",
+                "path": str(src),
+                "title": "t",
+                "makes": [],
+                "experiments": [],
+                "outputs": [],
+                "optional_outputs": [],
+            }
+        ],
+    )
+    cfg = pipeline.Config(
+        "smoke",
+        train=False,
+        runs_dir=str(tmp_path / "store"),
+        results_dir=str(tmp_path / "res"),
+        figures_dir=str(tmp_path / "fig"),
+        reports_dir=str(tmp_path / "rep"),
+        executed_dir=str(tmp_path / "exe"),
+    )
+    with pytest.raises(pipeline.NotebookFailed) as e:
+        pipeline.run_pipeline(cfg, manifest=manifest, log=lambda m: None)
+    msg = str(e.value)
+    assert "99_broken" in msg and "ValueError" in msg and "planted failure" in msg
+    assert "cell 3" in msg or "cell 2" in msg  # papermill counts the injected cell
+    assert (tmp_path / "exe" / "99_broken.ipynb").exists()
+    assert (tmp_path / "rep" / "99_broken.html").exists()
+    index = (tmp_path / "rep" / "index.html").read_text()
+    assert "failed" in index and "planted failure" in index
+    assert _nb(src).cells[2].outputs == []  # the source is never written
+
+
+def test_one_notebook_on_a_fabricated_store(tmp_path):
+    """Plumbing: papermill + nbconvert + declared outputs, without training (made-up values)."""
+    fabricate_store(tmp_path / "store", "smoke")
+    before = (ROOT / MANIFEST["notebooks"][0]["path"]).read_text()
+    cfg = pipeline.Config(
+        "smoke",
+        train=False,
+        runs_dir=str(tmp_path / "store"),
+        results_dir=str(tmp_path / "res"),
+        figures_dir=str(tmp_path / "fig"),
+        reports_dir=str(tmp_path / "rep"),
+        executed_dir=str(tmp_path / "exe"),
+        only=["01"],
+    )
+    steps, dirs = pipeline.run_pipeline(cfg, log=lambda m: None)
+    assert [s.status for s in steps][:2] == ["ok", "not run"]
+    for p in pipeline.expected_outputs(MANIFEST, dirs)["01_table1_gym_pendulum"]:
+        assert p.exists() and p.stat().st_size > 0, p
+    t1 = pd.read_csv(dirs.results / "table1.csv", index_col=0)
+    assert list(t1.index[:5]) == [f"mass={m}" for m in (2, 4, 6, 8, 10)]
+    assert list(t1.columns) == [f"mass={m}" for m in range(1, 11)] + ["Avg"]
+    assert (ROOT / MANIFEST["notebooks"][0]["path"]).read_text() == before
+    executed = _nb(dirs.executed / "01_table1_gym_pendulum.ipynb")
+    assert any(c.get("outputs") for c in executed.cells if c.cell_type == "code")
+    html = (dirs.reports / "01_table1_gym_pendulum.html").read_text()
+    assert "ours − paper" in html and "profile smoke" in html
+
+
+# -- the whole pipeline, training included (minutes) ---------------------------------------
+GRID_SHAPES = {"table1": (5, 11), "table6": (5, 11), "table2": (5, 6), "table7": (12, 13)}
+METHOD_COLS = {
+    "table3": ["oracle", "joint", "per", "td", "rgsc"],
+    "table4": ["oracle", "joint", "rgsc"],
+    "table5": ["oracle", "joint", "per", "rgsc"],
+}
+
+
+@pytest.mark.slow
+def test_the_whole_smoke_pipeline(tmp_path):
+    env = dict(os.environ, RGSC_RUNS=str(tmp_path / "store"))
+    sources = {p: p.read_text() for p in SOURCES}
+    r = subprocess.run(
+        [
+            PY,
+            "-m",
+            "rgsc.reporting.pipeline",
+            "--profile",
+            "smoke",
+            "--runs-dir",
+            str(tmp_path / "store"),
+            "--results-dir",
+            str(tmp_path / "res"),
+            "--figures-dir",
+            str(tmp_path / "fig"),
+            "--reports-dir",
+            str(tmp_path / "rep"),
+            "--executed-dir",
+            str(tmp_path / "exe"),
+        ],
+        capture_output=True,
+        text=True,
+        env=env,
+        cwd=ROOT,
+        timeout=3600,
+    )
+    assert r.returncode == 0, r.stderr[-4000:]
+    assert "[9/9] 09_summary" in r.stderr
+    dirs = pipeline.resolve_dirs(
+        "smoke",
+        MANIFEST,
+        results=tmp_path / "res",
+        figures=tmp_path / "fig",
+        reports=tmp_path / "rep",
+        executed=tmp_path / "exe",
+    )
+    for nb, paths in pipeline.expected_outputs(MANIFEST, dirs).items():
+        for p in paths:
+            assert p.exists() and p.stat().st_size > 0, (nb, p)
+    for name, (rows, cols) in GRID_SHAPES.items():
+        t = pd.read_csv(dirs.results / f"{name}.csv", index_col=0)
+        has_ceiling = "ceiling" in t.index
+        assert t.shape == (rows + has_ceiling, cols), name
+        assert t.columns[-1] == "Avg"
+        assert t.drop(index=["ceiling"], errors="ignore").notna().all().all(), name
+    for name, cols in METHOD_COLS.items():
+        t = pd.read_csv(dirs.results / f"{name}.csv", index_col=0)
+        assert [c for c in t.columns if c != "ceiling"] == cols, name
+        assert t.index[-1] == "Avg" and len(t) == len(EXPERIMENTS[name].test_settings) + 1
+        assert t.drop(columns=["ceiling"], errors="ignore").notna().all().all(), name
+    claims = pd.read_csv(dirs.results / "claims.csv", index_col=0)
+    assert {
+        "1a",
+        "1b",
+        "2a",
+        "3",
+        "4a",
+        "4b",
+        "4c",
+        "5a",
+        "5b",
+        "5c",
+        "6a",
+        "6b",
+        "7a",
+        "8",
+        "9",
+    } <= set(claims.index)
+    curricula = pd.read_csv(dirs.results / "curricula.csv")
+    assert curricula["run"].nunique() >= 2
+    index = (dirs.reports / "index.html").read_text()
+    for nb in MANIFEST["notebooks"]:
+        assert f"{nb['name']}.html" in index
+    meta = json.loads((dirs.results / "table1.meta.json").read_text())
+    assert meta["profile"] == "smoke" and meta["machine"]["cores"] >= 1
+    assert {p: p.read_text() for p in SOURCES} == sources  # sources untouched

@@ -1,0 +1,236 @@
+"""Reporting without training or kernels: the paper's tables, our tables, claims and figures
+on a fabricated store (plumbing only: the values are made up with a known structure)."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from rgsc.experiments import EXPERIMENTS
+from rgsc.experiments.profiles import PROFILES
+from rgsc.experiments.runner import setting_label
+from rgsc.reporting import ReportContext, claims, figures, tables
+from rgsc.reporting.paper import PAPER_TABLE_NAMES, load_paper_table, paper_tables
+from tests.synthetic_store import fabricate_store
+
+SYNTH = "synthetic-test"
+
+
+@pytest.fixture(scope="module")
+def ctx(tmp_path_factory):
+    """A 3-trial profile over a fabricated store (module-scoped: fabricated once)."""
+    mp = pytest.MonkeyPatch()
+    smoke = PROFILES["smoke"]
+    trials = {
+        k: (3 if isinstance(v, int) else dict.fromkeys(v, 3)) for k, v in smoke.trials.items()
+    }
+    mp.setitem(PROFILES, SYNTH, dataclasses.replace(smoke, name=SYNTH, trials=trials))
+    root = tmp_path_factory.mktemp("reporting")
+    fabricate_store(root / "store", SYNTH)
+    c = ReportContext.create(
+        SYNTH,
+        runs_dir=str(root / "store"),
+        results_dir=str(root / "res"),
+        figures_dir=str(root / "fig"),
+    )
+    yield c
+    mp.undo()
+
+
+# -- the paper's tables --------------------------------------------------------------------
+def test_paper_tables_align_with_the_experiments():
+    for name in PAPER_TABLE_NAMES:
+        t = load_paper_table(name)
+        exp = EXPERIMENTS[name]
+        assert t.caption.startswith(f"Table {name[-1]}:"), t.caption
+        assert t.metric == exp.metric and t.kind == exp.kind
+        tests = [setting_label(s) for s in exp.test_settings]
+        if t.kind == "grid":
+            assert list(t.frame.index) == [setting_label(s) for s in exp.train_settings]
+            assert list(t.frame.columns) == [*tests, "Avg"]
+            avg = t.frame.drop(columns="Avg").mean(axis=1)
+            assert np.allclose(avg, t.frame["Avg"], atol=0.015), name  # printed, rounded
+        else:
+            assert sorted(t.frame.index[:-1]) == sorted(tests) and t.frame.index[-1] == "Avg"
+            assert list(t.frame.columns) == ["oracle", *exp.methods]
+            assert np.allclose(t.frame.iloc[:-1].mean(), t.frame.loc["Avg"], atol=0.01), name
+
+
+def test_paper_numbers_spot_checks():
+    t = paper_tables()
+    assert t["table1"].frame.loc["mass=2", "mass=1"] == 0.75
+    assert t["table2"].frame.loc["mass=8", "mass=2"] == 1.25
+    assert t["table3"].frame.loc["mass=10", "rgsc"] == 0.93
+    assert t["table4"].frame.loc["cart_mass=5,pole_mass=1", "oracle"] == 0.67
+    assert t["table5"].frame.loc["Avg", "per"] == 4.72
+    assert t["table6"].frame.loc["mass=4", "mass=8"] == 0.67
+    # Table 7 headings are (pole, cart): row (0.1,5) is pole 0.1, cart 5.
+    assert t["table7"].frame.loc["cart_mass=5,pole_mass=0.1", "cart_mass=5,pole_mass=1"] == 0.82
+
+
+def test_unknown_paper_table():
+    with pytest.raises(ValueError, match="table8"):
+        load_paper_table("table8")
+
+
+# -- our tables ----------------------------------------------------------------------------
+def test_grid_report_shape_values_and_save(ctx):
+    r = tables.grid_report("table1", ctx)
+    n_train = 5 + (1 if tables.CEILING in r.ours.index else 0)
+    assert r.ours.shape == (n_train, 11)
+    assert list(r.ours.columns)[-1] == "Avg" and r.runs_done == r.runs_total == 15
+    # planted: a mass-m policy succeeds on test masses <= m + 1
+    assert r.ours.loc["mass=10", "mass=10"] == 1.0
+    assert r.ours.loc["mass=2", "mass=1"] == 1.0
+    assert r.oracle == "mass=10"
+    assert r.diff.shape == (5, 11)
+    assert np.isclose(r.diff.loc["mass=2", "mass=1"], 1.0 - 0.75)
+    assert list(r.intervals["n_trials"]) == [3] * 5
+    html = r._repr_html_()
+    assert "ours − paper" in html and ctx.label in html
+    paths = r.save()
+    df = pd.read_csv(paths[0], index_col=0)
+    assert df.shape == r.ours.shape
+    assert (ctx.results_dir / "table1.meta.json").exists()
+
+
+def test_table7_rows_in_the_papers_order(ctx):
+    r = tables.grid_report("table7", ctx)
+    assert list(r.ours.index[:12]) == list(load_paper_table("table7").frame.index)
+    assert r.display_frame(r.ours).index[2] == "(0.1,5)"
+
+
+def test_method_report(ctx):
+    r = tables.method_report("table3", ctx)
+    assert list(r.ours.columns[:5]) == ["oracle", "joint", "per", "td", "rgsc"]
+    assert r.ours.index[-1] == "Avg" and r.oracle == "mass=10"
+    assert set(r.intervals.index) == {"oracle (mass=10)", "joint", "per", "td", "rgsc"}
+    r4 = tables.method_report("table4", ctx)
+    assert list(r4.ours.index[:13]) == list(load_paper_table("table4").frame.index)
+    r5 = tables.method_report("table5", ctx)
+    assert r5.oracle == "mass=2"  # lowest error
+    assert r5.ours.loc["Avg", "rgsc"] < r5.ours.loc["Avg", "joint"]
+
+
+def test_overview(ctx):
+    ov = tables.overview(ctx)
+    assert list(ov.index) == list(PAPER_TABLE_NAMES)
+    assert (ov["runs_done"] == ov["runs_total"]).all()
+
+
+# -- claims --------------------------------------------------------------------------------
+def test_claims_find_the_planted_structure(ctx):
+    c = claims.check_claims(ctx)
+    assert list(c.columns) == claims.COLUMNS[1:]
+    v = c["verdict"]
+    assert v["1a"] == v["1b"] == claims.SUPPORTED  # heavier pendulums generalise better
+    assert v["2a"] == claims.SUPPORTED  # heavier carts
+    assert v["3"] == claims.SUPPORTED  # lighter balls (error grows with mass)
+    assert v["4b"] == v["4c"] == claims.SUPPORTED  # RGSC beats PER and TD
+    assert v["6b"] == claims.SUPPORTED  # ball-push: RGSC error 0.4 vs joint 0.65
+    assert v["7a"] == v["7b"] == v["7c"] == claims.SUPPORTED  # one run vs the grid
+    assert v["8"] == claims.SUPPORTED  # the fabricated curricula drift from uniform
+    assert c.loc["1a", "paper"] == pytest.approx(1.0)
+    assert c.loc["5c", "paper"] == pytest.approx(0.45 / 0.22)
+    assert "2.05" in c.loc["5c", "note"]  # the paper's own ratio exceeds its 2x
+    for cid in c.index:
+        lo, hi = c.loc[cid, "ci_low"], c.loc[cid, "ci_high"]
+        if np.isfinite(lo):
+            assert lo <= hi
+    claims.style_claims(c).to_html()
+
+
+def test_claims_with_one_trial_are_insufficient(tmp_path):
+    fabricate_store(tmp_path / "store", "smoke")
+    c1 = ReportContext.create(
+        "smoke",
+        runs_dir=str(tmp_path / "store"),
+        results_dir=str(tmp_path / "r"),
+        figures_dir=str(tmp_path / "f"),
+    )
+    c = claims.check_claims(c1)
+    assert c.loc["1a", "verdict"] == claims.INSUFFICIENT
+    assert c.loc["4a", "verdict"] == claims.INSUFFICIENT
+
+
+def test_claims_on_an_empty_store(tmp_path):
+    c0 = ReportContext.create(
+        "smoke",
+        runs_dir=str(tmp_path / "empty"),
+        results_dir=str(tmp_path / "r"),
+        figures_dir=str(tmp_path / "f"),
+    )
+    c = claims.check_claims(c0)
+    # claim 9 compares the paper with the reference controllers: it needs no runs
+    assert (c["verdict"].drop(index="9") == claims.INSUFFICIENT).all()
+    r = tables.grid_report("table1", c0)
+    assert (
+        r.runs_done == 0 and r.ours.drop(index=[tables.CEILING], errors="ignore").isna().all().all()
+    )
+    assert "not finished" in " ".join(r.notes)
+
+
+def test_verdict_rules():
+    assert claims.verdict_greater(0.1, 0.5, 0.0, 3) == claims.SUPPORTED
+    assert claims.verdict_greater(-0.5, -0.1, 0.0, 3) == claims.CONTRADICTED
+    assert claims.verdict_greater(-0.1, 0.5, 0.0, 3) == claims.INCONCLUSIVE
+    assert claims.verdict_greater(0.1, 0.5, 0.0, 1) == claims.INSUFFICIENT
+    assert claims.verdict_at_most(0.0, 0.01, 0.01, 3) == claims.SUPPORTED
+    assert claims.verdict_at_most(0.02, 0.05, 0.01, 3) == claims.CONTRADICTED
+
+
+def test_spearman_matches_scipy():
+    from scipy.stats import spearmanr
+
+    rng = np.random.default_rng(0)
+    x = np.array([1, 2, 2, 3, 5.0])
+    ys = rng.integers(0, 3, size=(20, 5)).astype(float)
+    ours = claims._spearman(x, ys)
+    for y, r in zip(ys, ours, strict=True):
+        ref = spearmanr(x, y).statistic if np.ptp(y) else np.nan
+        assert (np.isnan(r) and np.isnan(ref)) or np.isclose(r, ref)
+
+
+# -- figures -------------------------------------------------------------------------------
+def test_figures_are_written_as_png_and_svg(ctx):
+    r = tables.grid_report("table2", ctx)
+    figures.table_figure(r)
+    figures.learning_curves("table2", ctx)
+    figures.learning_curves("table4", ctx)
+    figures.curriculum_heatmaps("fig1", ctx)
+    figures.curriculum_means(ctx)
+    assert figures.checkpoint_curves("table2", ctx) is None  # no checkpoints in this profile
+    for stem in (
+        "table2_table",
+        "table2_curves",
+        "table4_curves",
+        "fig1_curricula",
+        "curricula_mean",
+    ):
+        for fmt in ("png", "svg"):
+            p = ctx.figures_dir / f"{stem}.{fmt}"
+            assert p.stat().st_size > 1000, p
+    assert ctx.profile in (ctx.figures_dir / "fig1_curricula.svg").read_text()
+
+
+def test_curriculum_frame(ctx):
+    df = figures.curriculum_frame(["fig1", "table4"], ctx)
+    joint = df[df["variable"] == "joint"]
+    sums = joint.groupby(["experiment", "run", "step"])["probability"].sum()
+    assert np.allclose(sums, 1.0)
+    assert joint.groupby(["experiment", "run", "step"])["drawn"].sum().eq(1).all()
+    cart = df[(df["experiment"] == "table4") & (df["variable"] == "cart_mass")]
+    assert set(cart["setting"]) == {"cart_mass=1", "cart_mass=3", "cart_mass=5"}
+    assert np.allclose(cart.groupby(["run", "step"])["probability"].sum(), 1.0)
+    assert df[df["experiment"] == "fig1"]["run"].nunique() == PROFILES["smoke"].figure_runs["fig1"]
+
+
+def test_compute_cost(ctx):
+    cc = claims.compute_cost(ctx)
+    assert list(cc.index) == ["pendulum", "cart-pole", "ball-push"]
+    assert list(cc["policies_in_grid"]) == [5, 12, 5]
+    # fabricated: every run ~10.5 s training (+1 s curriculum for RGSC)
+    assert cc.loc["cart-pole", "ratio"] == pytest.approx(11.5 / (12 * 10.5), rel=0.1)
