@@ -210,6 +210,9 @@ def test_resume_from_state_dict_is_bit_exact():
     np.testing.assert_array_equal(ra.td_errors, rb.td_errors)
     assert all(torch.equal(x, y) for x, y in zip(params(a), params(b), strict=True))
     assert a.global_step == b.global_step == 600
+    other = DDPG.for_env(ENV, dataclasses.replace(cfg, tau=0.01), seed=2)
+    with pytest.raises(ValueError, match="tau"):
+        other.load_state_dict(state)
 
 
 def test_per_path_runs_and_updates_priorities():
@@ -340,3 +343,19 @@ def test_noise_processes():
     gauss = GaussianNoise(1, np.random.default_rng(1), sigma=0.2).sample(20000)
     assert gauss.shape == (20000, 1) and gauss.std() == pytest.approx(0.2, rel=0.05)
     assert np.all(NoNoise(3, rng).sample(4) == 0)
+
+
+@pytest.mark.slow
+def test_default_config_solves_mass_1():
+    """The paper's criterion with the default (Emami) config: 18k steps, seed 2, mass 1.
+
+    Over 6 fixed starts the mean of the max |θ| over steps 201-300 must be below 15°. Measured
+    here: first success at 8.1k steps, successful at every 2k check from 18k to 30k.
+    """
+    agent = DDPG.for_env(ENV, DDPGConfig(device="cpu"), seed=2)
+    env = make_env()
+    agent.train_episodes(env, 1, seeds=[2])
+    agent.train_episodes(env, 59)
+    ro = rollout(agent.policy(), ENV, [{"mass": 1.0}] * 6, EVAL_SEEDS)
+    theta = np.arctan2(ro.obs[:, 201:301, 1], ro.obs[:, 201:301, 0])
+    assert np.degrees(np.abs(theta)).max(axis=1).mean() < 15.0

@@ -695,14 +695,24 @@ class DDPG:
         }
 
     def load_state_dict(self, d: Mapping[str, Any]) -> None:
-        """Restore :meth:`state_dict` output into this agent (same dims and replay type)."""
+        """Restore :meth:`state_dict` output into this agent.
+
+        The agent must have the same dimensions and the same config (``device`` and
+        ``torch_threads`` may differ); otherwise ``ValueError`` names what differs.
+        """
         for key in ("obs_dim", "act_dim"):
             if int(d[key]) != getattr(self, key):
                 raise ValueError(f"state has {key}={d[key]}, agent has {getattr(self, key)}")
         cfg = DDPGConfig.from_dict(d["config"])
-        if cfg.prioritized != self.config.prioritized or cfg.noise != self.config.noise:
-            raise ValueError("state and agent differ in replay type or noise kind")
-        self.config = cfg
+        # Where it runs may change; what it learns with may not.
+        local = ("device", "torch_threads")
+        diff = [
+            f.name
+            for f in dataclasses.fields(DDPGConfig)
+            if f.name not in local and getattr(cfg, f.name) != getattr(self.config, f.name)
+        ]
+        if diff:
+            raise ValueError(f"state was saved with a different config: {', '.join(diff)}")
         self.seed = int(d["seed"])
         self.actor.load_state_dict(d["actor"])
         self.critic.load_state_dict(d["critic"])
