@@ -75,7 +75,17 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--steps", type=_positive_int, required=True, help="env steps (whole episodes)")
     t.add_argument("--seed", type=_nonneg_int, default=0)
     t.add_argument("--out", type=Path, required=True, help="folder for the policy and curve")
-    t.add_argument("--eval-every", type=_nonneg_int, default=0, help="check success every N steps")
+    t.add_argument(
+        "--eval-every",
+        type=_nonneg_int,
+        default=2000,
+        help="check the paper's success criterion every N env steps (0: never)",
+    )
+    t.add_argument(
+        "--until-success",
+        action="store_true",
+        help="stop at the first check where the success criterion holds",
+    )
     t.add_argument("--no-progress", action="store_true")
 
     r = sub.add_parser("run", help="run an experiment of the paper (or 'all')")
@@ -106,18 +116,25 @@ def _cmd_train(args: argparse.Namespace) -> int:
             raise UsageError(f"unknown physics key {k!r} for {args.env} (known: {', '.join(keys)})")
         if not v > 0 or v == float("inf"):
             raise UsageError(f"physics value {k}={v!r} must be a finite positive number")
-    from rgsc.agents.ddpg import train
+    from rgsc.training import train_single
 
-    train(
+    summary = train_single(
         args.env,
         physics,
-        total_steps=args.steps,
+        steps=args.steps,
         seed=args.seed,
-        eval_every=args.eval_every or None,
-        progress=not args.no_progress,
         out=args.out,
+        eval_every=args.eval_every,
+        until_success=args.until_success,
+        progress=not args.no_progress,
     )
-    print(f"saved policy and learning curve to {args.out}")
+    first = summary["first_success_step"]
+    when = (
+        f"first met at env step {first} ({summary['first_success_wall_s']:.0f} s)"
+        if first
+        else "not met"
+    )
+    print(f"success criterion on {summary['setting']}: {when}; saved to {args.out}")
     return 0
 
 
