@@ -372,3 +372,16 @@ def test_render(env_id, mass):
         quiet = make(env_id, mass=mass)
         quiet.reset(seed=0)
         assert quiet.render() is None
+
+
+def test_speed_limit_keeps_the_rod_on_its_pivot():
+    # Regression: clamping θ̇ used to let the rod's centre drift off the pivot (0.5 -> 0.63 m)
+    # and then spin at the limit forever with no torque.
+    env = gym.make("rgsc/PymunkPendulum-v0", mass=1.0).unwrapped
+    env.reset(seed=0, options={"state": (math.pi - 0.1, 7.9)})
+    for _ in range(100):
+        env.step(np.array([2.0], dtype=np.float32))  # pump hard: the limit engages
+        assert abs(math.hypot(*env._body.position) - 0.5) < 0.03
+    for _ in range(100):
+        env.step(np.array([0.0], dtype=np.float32))
+    assert abs(math.hypot(*env._body.position) - 0.5) < 0.03

@@ -182,8 +182,12 @@ class PymunkPendulumEnv(PhysicsMixin, gym.Env):
             w = body.angular_velocity
             if w > vmax or w < -vmax:
                 w = math.copysign(vmax, w)
-                # Keep the centre's velocity that of a rigid rotation about the pivot.
-                cx, cy = body.position
+                # Clamping breaks the joint's own velocity solution, and left alone the rod's
+                # centre then drifts off the pivot and spins on for free. So put the centre
+                # back on the rod's circle and give it the velocity of a rigid rotation.
+                half = 0.5 * self.LENGTH
+                cx, cy = -math.sin(body.angle) * half, math.cos(body.angle) * half
+                body.position = (cx, cy)
                 body.angular_velocity = w
                 body.velocity = (-w * cy, w * cx)
         self.state = self._read_state()
