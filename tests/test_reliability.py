@@ -160,7 +160,7 @@ _text = st.text(alphabet=st.characters(blacklist_categories=("Cs",)), max_size=1
 )
 @given(
     value=st.one_of(
-        st.floats(max_value=0.0),  # zero, negative, -inf, nan
+        st.floats(max_value=0.0, allow_subnormal=False),  # zero, negative, -inf, nan
         st.just(float("inf")),
         _text.filter(lambda s: _not_positive_number(s)),
     ),
