@@ -54,5 +54,9 @@ figures: $(STAMP) ## Re-run the notebooks from the run store, without training (
 lab: $(STAMP) ## Open the notebooks in JupyterLab (kernel "rgsc")
 	$(VENV)/bin/jupyter lab notebooks
 
+bench: $(STAMP) ## Benchmark against Stable-Baselines3 (installs the bench extra; ~20 min)
+	$(PY) -m pip install -q -e ".[bench]" torch==2.13.0
+	$(PY) benchmarks/bench.py --size full --repeats 3
+
 clean: ## Remove build outputs (keeps the run store)
 	rm -rf build reports .pytest_cache .ruff_cache

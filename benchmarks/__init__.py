@@ -1,0 +1,1 @@
+"""Benchmarks of rgsc (``make bench``): see ``benchmarks/bench.py``."""

@@ -1,0 +1,73 @@
+"""The benchmark script runs at ``--size tiny`` and writes its JSON and markdown (issue #7).
+
+CI installs only ``.[dev,ray]``: the SB3 parts must then be skipped cleanly, which the first
+test forces with ``--no-sb3`` whether or not SB3 is installed. The second runs the SB3
+sections (training throughput and time to success) when SB3 is installed.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+SCRIPT = ROOT / "benchmarks" / "bench.py"
+HAS_SB3 = importlib.util.find_spec("stable_baselines3") is not None
+
+
+def _run(tmp_path: Path, *extra: str) -> dict:
+    cmd = [sys.executable, str(SCRIPT), "--size", "tiny", "--repeats", "1", "--out", str(tmp_path)]
+    proc = subprocess.run([*cmd, *extra], capture_output=True, text=True, timeout=300, cwd=ROOT)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    jf, mf = tmp_path / "bench_tiny.json", tmp_path / "bench_tiny.md"
+    assert jf.is_file() and mf.is_file()
+    res = json.loads(jf.read_text())  # strict JSON: no NaN/Infinity
+    md = mf.read_text()
+    assert "| measure | rgsc | SB3 | ratio rgsc/SB3 | target | result |" in md
+    for key in ("cpu_model", "cores", "torch", "date", "stable_baselines3"):
+        assert key in res["meta"]
+    assert res["meta"]["cores"] >= 1
+    for key in ("load_start", "load_end", "size", "repeats", "targets", "table", "wall_s"):
+        assert key in res
+    return res
+
+
+@pytest.mark.timeout(240)
+def test_bench_tiny_without_sb3(tmp_path):
+    res = _run(tmp_path, "--no-sb3")
+    s = res["sections"]
+    assert set(s) == {"train", "sweep", "success", "eval", "curriculum", "quick"}
+    # SB3's parts are marked skipped, rgsc's measured.
+    assert s["train"]["rgsc"]["median"] > 0
+    assert "skipped" in s["train"]["sb3"] and s["train"]["ratio_rgsc_sb3"] is None
+    assert "skipped" in s["success"]["sb3"] and "env_steps" in s["success"]["rgsc"]
+    assert s["sweep"]["gross_updates_per_s"]["median"] > 0
+    assert (
+        s["sweep"]["pool_startup_s"]["median"] is None or s["sweep"]["pool_startup_s"]["median"] > 0
+    )
+    assert s["eval"]["speedup"]["median"] > 1.0
+    # The batched protocol and the plain loop measure the same thing.
+    assert s["eval"]["max_abs_diff_deg"] < 1e-2
+    assert "overhead" in s["curriculum"] and "in_run_share" in s["curriculum"]
+    assert s["quick"]["kind"] in ("estimate", "measured")
+    # One pass/fail per target; the SB3 one is undecided without SB3.
+    assert res["targets"]["train"] is None
+    assert set(res["targets"]) == {"train", "sweep", "eval", "curriculum"}
+    assert all(isinstance(res["targets"][k], bool) for k in ("sweep", "eval", "curriculum"))
+
+
+@pytest.mark.timeout(240)
+@pytest.mark.skipif(not HAS_SB3, reason="stable-baselines3 not installed (the bench extra)")
+def test_bench_tiny_with_sb3(tmp_path):
+    res = _run(tmp_path, "--sections", "train,success")
+    s = res["sections"]
+    assert s["train"]["sb3"]["median"] > 0 and s["train"]["ratio_rgsc_sb3"] > 0
+    assert s["train"]["sb3_flush_denormal"]["median"] > 0
+    assert isinstance(res["targets"]["train"], bool)
+    assert "env_steps" in s["success"]["sb3"]
+    assert res["meta"]["stable_baselines3"]
