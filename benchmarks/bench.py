@@ -553,7 +553,12 @@ def section_train(cfg: dict[str, Any], repeats: int, sb3: bool) -> dict[str, Any
 
 
 def _startup_probe(workers: int) -> float:
-    """Seconds for a fresh spawn pool of ``workers`` to be ready to train (imports done)."""
+    """Seconds for a fresh spawn pool of ``workers`` to be ready to train (imports done).
+
+    The sweep's own pool pays this too, but there the first optimiser construction (which
+    imports torch._dynamo) falls inside each worker's first ``train_s``. A separate pool:
+    nothing is subtracted from the sweep's numbers.
+    """
     import multiprocessing as mp
     from concurrent.futures import ProcessPoolExecutor
 
@@ -564,9 +569,13 @@ def _startup_probe(workers: int) -> float:
         max_workers=workers, mp_context=mp.get_context("spawn"), initializer=_init_worker
     )
     try:
-        futs = [
-            pool.submit(exec, "import rgsc.experiments.runner, rgsc.agents") for _ in range(workers)
-        ]
+        # Imports, plus the first optimiser: it imports torch._dynamo (~2 s), which every
+        # worker otherwise pays inside its first run's train_s.
+        ready = (
+            "import rgsc.experiments.runner, rgsc.agents, torch; "
+            "torch.optim.Adam([torch.nn.Parameter(torch.zeros(1))])"
+        )
+        futs = [pool.submit(exec, ready) for _ in range(workers)]
         for f in futs:
             f.result()
         return time.perf_counter() - t0
@@ -911,7 +920,9 @@ def to_markdown(res: dict[str, Any]) -> str:
         f"* date: {m['date']}; bench wall clock {res['wall_s'] / 60:.1f} min",
         f"* CPU: {m['cpu_model']}, {m['cores']} cores; flags of note: "
         f"{', '.join(m['cpu_flags_of_note']) or '—'}",
-        f"* load average (1, 5, 15 min): start {res['load_start']}, end {res['load_end']}",
+        f"* load average (1, 5, 15 min): start {res['load_start']}, end {res['load_end']} "
+        "(it counts the bench's own processes: 1 in `train` and `eval`, 2 in `sweep`, "
+        "`success` and `curriculum`; per section in the JSON)",
         f"* torch {m['torch']}, stable-baselines3 {m['stable_baselines3'] or 'not installed'}, "
         f"numpy {m['numpy']}, gymnasium {m['gymnasium']}, Python {m['python']}",
         "* network (400, 300), batch 64, one update per env step, pendulum mass 1; "

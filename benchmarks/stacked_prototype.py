@@ -182,7 +182,7 @@ def check_equivalence(n: int = 3, updates: int = 3) -> dict[str, float]:
         max_td = max(max_td, float(np.abs(td - tds).max()))
     ref = StackedDDPG(agents, capacity=16)  # the separate agents' weights, stacked
     diff = max(
-        float((x - y).abs().max())
+        float((x.detach() - y.detach()).abs().max())
         for x, y in zip(st._online + st._target, ref._online + ref._target, strict=True)
     )
     return {"agents": n, "updates": updates, "max_abs_param_diff": diff, "max_abs_td_diff": max_td}
