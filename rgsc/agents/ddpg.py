@@ -489,8 +489,10 @@ class DDPG:
         self._td_np = np.zeros(config.batch_size, dtype=np.float64)
 
     @classmethod
-    def for_env(cls, env_id: str, config: DDPGConfig, seed: int) -> DDPG:
-        """An agent sized for ``env_id``'s observation and (Box) action spaces."""
+    def for_env(cls, env_id: str, config: DDPGConfig, seed: int, **kwargs: Any) -> DDPG:
+        """An agent sized for ``env_id``'s observation and (Box) action spaces.
+
+        ``kwargs`` go to the constructor (a subclass's own arguments)."""
         env = gym.make(env_id)
         try:
             obs_space, act_space = env.observation_space, env.action_space
@@ -505,6 +507,7 @@ class DDPG:
             config,
             seed,
             action_low=np.asarray(act_space.low, dtype=np.float32).reshape(-1),
+            **kwargs,
         )
 
     # -- acting ----------------------------------------------------------------------------
@@ -550,7 +553,20 @@ class DDPG:
         """One DDPG update on a replay minibatch; returns the batch's |TD| (a reused view)."""
         c = self.config
         b = self.buffer.sample(c.batch_size, self.beta())
+        td = self._learn(b)
+        self.num_updates += 1
+        np.abs(td.detach().reshape(-1).cpu().numpy(), out=self._td_np, casting="same_kind")
+        if c.prioritized:
+            self.buffer.update_priorities(self.buffer._idx, self._td_np)
+        return self._td_np
 
+    def _learn(self, b: Any) -> torch.Tensor:
+        """The gradient step on minibatch ``b``; returns its TD errors ``y − Q(s, a)``.
+
+        :class:`rgsc.agents.stacked.StackedDDPG` replaces this with one joint step of a
+        group of agents.
+        """
+        c = self.config
         # Critic: regress Q(s, a) onto the bootstrapped target from the target networks.
         with torch.no_grad():
             q_next = self.critic_target(b.next_obs, self.actor_target(b.next_obs))
@@ -571,12 +587,7 @@ class DDPG:
         # Targets: θ' ← θ' + τ (θ − θ').
         with torch.no_grad():
             torch._foreach_lerp_(self._target, self._online, c.tau)
-
-        self.num_updates += 1
-        np.abs(td.detach().reshape(-1).cpu().numpy(), out=self._td_np, casting="same_kind")
-        if c.prioritized:
-            self.buffer.update_priorities(self.buffer._idx, self._td_np)
-        return self._td_np
+        return td
 
     def train_episodes(
         self,
