@@ -92,6 +92,13 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--profile", default="paper", help="smoke, quick or paper")
     r.add_argument("--workers", type=_positive_int, default=None)
     r.add_argument("--executor", default=None, help="local (default) or ray")
+    r.add_argument(
+        "--stack",
+        type=_positive_int,
+        default=None,
+        help="train up to N compatible runs per process as one stacked network "
+        "(same results, faster; default 1 or $RGSC_STACK)",
+    )
     r.add_argument("--save-weights", action="store_true", help="keep each run's actor weights")
     r.add_argument("--no-progress", action="store_true")
 
@@ -162,6 +169,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
         specs,
         executor=args.executor,
         workers=args.workers,
+        stack=args.stack,
         save_weights=args.save_weights,
         progress=not args.no_progress,
         desc=f"{args.experiment} [{args.profile}]",

@@ -55,10 +55,36 @@ SHARED_FIELDS = (
 )
 
 
+class _StackedAddmm(torch.autograd.Function):
+    """``c + x @ wᵀ`` over a stack, as one ``baddbmm``: ``x (N, B, in)``, ``w (N, out, in)``
+    (``nn.Linear``'s layout), ``c (N, 1, out)`` (a bias) or ``(N, B, out)``.
+
+    The backward is written out so that ``w``'s gradient comes straight out of one ``bmm``
+    in ``w``'s own layout; autograd's would compute it transposed and then copy it, which
+    costs a fifth of the layer's time at (400, 300).
+    """
+
+    @staticmethod
+    def forward(ctx: Any, c: torch.Tensor, x: torch.Tensor, w: torch.Tensor) -> torch.Tensor:
+        ctx.save_for_backward(x, w)
+        ctx.bias = c.shape[1] == 1
+        return torch.baddbmm(c, x, w.transpose(1, 2))
+
+    @staticmethod
+    def backward(ctx: Any, gy: torch.Tensor) -> tuple[torch.Tensor | None, ...]:
+        x, w = ctx.saved_tensors
+        gc = gx = gw = None
+        if ctx.needs_input_grad[0]:
+            gc = gy.sum(1, keepdim=True) if ctx.bias else gy
+        if ctx.needs_input_grad[1]:
+            gx = torch.bmm(gy, w)
+        if ctx.needs_input_grad[2]:
+            gw = torch.bmm(gy.transpose(1, 2), x)
+        return gc, gx, gw
+
+
 def _addmm_stacked(c: torch.Tensor, x: torch.Tensor, w: torch.Tensor) -> torch.Tensor:
-    """``c + x @ wᵀ`` over a stack, as one ``baddbmm``: ``x (N, B, in)``, ``w (N, out, in)``,
-    ``c (N, 1, out)`` (a bias) or ``(N, B, out)``."""
-    return torch.baddbmm(c, x, w.transpose(1, 2))
+    return _StackedAddmm.apply(c, x, w)
 
 
 def _addmm_each(c: torch.Tensor, x: torch.Tensor, w: torch.Tensor) -> torch.Tensor:
@@ -155,23 +181,22 @@ class _RowAdam:
         self.exp_avg_sq = [
             torch.zeros_like(p, memory_format=torch.contiguous_format) for p in params
         ]
-        dev = params[0].device
-        self.steps = [
-            torch.zeros((), dtype=torch.float32, device=dev) for _ in range(n * len(params))
-        ]
+        # One step counter serves every row and parameter: members update in lockstep, so
+        # their counts are always equal (an agent alone keeps one per parameter, with the
+        # same value). Incrementing one scalar instead of N·P saves ~0.5 ms per update.
+        self.step_count = torch.zeros((), dtype=torch.float32, device=params[0].device)
         self._bind()
 
     def _bind(self) -> None:
         self._p, self._m = _rows(self.params, self.n), _rows(self.exp_avg, self.n)
         self._v = _rows(self.exp_avg_sq, self.n)
+        self._steps = [self.step_count] * len(self._p)
 
     def keep(self, params: list[torch.Tensor], keep: list[int]) -> None:
         """Re-home the state onto re-stacked ``params`` holding only rows ``keep``."""
         rows = torch.as_tensor(keep, dtype=torch.long, device=params[0].device)
-        k = len(self.params)
         self.exp_avg = [m.index_select(0, rows) for m in self.exp_avg]
         self.exp_avg_sq = [v.index_select(0, rows) for v in self.exp_avg_sq]
-        self.steps = [self.steps[i * k + j] for i in keep for j in range(k)]
         self.params, self.n = params, len(keep)
         self._bind()
 
@@ -181,14 +206,14 @@ class _RowAdam:
 
     def step(self) -> None:
         grads = _rows([p.grad for p in self.params], self.n)
-        torch._foreach_add_(self.steps, 1)
+        self.step_count.add_(1)
         torch._fused_adam_(
             self._p,
             grads,
             self._m,
             self._v,
             [],
-            self.steps,
+            self._steps,
             amsgrad=False,
             lr=self.lr,
             beta1=ADAM_BETAS[0],

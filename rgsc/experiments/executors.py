@@ -6,15 +6,24 @@
   a local Ray instance starts. One CPU per run.
 
 Both call :func:`rgsc.experiments.runner.execute`, whose results depend only on the spec, so
-both executors give identical records. A tqdm bar counts runs done out of the total, with an
-ETA. A run that raises does not stop the sweep: failures are collected with their spec and
-traceback and returned. A worker killed by the OS (e.g. out of memory) is retried once in a
-fresh pool, then reported as failed. Ctrl-C cancels what is queued, stops the workers, and
+both executors give identical records.
+
+``stack`` (``--stack N``, ``RGSC_STACK``; default 1, off): each task is a group of up to N
+runs that share an env and agent config, trained in one process, one thread each, with
+their DDPG updates made jointly as one batched network (:mod:`rgsc.agents.stacked`). The
+records are bit-identical to unstacked runs (tested), so stacking only changes speed; a
+group's runs are rerun alone if its worker dies.
+
+A tqdm bar counts runs done out of the total, with an ETA. A run that raises does not stop
+the sweep: failures are collected with their spec and traceback and returned. A worker
+killed by the OS (e.g. out of memory) is retried once in a fresh pool, then reported as
+failed. Ctrl-C cancels what is queued, stops the workers, and
 keeps every finished run (each is marked done only after all its files are written).
 """
 
 from __future__ import annotations
 
+import json
 import multiprocessing as mp
 import os
 import traceback
@@ -59,17 +68,67 @@ def _init_worker() -> None:
     torch.set_num_threads(1)
 
 
-def _run_one(spec_json: dict[str, Any], store_root: str, save_weights: bool) -> tuple:
+def _run_one(
+    spec_json: dict[str, Any], store_root: str, save_weights: bool, group=None, slot: int = 0
+) -> tuple:
     """Worker entry point. Returns ("ok", hash, timings) or ("failed", hash, error, tb)."""
     from rgsc.experiments.runner import execute
 
     spec = RunSpec.from_json_dict(spec_json)
     try:
-        timings = execute(spec, RunStore(store_root), save_weights=save_weights)
+        store = RunStore(store_root)
+        timings = execute(spec, store, save_weights=save_weights, group=group, slot=slot)
         # "skipped": another sweep finished this run while we waited for its claim.
         return ("skipped" if timings.get("skipped") else "ok", spec.hash, timings)
     except Exception as e:  # noqa: BLE001 - a run's failure must not stop the sweep
         return ("failed", spec.hash, f"{type(e).__name__}: {e}", traceback.format_exc())
+
+
+def _run_group(spec_jsons: list[dict[str, Any]], store_root: str, save_weights: bool) -> list:
+    """Worker entry point for a stack group: one thread per run, updates made jointly."""
+    if len(spec_jsons) == 1:
+        return [_run_one(spec_jsons[0], store_root, save_weights)]
+    import threading
+
+    from rgsc.agents.stacked import StackGroup
+
+    group = StackGroup(len(spec_jsons))
+    outs: list[Any] = [None] * len(spec_jsons)
+
+    def work(i: int) -> None:
+        outs[i] = _run_one(spec_jsons[i], store_root, save_weights, group, i)
+
+    threads = [threading.Thread(target=work, args=(i,), daemon=True) for i in range(len(outs))]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    return outs
+
+
+def stack_groups(specs: list[RunSpec], stack: int) -> list[list[RunSpec]]:
+    """``specs`` in groups of at most ``stack`` that can share a :class:`StackGroup`.
+
+    Runs group with others of the same env and agent config, in their order; a group's
+    runs should take similar time (a group runs as fast as its members allow), which runs
+    of one experiment do.
+    """
+    by_key: dict[str, list[RunSpec]] = {}
+    for s in specs:
+        key = json.dumps([s.env_id, s.agent_config().to_dict()], sort_keys=True)
+        by_key.setdefault(key, []).append(s)
+    return [g[i : i + stack] for g in by_key.values() for i in range(0, len(g), stack)]
+
+
+def _check_stack(stack: Any) -> int:
+    if isinstance(stack, str):
+        try:
+            stack = int(stack)
+        except ValueError:
+            raise ValueError(f"stack must be an integer >= 1, got {stack!r}") from None
+    if isinstance(stack, bool) or not isinstance(stack, int) or stack < 1:
+        raise ValueError(f"stack must be an integer >= 1, got {stack!r}")
+    return stack
 
 
 def default_workers() -> int:
@@ -85,12 +144,18 @@ def run_sweep(
     save_weights: bool = False,
     progress: bool = True,
     desc: str = "runs",
+    stack: int | None = None,
 ) -> SweepResult:
-    """Run every spec not already done in ``store``; return what happened."""
+    """Run every spec not already done in ``store``; return what happened.
+
+    ``stack``: train up to this many compatible runs per task as one stacked network (see
+    the module docstring); default ``RGSC_STACK`` or 1.
+    """
     store = store or RunStore()
     executor = executor or os.environ.get("RGSC_EXECUTOR", "local")
     if executor not in EXECUTORS:
         raise ValueError(f"unknown executor {executor!r} (known: {', '.join(EXECUTORS)})")
+    stack = _check_stack(os.environ.get("RGSC_STACK", "1") if stack is None else stack)
     unique = list({s.hash: s for s in specs}.values())
     # Checked here, in the parent, so partial or corrupted runs are warned about once.
     todo = [s for s in unique if not store.is_done(s)]
@@ -103,7 +168,8 @@ def run_sweep(
     try:
         if todo:
             runner = _run_local if executor == "local" else _run_ray
-            runner(todo, store, workers or default_workers(), save_weights, result, bar)
+            groups = stack_groups(todo, stack)
+            runner(groups, store, workers or default_workers(), save_weights, result, bar)
     except KeyboardInterrupt:
         result.interrupted = True
     finally:
@@ -121,15 +187,15 @@ def _record(result: SweepResult, spec: RunSpec, out: tuple, bar) -> None:
     bar.update(1)
 
 
-def _run_local(todo, store, workers, save_weights, result, bar) -> None:
-    queue = deque(todo)
+def _run_local(groups, store, workers, save_weights, result, bar) -> None:
+    queue = deque(groups)
     suspects: deque[RunSpec] = deque()
     while queue or suspects:
         if suspects:
             # A pool broke: rerun each run that was in flight alone, so only the run that
             # really kills its worker is reported, not its innocent neighbours.
             spec = suspects.popleft()
-            if _pool_round(deque([spec]), 1, store, save_weights, result, bar):
+            if _pool_round(deque([[spec]]), 1, store, save_weights, result, bar):
                 err = "worker process died (killed by a signal, or out of memory)"
                 result.failures.append(Failure(spec, err, "(no traceback: the process died)"))
                 bar.update(1)
@@ -138,23 +204,26 @@ def _run_local(todo, store, workers, save_weights, result, bar) -> None:
 
 
 def _pool_round(queue, workers, store, save_weights, result, bar) -> list[RunSpec]:
-    """Run ``queue`` in one pool until empty; if the pool breaks, return the runs in flight."""
+    """Run the groups in ``queue`` in one pool until empty; if the pool breaks, return the
+    runs in flight."""
     ctx = mp.get_context("spawn")  # fresh interpreters: no forked torch or RNG state
     pool = ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_init_worker)
-    running: dict[Future, RunSpec] = {}
+    running: dict[Future, list[RunSpec]] = {}
     try:
         while queue or running:
             while queue and len(running) < workers:
-                spec = queue.popleft()
-                fut = pool.submit(_run_one, spec.to_json_dict(), str(store.root), save_weights)
-                running[fut] = spec
+                group = queue.popleft()
+                jsons = [s.to_json_dict() for s in group]
+                fut = pool.submit(_run_group, jsons, str(store.root), save_weights)
+                running[fut] = group
             finished, _ = wait(running, return_when=FIRST_COMPLETED)
             for fut in finished:
-                out = fut.result()  # raises BrokenProcessPool if a worker died
-                _record(result, running.pop(fut), out, bar)
+                outs = fut.result()  # raises BrokenProcessPool if a worker died
+                for spec, out in zip(running.pop(fut), outs, strict=True):
+                    _record(result, spec, out, bar)
         return []
     except BrokenProcessPool:
-        return list(running.values())
+        return [s for group in running.values() for s in group]
     except KeyboardInterrupt:
         for proc in list((getattr(pool, "_processes", None) or {}).values()):
             proc.terminate()
@@ -163,7 +232,7 @@ def _pool_round(queue, workers, store, save_weights, result, bar) -> list[RunSpe
         pool.shutdown(wait=True, cancel_futures=True)
 
 
-def _run_ray(todo, store, workers, save_weights, result, bar) -> None:
+def _run_ray(groups, store, workers, save_weights, result, bar) -> None:
     try:
         import ray
     except ImportError:
@@ -175,17 +244,22 @@ def _run_ray(todo, store, workers, save_weights, result, bar) -> None:
         ray.init(include_dashboard=False, log_to_driver=False, **kw)
     try:
         remote = ray.remote(num_cpus=1, max_retries=0)(_ray_task)
-        refs = {remote.remote(s.to_json_dict(), str(store.root), save_weights): s for s in todo}
+        refs = {
+            remote.remote([s.to_json_dict() for s in g], str(store.root), save_weights): g
+            for g in groups
+        }
         pending = list(refs)
         while pending:
             ready, pending = ray.wait(pending, num_returns=1)
             for ref in ready:
-                spec = refs[ref]
+                group = refs[ref]
                 try:
-                    out = ray.get(ref)
+                    outs = ray.get(ref)
                 except Exception as e:  # noqa: BLE001 - e.g. the worker process crashed
-                    out = ("failed", spec.hash, f"{type(e).__name__}: {e}", traceback.format_exc())
-                _record(result, spec, out, bar)
+                    err, tb = f"{type(e).__name__}: {e}", traceback.format_exc()
+                    outs = [("failed", s.hash, err, tb) for s in group]
+                for spec, out in zip(group, outs, strict=True):
+                    _record(result, spec, out, bar)
     except KeyboardInterrupt:
         for ref in list(refs):
             ray.cancel(ref, force=True)
@@ -195,6 +269,6 @@ def _run_ray(todo, store, workers, save_weights, result, bar) -> None:
             ray.shutdown()
 
 
-def _ray_task(spec_json: dict[str, Any], store_root: str, save_weights: bool) -> tuple:
+def _ray_task(spec_jsons: list[dict[str, Any]], store_root: str, save_weights: bool) -> list:
     _init_worker()
-    return _run_one(spec_json, store_root, save_weights)
+    return _run_group(spec_jsons, store_root, save_weights)

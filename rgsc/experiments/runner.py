@@ -87,24 +87,41 @@ def _fault(spec: RunSpec) -> str | None:
     return None
 
 
-def execute(spec: RunSpec, store: RunStore, *, save_weights: bool = False) -> dict[str, Any]:
+def execute(
+    spec: RunSpec,
+    store: RunStore,
+    *,
+    save_weights: bool = False,
+    group: Any = None,
+    slot: int = 0,
+) -> dict[str, Any]:
     """Train and evaluate ``spec`` into ``store``; return its timings. Skips a done run.
 
     The run is claimed (an exclusive lock) for its whole duration. A second process that
     wants the same run waits for the claim, then finds it done and skips it, so two sweeps
     on one store never train or write the same run twice.
+
+    ``group``: a :class:`rgsc.agents.stacked.StackGroup` whose member ``slot`` this run's
+    agent becomes (its updates are then made jointly with the other members', with
+    bit-identical results); the run leaves the group however it ends.
     """
-    with store.claim(spec, blocking=True):
-        if store.is_done(spec, warn=False):
-            return {**store.load_json(spec, "timings.json"), "skipped": True}
-        d = store.begin(spec)
-        try:
-            return _train_and_record(spec, store, d, save_weights)
-        except NonFiniteError as e:
-            atomic_write_json(d / "FAILED.json", {"error": str(e), "env_step": e.env_step})
-            raise
-        except OSError as e:
-            raise StoreError(f"cannot write run {spec.hash} to {store.root}: {e.strerror}") from e
+    try:
+        with store.claim(spec, blocking=True):
+            if store.is_done(spec, warn=False):
+                return {**store.load_json(spec, "timings.json"), "skipped": True}
+            d = store.begin(spec)
+            try:
+                return _train_and_record(spec, store, d, save_weights, group, slot)
+            except NonFiniteError as e:
+                atomic_write_json(d / "FAILED.json", {"error": str(e), "env_step": e.env_step})
+                raise
+            except OSError as e:
+                raise StoreError(
+                    f"cannot write run {spec.hash} to {store.root}: {e.strerror}"
+                ) from e
+    finally:
+        if group is not None:
+            group.leave(slot)  # never leave the other members waiting for this one
 
 
 class _Guard:
@@ -127,8 +144,11 @@ class _Guard:
             )
 
 
-def _train_and_record(spec: RunSpec, store: RunStore, d, save_weights: bool) -> dict[str, Any]:
+def _train_and_record(
+    spec: RunSpec, store: RunStore, d, save_weights: bool, group: Any, slot: int
+) -> dict[str, Any]:
     from rgsc.agents import DDPG
+    from rgsc.agents.stacked import StackedDDPG
     from rgsc.evaluation import evaluate
 
     fault = _fault(spec)
@@ -138,7 +158,10 @@ def _train_and_record(spec: RunSpec, store: RunStore, d, save_weights: bool) -> 
         os.kill(os.getpid(), signal.SIGKILL)
     t_start = time.perf_counter()
     config = spec.agent_config()
-    agent = DDPG.for_env(spec.env_id, config, seed=spec.seed)
+    if group is None:
+        agent = DDPG.for_env(spec.env_id, config, seed=spec.seed)
+    else:
+        agent = StackedDDPG.for_env(spec.env_id, config, spec.seed, group=group, slot=slot)
     curriculum = curriculum_for(spec)
     checkpoints: list[dict[str, Any]] = []
     eval_s = 0.0
@@ -164,6 +187,8 @@ def _train_and_record(spec: RunSpec, store: RunStore, d, save_weights: bool) -> 
         eval_hook=eval_hook if every > 0 else None,
         eval_every=every,
     )
+    if group is not None:
+        group.leave(slot)  # training is over: the others go on without this agent
     train_s = time.perf_counter() - t_start - eval_s
     curve = pd.DataFrame(result.curve)
     if not np.all(np.isfinite(curve["return"].to_numpy(dtype=float))):
