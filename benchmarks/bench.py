@@ -14,7 +14,8 @@ Everything runs in one invocation on one machine, with the paper's network (400,
 ``sweep``       agent-updates/s of ``run_sweep(..., workers=2)`` (the local executor) over a
                 few identical fixed-pendulum specs: gross (wall clock of the whole sweep,
                 nothing subtracted), and separately the pool's start-up and the per-run
-                times from each run's ``timings.json``.
+                times from each run's ``timings.json``; then the same sweep with
+                ``stack=N`` (:mod:`rgsc.agents.stacked`, same records), interleaved.
 ``success``     time to the paper's success criterion on test mass 1 (6 fixed test episodes,
                 mean over episodes of the max |deviation| over the last 100 of 300 steps
                 < 15°), checked at the first episode end at or after every ``check_every``
@@ -96,6 +97,7 @@ SIZES: dict[str, dict[str, Any]] = {
         "train_eps": 1,
         "sweep_specs": 2,
         "sweep_eps": 1,
+        "sweep_stack": 2,
         "success_cap": 200,
         "success_every": 200,
         "eval_masses": [1.0, 2.0],
@@ -110,8 +112,9 @@ SIZES: dict[str, dict[str, Any]] = {
         "ep_len": None,
         "train_warm_eps": 1,
         "train_eps": 4,
-        "sweep_specs": 4,
+        "sweep_specs": 8,
         "sweep_eps": 6,
+        "sweep_stack": 4,
         "success_cap": 30_000,
         "success_every": 2_000,
         "eval_masses": TEST_MASSES,
@@ -583,47 +586,68 @@ def _startup_probe(workers: int) -> float:
         pool.shutdown(wait=True)
 
 
-def section_sweep(cfg: dict[str, Any], repeats: int) -> dict[str, Any]:
+def _sweep_once(n_specs: int, eps: int, seed0: int, stack: int) -> dict[str, Any]:
     from rgsc.experiments import RunSpec, RunStore, run_sweep
 
-    workers = 2
-    n_specs, eps = int(cfg["sweep_specs"]), int(cfg["sweep_eps"])
-    gross, train_rate, startup, overhead, per_run_total = [], [], [], [], []
+    specs = [
+        RunSpec.make(ENV_ID, "fixed", {"mass": [1.0]}, eps, seed=seed0 + i,
+                     test_settings=[{"mass": 1.0}])
+        for i in range(n_specs)
+    ]  # fmt: skip
+    with tempfile.TemporaryDirectory(prefix="rgsc-bench-") as tmp:
+        store = RunStore(tmp)
+        t0 = time.perf_counter()
+        res = run_sweep(specs, store, executor="local", workers=2, stack=stack, progress=False)
+        wall = time.perf_counter() - t0
+        if not res.ok:
+            raise RuntimeError(f"sweep failed: {[f.error for f in res.failures]}")
+        timings = [store.load_json(s, "timings.json") for s in specs]
+    updates = sum(max(0, t["env_steps"] - LEARNING_STARTS + 1) for t in timings)
+    busy: dict[int, float] = {}
+    for t in timings:
+        busy[t["pid"]] = busy.get(t["pid"], 0.0) + t["total_s"]
+    return {
+        "gross": updates / wall,
+        # inside runs' train_s (meaningful unstacked only: stacked runs' train_s overlap)
+        "per_worker": updates / sum(t["train_s"] for t in timings),
+        "overhead": wall - max(busy.values()),
+        "per_run_total": statistics.median(t["total_s"] for t in timings),
+    }
+
+
+def section_sweep(cfg: dict[str, Any], repeats: int) -> dict[str, Any]:
+    n_specs, eps, stack = int(cfg["sweep_specs"]), int(cfg["sweep_eps"]), int(cfg["sweep_stack"])
+    plain: list[dict[str, Any]] = []
+    stacked: list[dict[str, Any]] = []
+    startup = []
     for r in range(repeats):
+        # The default executor, then the same sweep with --stack, interleaved per repeat.
         log(f"sweep: repeat {r + 1}/{repeats} ({n_specs} runs × {eps} episodes, 2 workers)")
-        specs = [
-            RunSpec.make(ENV_ID, "fixed", {"mass": [1.0]}, eps, seed=100 * r + i,
-                         test_settings=[{"mass": 1.0}])
-            for i in range(n_specs)
-        ]  # fmt: skip
-        with tempfile.TemporaryDirectory(prefix="rgsc-bench-") as tmp:
-            store = RunStore(tmp)
-            t0 = time.perf_counter()
-            res = run_sweep(specs, store, executor="local", workers=workers, progress=False)
-            wall = time.perf_counter() - t0
-            if not res.ok:
-                raise RuntimeError(f"sweep failed: {[f.error for f in res.failures]}")
-            timings = [store.load_json(s, "timings.json") for s in specs]
-        updates = sum(max(0, t["env_steps"] - LEARNING_STARTS + 1) for t in timings)
-        busy: dict[int, float] = {}
-        for t in timings:
-            busy[t["pid"]] = busy.get(t["pid"], 0.0) + t["total_s"]
-        gross.append(updates / wall)
-        train_rate.append(updates / sum(t["train_s"] for t in timings))
-        overhead.append(wall - max(busy.values()))
-        per_run_total.append(statistics.median(t["total_s"] for t in timings))
+        plain.append(_sweep_once(n_specs, eps, 100 * r, 1))
+        log(f"sweep: repeat {r + 1}/{repeats}, stack={stack}")
+        stacked.append(_sweep_once(n_specs, eps, 100 * r, stack))
         if cfg["sweep_probe"]:
-            startup.append(_startup_probe(workers))
+            startup.append(_startup_probe(2))
     out = {
-        "params": {"workers": workers, "runs": n_specs, "episodes_per_run": eps},
-        "gross_updates_per_s": summary(gross, "agent-updates/s (sweep wall clock)"),
-        "per_worker_train_updates_per_s": summary(train_rate, "updates/s per worker in train_s"),
+        "params": {"workers": 2, "runs": n_specs, "episodes_per_run": eps, "stack": stack},
+        "gross_updates_per_s": summary(
+            [x["gross"] for x in plain], "agent-updates/s (sweep wall clock)"
+        ),
+        "per_worker_train_updates_per_s": summary(
+            [x["per_worker"] for x in plain], "updates/s per worker in train_s"
+        ),
+        "stacked_gross_updates_per_s": summary(
+            [x["gross"] for x in stacked], f"agent-updates/s, stack={stack}"
+        ),
         "pool_startup_s": summary(startup, "s (spawn pool of 2, imports)"),
-        "non_run_overhead_s": summary(overhead, "s (wall − busiest worker's Σ total_s)"),
-        "per_run_total_s": summary(per_run_total, "s"),
+        "non_run_overhead_s": summary(
+            [x["overhead"] for x in plain], "s (wall − busiest worker's Σ total_s)"
+        ),
+        "per_run_total_s": summary([x["per_run_total"] for x in plain], "s"),
         "target": TARGETS["sweep_updates_per_s"],
     }
     g = out["gross_updates_per_s"]["median"]
+    out["ratio_stacked_plain"] = ratio(out["stacked_gross_updates_per_s"]["median"], g)
     out["pass"] = None if g is None else g >= out["target"]
     return out
 
@@ -848,6 +872,9 @@ def table_rows(res: dict[str, Any]) -> list[dict[str, str]]:
         row("Sweep, local executor, 2 workers (agent-updates/s, gross)",
             _f(w["gross_updates_per_s"]["median"]), "—", "—", f"≥ {w['target']:.0f}",
             _pf(w["pass"]))  # fmt: skip
+        row(f"  same sweep with `--stack {w['params']['stack']}` (agent-updates/s, gross)",
+            _f(w["stacked_gross_updates_per_s"]["median"]), "—",
+            _f(w["ratio_stacked_plain"], "{:.2f}× plain"), "—", "info")  # fmt: skip
         row(
             "  per-worker training rate inside runs (updates/s)",
             _f(w["per_worker_train_updates_per_s"]["median"]),
