@@ -7,15 +7,20 @@
     rgsc export --profile quick --out DIR    # tidy CSVs
 
 Bad input (an unknown experiment, profile, env, method or physics key, a negative or
-non-numeric value, a budget of 0) is reported in one line on stderr with exit code 2, before
-anything in the store is touched.
+non-numeric value, a budget of 0, a bad ``RGSC_EXECUTOR`` / ``RGSC_STACK``) is reported in
+one line on stderr with exit code 2, before anything in the store is touched. Input is
+validated before any work starts; an error raised during the work itself is not bad input
+and keeps its traceback.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
+import os
 import sys
 import warnings
+from collections.abc import Iterator
 from pathlib import Path
 from typing import NoReturn
 
@@ -26,6 +31,19 @@ EXIT_USAGE = 2
 
 class UsageError(Exception):
     """Bad command-line input: reported in one line, exit code 2."""
+
+
+@contextlib.contextmanager
+def _input_check() -> Iterator[None]:
+    """Validation of user input: a ``ValueError`` raised inside is bad input (exit 2).
+
+    Only these blocks map ``ValueError`` to a usage error; one raised later, during the
+    work itself, is a bug and surfaces as one (a traceback, exit 1).
+    """
+    try:
+        yield
+    except ValueError as e:
+        raise UsageError(str(e).splitlines()[0] if str(e) else type(e).__name__) from e
 
 
 class _Parser(argparse.ArgumentParser):
@@ -115,13 +133,18 @@ def _cmd_train(args: argparse.Namespace) -> int:
     import rgsc  # noqa: F401  (registers envs)
     from rgsc.envs import physics_keys
 
-    keys = physics_keys(args.env)
-    physics = _parse_physics(args.physics)
-    for k, v in physics.items():
-        if k not in keys:
-            raise UsageError(f"unknown physics key {k!r} for {args.env} (known: {', '.join(keys)})")
-        if not v > 0 or v == float("inf"):
-            raise UsageError(f"physics value {k}={v!r} must be a finite positive number")
+    with _input_check():
+        keys = physics_keys(args.env)
+        physics = _parse_physics(args.physics)
+        for k, v in physics.items():
+            if k not in keys:
+                known = ", ".join(keys)
+                raise UsageError(f"unknown physics key {k!r} for {args.env} (known: {known})")
+            if not v > 0 or v == float("inf"):
+                raise UsageError(f"physics value {k}={v!r} must be a finite positive number")
+        import gymnasium as gym
+
+        gym.make(args.env, **physics).close()  # the env's own checks, before any work
     from rgsc.training import train_single
 
     summary = train_single(
@@ -154,17 +177,20 @@ def _experiment_names(name: str) -> list[str]:
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
-    from rgsc.experiments.executors import EXECUTORS, run_sweep
+    from rgsc.experiments.executors import EXECUTORS, check_stack, run_sweep
     from rgsc.experiments.profiles import all_specs, experiment_specs, get_profile
 
-    get_profile(args.profile)
-    names = _experiment_names(args.experiment)
-    if args.executor is not None and args.executor not in EXECUTORS:
-        raise UsageError(f"unknown executor {args.executor!r} (known: {', '.join(EXECUTORS)})")
-    if args.experiment == "all":
-        specs = all_specs(args.profile)
-    else:
-        specs = experiment_specs(names[0], args.profile)
+    with _input_check():
+        get_profile(args.profile)
+        names = _experiment_names(args.experiment)
+        executor = args.executor or os.environ.get("RGSC_EXECUTOR", "local")
+        if executor not in EXECUTORS:
+            raise UsageError(f"unknown executor {executor!r} (known: {', '.join(EXECUTORS)})")
+        check_stack(os.environ.get("RGSC_STACK", "1") if args.stack is None else args.stack)
+        if args.experiment == "all":
+            specs = all_specs(args.profile)
+        else:
+            specs = experiment_specs(names[0], args.profile)
     res = run_sweep(
         specs,
         executor=args.executor,
@@ -188,15 +214,21 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
 
 def _cmd_status(args: argparse.Namespace) -> int:
+    from rgsc.experiments.profiles import get_profile
     from rgsc.experiments.results import status_table
 
+    with _input_check():
+        get_profile(args.profile)
     print(status_table(args.profile).to_string(index=False))
     return 0
 
 
 def _cmd_export(args: argparse.Namespace) -> int:
+    from rgsc.experiments.profiles import get_profile
     from rgsc.experiments.results import export
 
+    with _input_check():
+        get_profile(args.profile)
     for path in export(args.profile, args.out):
         print(path)
     return 0
@@ -209,14 +241,15 @@ def _one_line_warning(message, category, filename, lineno, line=None) -> str:
 def main(argv: list[str] | None = None) -> int:
     warnings.formatwarning = _one_line_warning  # e.g. "run ab12... is partial; it will be redone"
     try:
-        args = build_parser().parse_args(argv)
+        with _input_check():
+            args = build_parser().parse_args(argv)
         handler = {"train": _cmd_train, "run": _cmd_run, "status": _cmd_status,
                    "export": _cmd_export}[args.command]  # fmt: skip
         return handler(args)
     except StoreErrorType as e:
         print(f"rgsc: error: {e}", file=sys.stderr)
         return 1
-    except (UsageError, ValueError) as e:
+    except UsageError as e:
         msg = str(e).splitlines()[0] if str(e) else type(e).__name__
         print(f"rgsc: error: {msg}", file=sys.stderr)
         return EXIT_USAGE

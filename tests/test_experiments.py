@@ -169,6 +169,8 @@ def test_atomic_write_leaves_no_temp_files(tmp_path):
           "--out", "x"], "masss"),
         (["train", "--env", "rgsc/Pendulum-v0", "--steps", "0", "--out", "x"], "0"),
         (["status", "--profile", "nope"], "nope"),
+        (["export", "--profile", "nope", "--out", "x"], "nope"),
+        (["run", "table1", "--profile", "smoke", "--stack", "0"], "0"),
         (["frobnicate"], "frobnicate"),
     ],
 )  # fmt: skip
@@ -185,3 +187,26 @@ def test_cli_bad_input_is_one_line_exit_2_and_store_untouched(
     assert err.count("\n") == 1 and err.startswith("rgsc: error:") and needle in err
     assert not (tmp_path / "store").exists()
     assert not (tmp_path / "x").exists()
+
+
+@pytest.mark.parametrize(("var", "value"), [("RGSC_EXECUTOR", "slurm"), ("RGSC_STACK", "four")])
+def test_cli_bad_environment_variable_is_a_usage_error(var, value, tmp_path, monkeypatch, capsys):
+    monkeypatch.setenv("RGSC_RUNS", str(tmp_path / "store"))
+    monkeypatch.setenv(var, value)
+    assert main(["run", "table1", "--profile", "smoke"]) == 2
+    assert value in capsys.readouterr().err
+    assert not (tmp_path / "store").exists()
+
+
+def test_cli_error_during_the_work_is_not_reported_as_bad_input(tmp_path, monkeypatch):
+    """Only input validation maps ValueError to exit 2; a ValueError from the work is a bug
+    and keeps its traceback."""
+    import rgsc.experiments.executors as ex
+
+    def broken(*args, **kwargs):
+        raise ValueError("deep inside the sweep")
+
+    monkeypatch.setenv("RGSC_RUNS", str(tmp_path / "store"))
+    monkeypatch.setattr(ex, "run_sweep", broken)
+    with pytest.raises(ValueError, match="deep inside"):
+        main(["run", "table1", "--profile", "smoke"])

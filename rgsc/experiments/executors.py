@@ -120,7 +120,7 @@ def stack_groups(specs: list[RunSpec], stack: int) -> list[list[RunSpec]]:
     return [g[i : i + stack] for g in by_key.values() for i in range(0, len(g), stack)]
 
 
-def _check_stack(stack: Any) -> int:
+def check_stack(stack: Any) -> int:
     if isinstance(stack, str):
         try:
             stack = int(stack)
@@ -155,7 +155,7 @@ def run_sweep(
     executor = executor or os.environ.get("RGSC_EXECUTOR", "local")
     if executor not in EXECUTORS:
         raise ValueError(f"unknown executor {executor!r} (known: {', '.join(EXECUTORS)})")
-    stack = _check_stack(os.environ.get("RGSC_STACK", "1") if stack is None else stack)
+    stack = check_stack(os.environ.get("RGSC_STACK", "1") if stack is None else stack)
     unique = list({s.hash: s for s in specs}.values())
     # Checked here, in the parent, so partial or corrupted runs are warned about once.
     todo = [s for s in unique if not store.is_done(s)]
