@@ -234,3 +234,25 @@ def test_compute_cost(ctx):
     assert list(cc["policies_in_grid"]) == [5, 12, 5]
     # fabricated: every run ~10.5 s training (+1 s curriculum for RGSC)
     assert cc.loc["cart-pole", "ratio"] == pytest.approx(11.5 / (12 * 10.5), rel=0.1)
+
+
+def test_checkpoint_legend_follows_the_experiments_order(tmp_path):
+    """Train masses in the legend read 2, 4, …, 10 (not sorted as strings: 10, 2, 4, …)."""
+    import pandas as pd
+
+    from rgsc.experiments.profiles import experiment_specs
+    from rgsc.experiments.store import atomic_write_text
+
+    store = fabricate_store(tmp_path / "store", "smoke")
+    for spec in experiment_specs("table1", "smoke"):
+        d = store.run_dir(spec)
+        ev = pd.read_csv(d / "eval.csv")
+        ck = pd.concat([ev.assign(episode=e, env_step=200 * e) for e in (1, 2)])
+        atomic_write_text(d / "checkpoints.csv", ck.to_csv(index=False))
+    dirs = {k: str(tmp_path / k) for k in ("store", "res", "fig")}
+    c = ReportContext.create(
+        "smoke", runs_dir=dirs["store"], results_dir=dirs["res"], figures_dir=dirs["fig"]
+    )
+    fig = figures.checkpoint_curves("table1", c)
+    labels = [t.get_text() for t in fig.axes[0].get_legend().get_texts()]
+    assert labels == sorted(labels, key=float) and len(labels) >= 2, labels

@@ -323,6 +323,11 @@ def checkpoint_curves(name: str, ctx: ReportContext) -> plt.Figure | None:
         ck = ck[ck["method"].isin(exp.methods)]
     per_run = ck.groupby(["method", "train", "trial", "episode"], as_index=False)["value"].mean()
     hue = "train" if exp.kind == "grid" else "method"
+    # The experiment's own order (train settings by value, methods as the paper lists them),
+    # not seaborn's: it would sort the labels as strings (10 before 2).
+    levels = [setting_label(t) for t in exp.train_settings] if hue == "train" else exp.methods
+    present = set(per_run[hue])
+    hue_order = [pretty_label(v, exp.env_id) for v in levels if v in present]
     per_run[hue] = [pretty_label(v, exp.env_id) for v in per_run[hue]]
     fig, ax = plt.subplots(figsize=(7.5, 4.2))
     sns.lineplot(
@@ -330,6 +335,7 @@ def checkpoint_curves(name: str, ctx: ReportContext) -> plt.Figure | None:
         x="episode",
         y="value",
         hue=hue,
+        hue_order=hue_order,
         ax=ax,
         errorbar=("ci", 95),
         n_boot=500,
