@@ -39,9 +39,11 @@ from torch import nn
 from rgsc.agents.noise import make_noise
 from rgsc.agents.policy import Actor, Policy, fan_in_uniform_, save_policy
 from rgsc.agents.replay import PrioritizedReplayBuffer, ReplayBuffer
+from rgsc.evaluation import eval_seeds
 
-#: Fixed evaluation starts used by :func:`train` (disjoint from training seeds < 10 000).
-EVAL_SEEDS: tuple[int, ...] = tuple(range(10_000, 10_006))
+#: Fixed evaluation starts used by :func:`train`: the paper protocols' own six
+#: (:func:`rgsc.evaluation.eval_seeds`), disjoint from every training seed.
+EVAL_SEEDS: tuple[int, ...] = tuple(eval_seeds(6))
 
 NOISE_KINDS = ("ou", "gaussian", "none")
 
