@@ -28,6 +28,7 @@ from typing import Any, Protocol
 
 import gymnasium as gym
 import numpy as np
+from gymnasium.utils import seeding
 
 
 class BatchEnv(Protocol):
@@ -93,6 +94,82 @@ class SerialBatch:
         self._trunc |= ~self._term & (self._t >= self.max_episode_steps)
         self.done = self._term | self._trunc
         return self._obs.copy(), reward, self._term.copy(), self._trunc.copy()
+
+
+class NativeBatch:
+    """The bookkeeping every numpy batch shares: seeded resets, the time limit, frozen members.
+
+    A subclass sets ``env_id``, ``obs_dim``, ``act_dim``, ``state_dim`` and the action
+    bounds, and defines the physics: :meth:`_initial_state` (one member's start, drawn from
+    the generator its single env would get from ``reset(seed)``), :meth:`_advance` (one step
+    of the live members) and :meth:`_obs`.
+    """
+
+    env_id: str
+    obs_dim: int
+    act_dim: int
+    state_dim: int
+    action_low: np.ndarray
+    action_high: np.ndarray
+
+    def __init__(self, num_envs: int):
+        self.num_envs = int(num_envs)
+        self.max_episode_steps = int(gym.spec(self.env_id).max_episode_steps)
+        self.done = np.ones(self.num_envs, dtype=bool)
+        self._state: np.ndarray | None = None
+        self._t = 0
+
+    # -- the physics: subclasses --------------------------------------------------------
+    def _initial_state(self, rng: np.random.Generator) -> np.ndarray:  # pragma: no cover
+        raise NotImplementedError
+
+    def _advance(self, actions: np.ndarray, alive: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Step the ``alive`` members of ``self._state`` (others unchanged) with ``actions``
+        ``(n, act_dim)`` float64; return ``(reward, terminated)``, reward 0 where not alive."""
+        raise NotImplementedError  # pragma: no cover
+
+    def _obs(self) -> np.ndarray:  # pragma: no cover
+        raise NotImplementedError
+
+    # -- the shared part ----------------------------------------------------------------
+    @property
+    def state(self) -> np.ndarray:
+        """``(n, state_dim)`` copy of every member's physical state."""
+        if self._state is None:
+            raise RuntimeError("call reset() first")
+        return self._state.copy()
+
+    def reset(self, seeds: Sequence[int]) -> np.ndarray:
+        if len(seeds) != self.num_envs:
+            raise ValueError(f"need {self.num_envs} seeds, got {len(seeds)}")
+        state = np.empty((self.num_envs, self.state_dim), dtype=np.float64)
+        for i, s in enumerate(seeds):
+            state[i] = self._initial_state(seeding.np_random(int(s))[0])
+        self._state = state
+        self._term = np.zeros(self.num_envs, dtype=bool)
+        self._trunc = np.zeros(self.num_envs, dtype=bool)
+        self.done = np.zeros(self.num_envs, dtype=bool)
+        self._t = 0
+        return self._obs()
+
+    def step(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        if self._state is None:
+            raise RuntimeError("call reset() before step()")
+        a = np.asarray(actions, dtype=np.float64)
+        if a.size != self.num_envs * self.act_dim:
+            raise ValueError(
+                f"actions must have shape ({self.num_envs}, {self.act_dim}), got shape {a.shape}"
+            )
+        if not np.all(np.isfinite(a)):
+            raise ValueError(f"actions must be finite, got {actions!r}")
+        alive = ~self.done
+        reward, terminated = self._advance(a.reshape(self.num_envs, self.act_dim), alive)
+        self._term |= alive & terminated
+        self._t += 1
+        # The time limit is the batch's, so members truncate together, as under TimeLimit.
+        self._trunc |= ~self._term & (self._t >= self.max_episode_steps)
+        self.done = self._term | self._trunc
+        return self._obs(), reward, self._term.copy(), self._trunc.copy()
 
 
 #: env id -> "module:Class" of a native batch. Anything not listed uses SerialBatch.

@@ -16,9 +16,9 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import logger, spaces
 from gymnasium.envs.classic_control import utils
-from gymnasium.utils import seeding
 
 from rgsc.envs.base import PhysicsMixin, check_action
+from rgsc.envs.batch import NativeBatch
 from rgsc.envs.pendulum import _check_render_mode, _validate_batch_physics
 
 ENV_ID = "rgsc/CartPoleContinuous-v0"
@@ -338,71 +338,37 @@ def save_frame(path: str | Path, *, seed: int = 0, steps: int = 8, **physics: An
     return path
 
 
-class CartPoleBatch:
+class CartPoleBatch(NativeBatch):
     """``n`` cart-poles, member ``i`` with ``physics[i]`` (optional ``cart_mass``, ``pole_mass``).
 
     Follows the contract of :mod:`rgsc.envs.batch`: member ``i`` starts where
     ``ContinuousCartPoleEnv(**physics[i]).reset(seed=seeds[i])`` starts and follows its
     trajectory; a member that terminates is frozen while the others go on. The state is
-    ``(n, 4)`` float64, readable as :attr:`state`.
+    ``(n, 4)`` float64 ``[x, x_dot, theta, theta_dot]``, readable as :attr:`state`.
     """
 
     env_id = ENV_ID
+    obs_dim, act_dim, state_dim = 4, 1, 4
+    action_low = np.full(1, -1.0, dtype=np.float32)
+    action_high = np.full(1, 1.0, dtype=np.float32)
 
     def __init__(self, physics: Sequence[Mapping[str, Any]]):
         params = _validate_batch_physics(ContinuousCartPoleEnv, physics)
         self.cart_mass = params["cart_mass"]
         self.pole_mass = params["pole_mass"]
-        self.num_envs = len(self.cart_mass)
-        self.obs_dim = 4
-        self.act_dim = 1
-        self.max_episode_steps = int(gym.spec(ENV_ID).max_episode_steps)
-        self.action_low = np.full(1, -1.0, dtype=np.float32)
-        self.action_high = np.full(1, 1.0, dtype=np.float32)
-        self.done = np.ones(self.num_envs, dtype=bool)
-        self._state: np.ndarray | None = None
-        self._t = 0
+        super().__init__(len(self.cart_mass))
 
-    @property
-    def state(self) -> np.ndarray:
-        """``(n, 4)`` copy of ``[x, x_dot, theta, theta_dot]`` per member."""
-        if self._state is None:
-            raise RuntimeError("call reset() first")
-        return self._state.copy()
+    def _initial_state(self, rng: np.random.Generator) -> np.ndarray:
+        return rng.uniform(low=-RESET_BOUND, high=RESET_BOUND, size=(4,))
 
-    def reset(self, seeds: Sequence[int]) -> np.ndarray:
-        if len(seeds) != self.num_envs:
-            raise ValueError(f"need {self.num_envs} seeds, got {len(seeds)}")
-        state = np.empty((self.num_envs, 4), dtype=np.float64)
-        for i, s in enumerate(seeds):
-            rng, _ = seeding.np_random(int(s))
-            state[i] = rng.uniform(low=-RESET_BOUND, high=RESET_BOUND, size=(4,))
-        self._state = state
-        self._term = np.zeros(self.num_envs, dtype=bool)
-        self._trunc = np.zeros(self.num_envs, dtype=bool)
-        self.done = np.zeros(self.num_envs, dtype=bool)
-        self._t = 0
-        return self._state.astype(np.float32)
-
-    def step(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        if self._state is None:
-            raise RuntimeError("call reset() before step()")
-        a = np.asarray(actions, dtype=np.float64)
-        if a.size != self.num_envs * self.act_dim:
-            raise ValueError(
-                f"actions must have shape ({self.num_envs}, {self.act_dim}), got shape {a.shape}"
-            )
-        if not np.all(np.isfinite(a)):
-            raise ValueError(f"actions must be finite, got {actions!r}")
-        force = FORCE_MAG * np.clip(a.reshape(self.num_envs), -1.0, 1.0)
-        alive = ~self.done
+    def _advance(self, actions: np.ndarray, alive: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        force = FORCE_MAG * np.clip(actions[:, 0], -1.0, 1.0)
         new_state, terminated = cartpole_step(
             tuple(self._state.T), force, self.cart_mass, self.pole_mass
         )
         self._state = np.where(alive[:, None], np.stack(new_state, axis=1), self._state)
-        reward = alive.astype(np.float64)  # +1 for every step taken, terminating one included
-        self._term |= alive & terminated
-        self._t += 1
-        self._trunc |= ~self._term & (self._t >= self.max_episode_steps)
-        self.done = self._term | self._trunc
-        return self._state.astype(np.float32), reward, self._term.copy(), self._trunc.copy()
+        # +1 for every step taken, the terminating one included
+        return alive.astype(np.float64), np.asarray(terminated, dtype=bool)
+
+    def _obs(self) -> np.ndarray:
+        return self._state.astype(np.float32)

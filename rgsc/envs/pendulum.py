@@ -16,9 +16,9 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import logger, spaces
 from gymnasium.envs.classic_control import utils
-from gymnasium.utils import seeding
 
 from rgsc.envs.base import PhysicsMixin, check_action, check_positive
+from rgsc.envs.batch import NativeBatch
 
 ENV_ID = "rgsc/Pendulum-v0"
 
@@ -316,7 +316,7 @@ def save_frame(path: str | Path, *, seed: int = 0, steps: int = 20, **physics: A
     return path
 
 
-class PendulumBatch:
+class PendulumBatch(NativeBatch):
     """``n`` pendulums, member ``i`` with ``physics[i]`` (a mapping with optional ``mass``).
 
     Follows the contract of :mod:`rgsc.envs.batch`: member ``i`` starts where
@@ -325,64 +325,27 @@ class PendulumBatch:
     """
 
     env_id = ENV_ID
+    obs_dim, act_dim, state_dim = 3, 1, 2
+    action_low = np.full(1, -MAX_TORQUE, dtype=np.float32)
+    action_high = np.full(1, MAX_TORQUE, dtype=np.float32)
 
     def __init__(self, physics: Sequence[Mapping[str, Any]]):
         params = _validate_batch_physics(PendulumEnv, physics)
         self.mass = params["mass"]
-        self.num_envs = len(self.mass)
-        self.obs_dim = 3
-        self.act_dim = 1
-        self.max_episode_steps = int(gym.spec(ENV_ID).max_episode_steps)
-        self.action_low = np.full(1, -MAX_TORQUE, dtype=np.float32)
-        self.action_high = np.full(1, MAX_TORQUE, dtype=np.float32)
-        self.done = np.ones(self.num_envs, dtype=bool)
-        self._state: np.ndarray | None = None
-        self._t = 0
+        super().__init__(len(self.mass))
 
-    @property
-    def state(self) -> np.ndarray:
-        """``(n, 2)`` copy of ``[θ, θ̇]`` per member."""
-        if self._state is None:
-            raise RuntimeError("call reset() first")
-        return self._state.copy()
-
-    def reset(self, seeds: Sequence[int]) -> np.ndarray:
-        if len(seeds) != self.num_envs:
-            raise ValueError(f"need {self.num_envs} seeds, got {len(seeds)}")
+    def _initial_state(self, rng: np.random.Generator) -> np.ndarray:
         high = np.array(RESET_HIGH)
-        state = np.empty((self.num_envs, 2), dtype=np.float64)
-        for i, s in enumerate(seeds):
-            rng, _ = seeding.np_random(int(s))
-            state[i] = rng.uniform(low=-high, high=high)
-        self._state = state
-        self._term = np.zeros(self.num_envs, dtype=bool)
-        self._trunc = np.zeros(self.num_envs, dtype=bool)
-        self.done = np.zeros(self.num_envs, dtype=bool)
-        self._t = 0
-        return self._obs()
+        return rng.uniform(low=-high, high=high)
 
-    def step(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        if self._state is None:
-            raise RuntimeError("call reset() before step()")
-        a = np.asarray(actions, dtype=np.float64)
-        if a.size != self.num_envs * self.act_dim:
-            raise ValueError(
-                f"actions must have shape ({self.num_envs}, {self.act_dim}), got shape {a.shape}"
-            )
-        if not np.all(np.isfinite(a)):
-            raise ValueError(f"actions must be finite, got {actions!r}")
-        u = np.clip(a.reshape(self.num_envs).astype(np.float32), -MAX_TORQUE, MAX_TORQUE)
-        alive = ~self.done
+    def _advance(self, actions: np.ndarray, alive: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        u = np.clip(actions[:, 0].astype(np.float32), -MAX_TORQUE, MAX_TORQUE)
         th, thdot = self._state[:, 0], self._state[:, 1]
         new_th, new_thdot, reward = pendulum_step(th, thdot, u, self.mass)
         self._state[:, 0] = np.where(alive, new_th, th)
         self._state[:, 1] = np.where(alive, new_thdot, thdot)
-        reward = np.where(alive, reward, 0.0)
-        self._t += 1
-        # Pendulum never terminates; every member truncates at the time limit together.
-        self._trunc |= ~self._term & (self._t >= self.max_episode_steps)
-        self.done = self._term | self._trunc
-        return self._obs(), reward, self._term.copy(), self._trunc.copy()
+        # The pendulum never terminates: members only truncate, together.
+        return np.where(alive, reward, 0.0), np.zeros(self.num_envs, dtype=bool)
 
     def _obs(self) -> np.ndarray:
         th, thdot = self._state[:, 0], self._state[:, 1]
