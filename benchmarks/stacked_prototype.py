@@ -8,10 +8,13 @@ its own), and Adam (elementwise) steps the stacked tensors. Bigger matmuls amort
 PyTorch's per-op overhead, which dominates a single (400, 300) DDPG update on a CPU.
 
 This file is a measurement, not a trainer: it checks that a stacked update equals N separate
-``rgsc.agents.DDPG`` updates on the same minibatches, then measures agent-updates/s (update
-only, replay sampling included, no env stepping) for N = 1, 2, 4, 8 stacked agents in one
-process with one torch thread, against rgsc's own update, and on both cores (two processes
-each) against two separate single-agent processes, which is what the sweep does today.
+``rgsc.agents.DDPG`` updates on the same minibatches (to ~1e-7: this prototype is not exact),
+then measures agent-updates/s (update only, replay sampling included, no env stepping) for
+N = 1, 2, 4, 8 stacked agents in one process with one torch thread, against rgsc's own
+update, against :mod:`rgsc.agents.stacked` (the bit-identical version that was built from
+this prototype), and on both vCPUs (two processes each) against two separate single-agent
+processes, which is what the sweep does by default. Last, the raw fp32 matmul rate in one
+process and in two at once.
 
     python benchmarks/stacked_prototype.py            # ~2 min; writes results/stacked_prototype.*
     python benchmarks/stacked_prototype.py --quick    # seconds
@@ -204,11 +207,31 @@ def measure(kind: str, n_agents: int, updates: int, bf16: bool = False) -> dict[
     """agent-updates/s of one process: ``rgsc`` (one real agent) or ``stacked`` (N)."""
     torch.set_num_threads(1)
     torch.set_flush_denormal(True)
+    if kind == "matmul":  # the VM's raw fp32 rate at the update's biggest product
+        a, b = torch.randn(BATCH, 400), torch.randn(400, 300)
+        per_s = _rate(lambda: a @ b, 4000, warm=200)
+        return {
+            "kind": kind,
+            "agents": 0,
+            "bf16": False,
+            "gflop_per_s": per_s * 2 * BATCH * 120e3 / 1e9,
+        }
     if kind == "rgsc":
         agent = _agent(0)
         _fill(agent)
         step = agent._update
         n_agents = 1
+    elif kind == "exact":  # rgsc.agents.stacked: the bit-identical stacked update
+        from rgsc.agents.stacked import _Stack
+
+        agents = [_agent(s) for s in range(n_agents)]
+        for i, a in enumerate(agents):
+            _fill(a, seed=i)
+        st_exact = _Stack(agents)
+        cfg = agents[0].config
+
+        def step():
+            return st_exact.update([a.buffer.sample(BATCH, 1.0) for a in agents], cfg)
     else:
         agents = [_agent(s) for s in range(n_agents)]
         st = StackedDDPG(agents)
@@ -260,6 +283,12 @@ def run_two(kind: str, n: int, updates: int) -> dict[str, Any]:
     }
 
 
+def run_two_matmul() -> list[float]:
+    """GFLOP/s of each of two processes doing the (64, 400) @ (400, 300) product at once."""
+    procs = [_subprocess(["matmul", "0", "0", "0"]) for _ in range(2)]
+    return [_collect(p)["gflop_per_s"] for p in procs]
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n", 1)[0])
     ap.add_argument("--quick", action="store_true", help="seconds instead of minutes")
@@ -292,8 +321,13 @@ def main(argv: list[str] | None = None) -> int:
     res["one_process"].append(run_one("stacked", 8, updates, bf16=True))
     for r in res["one_process"]:
         print(r, flush=True)
+    for n in ns[1:]:
+        res["one_process"].append(run_one("exact", n, updates))
     res["two_processes"].append(run_two("rgsc", 1, updates))
     res["two_processes"].append(run_two("stacked", 4, updates))
+    res["two_processes"].append(run_two("exact", 2, updates))
+    res["two_processes"].append(run_two("exact", 4, updates))
+    res["matmul"] = {"one": run_one("matmul", 0, 0), "two": run_two_matmul()}
     for r in res["two_processes"]:
         print(r, flush=True)
     res["load_end"] = [round(x, 2) for x in os.getloadavg()]
@@ -315,8 +349,10 @@ def main(argv: list[str] | None = None) -> int:
         "| one process, 1 thread | agents | agent-updates/s | vs rgsc |",
         "|---|---:|---:|---:|",
     ]
+    names = {"rgsc": "rgsc DDPG._update", "stacked": "prototype stacked (not exact)",
+             "exact": "rgsc.agents.stacked (bit-identical)"}  # fmt: skip
     for r in res["one_process"]:
-        name = "rgsc DDPG._update" if r["kind"] == "rgsc" else "stacked"
+        name = names[r["kind"]]
         name += " + bf16 autocast" if r["bf16"] else ""
         lines.append(
             f"| {name} | {r['agents']} | {r['agent_updates_per_s']:,.0f} "
@@ -326,11 +362,19 @@ def main(argv: list[str] | None = None) -> int:
     lines += ["", "| both cores (2 processes) | agents/process | agent-updates/s | vs separate |",
               "|---|---:|---:|---:|"]  # fmt: skip
     for r in res["two_processes"]:
-        name = "separate rgsc agents" if r["kind"] == "rgsc" else "stacked"
+        name = "separate rgsc agents" if r["kind"] == "rgsc" else names[r["kind"]]
         lines.append(
             f"| {name} | {r['agents_per_process']} | {r['agent_updates_per_s']:,.0f} "
             f"| {r['agent_updates_per_s'] / b2:.2f}× |"
         )
+    mm = res["matmul"]
+    lines += [
+        "",
+        f"fp32 (64, 400) @ (400, 300) matmul: {mm['one']['gflop_per_s']:.1f} GFLOP/s in one "
+        f"process; {' and '.join(f'{g:.1f}' for g in mm['two'])} GFLOP/s in two at once "
+        f"({sum(mm['two']) / mm['one']['gflop_per_s']:.2f}× one): the two vCPUs share the "
+        "arithmetic units.",
+    ]
     md = "\n".join(lines) + "\n"
     args.out.mkdir(parents=True, exist_ok=True)
     suffix = "_quick" if args.quick else ""
