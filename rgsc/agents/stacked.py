@@ -99,20 +99,20 @@ def _addmm_each(c: torch.Tensor, x: torch.Tensor, w: torch.Tensor) -> torch.Tens
 
 
 @functools.cache
-def _stacking_exact(batch: int, n_in: int, n_out: int, full_c: bool, device: str) -> bool:
+def _stacking_exact(n: int, batch: int, n_in: int, n_out: int, full_c: bool, device: str) -> bool:
     """Is a ``baddbmm`` slice bit-equal to ``addmm`` for this shape, forward and backward?
 
     BLAS picks kernels by shape (a matrix-vector product for one output, an outer product for
-    one input), so this is a property of the shape, not of the data: it is probed once, on
-    random data, per shape. Where it fails, that layer runs per agent (:func:`_addmm_each`),
-    which is exact by construction; the big (400, 300) layers pass and stay stacked.
+    one input; a batch of one may go to plain ``mm``), so this is a property of the shape and
+    the stack's size, not of the data: it is probed once, on random data, per shape and size.
+    Where it fails, that layer runs per agent (:func:`_addmm_each`), which is exact by
+    construction; the big (400, 300) layers pass and stay stacked.
     """
     g = torch.Generator().manual_seed(0)
 
     def rand(*shape: int) -> torch.Tensor:
         return torch.randn(*shape, generator=g).to(device).requires_grad_()
 
-    n = 3
     with torch.enable_grad():  # probed from wherever the shape first appears
         x, w = rand(n, batch, n_in), rand(n, n_out, n_in)
         c = rand(n, batch if full_c else 1, n_out)
@@ -125,7 +125,8 @@ def _stacking_exact(batch: int, n_in: int, n_out: int, full_c: bool, device: str
 
 
 def _addmm(c: torch.Tensor, x: torch.Tensor, w: torch.Tensor) -> torch.Tensor:
-    exact = _stacking_exact(x.shape[1], x.shape[2], w.shape[1], c.shape[1] != 1, str(x.device))
+    n, batch, n_in = x.shape
+    exact = _stacking_exact(n, batch, n_in, w.shape[1], c.shape[1] != 1, str(x.device))
     return (_addmm_stacked if exact else _addmm_each)(c, x, w)
 
 
