@@ -156,6 +156,7 @@ def test_a_failing_notebook_is_named_with_its_cell(tmp_path):
     ]
     src = tmp_path / "99_broken.ipynb"
     nbformat.write(nb, src)
+    fabricate_store(tmp_path / "store", "smoke")  # without training, the store must have runs
     manifest = dict(
         MANIFEST,
         notebooks=[
@@ -189,6 +190,26 @@ def test_a_failing_notebook_is_named_with_its_cell(tmp_path):
     index = (tmp_path / "rep" / "index.html").read_text()
     assert "failed" in index and "planted failure" in index
     assert _nb(src).cells[2].outputs == []  # the source is never written
+
+
+def test_relative_store_path_is_resolved_for_the_kernels(tmp_path, monkeypatch):
+    """Kernels run in notebooks/: a relative RGSC_RUNS must reach them as an absolute path."""
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setenv("RGSC_RUNS", "data/runs/quick")
+    passed = pipeline.notebook_parameters(pipeline.Config("smoke"))
+    assert passed["runs_dir"] == str(tmp_path / "data" / "runs" / "quick")
+
+
+def test_no_train_on_an_empty_store_refuses_before_any_notebook(tmp_path, capsys):
+    res = tmp_path / "res"
+    res.mkdir()
+    (res / "table1.csv").write_text("kept")
+    argv = ["--profile", "smoke", "--no-train", "--runs-dir", str(tmp_path / "empty"),
+            "--results-dir", str(res)]  # fmt: skip
+    assert pipeline.main(argv) == 2
+    err = capsys.readouterr().err
+    assert "no finished run" in err and str(tmp_path / "empty") in err
+    assert (res / "table1.csv").read_text() == "kept"
 
 
 def test_one_notebook_on_a_fabricated_store(tmp_path):

@@ -169,7 +169,10 @@ def validate(cfg: Config, manifest: dict[str, Any]) -> None:
 
 def notebook_parameters(cfg: Config, dirs: Dirs | None = None) -> dict[str, Any]:
     """What papermill passes to every notebook (the keys of :data:`PARAMETERS`)."""
-    runs = str(Path(cfg.runs_dir).expanduser().resolve()) if cfg.runs_dir else ""
+    # Resolved here, in the caller's directory: the kernels run in notebooks/, where a
+    # relative path (``RGSC_RUNS=data/runs/quick``) would name an empty store.
+    src = cfg.runs_dir or os.environ.get("RGSC_RUNS", "")
+    runs = str(Path(src).expanduser().resolve()) if src else ""
     return {
         "profile": cfg.profile,
         "runs_dir": runs,
@@ -177,6 +180,21 @@ def notebook_parameters(cfg: Config, dirs: Dirs | None = None) -> dict[str, Any]
         "figures_dir": str(dirs.figures) if dirs else cfg.figures_dir,
         "train": bool(cfg.train),
     }
+
+
+def _check_store_has_runs(profile: str, runs_dir: str) -> None:
+    """Without training, a store with no finished run of ``profile`` would turn every table
+    into empty cells and overwrite the saved ones: refuse, in one line, before any notebook."""
+    from rgsc.experiments.profiles import all_specs
+    from rgsc.experiments.store import RunStore
+
+    store = RunStore(runs_dir) if runs_dir else RunStore()
+    done = store.done_hashes()
+    if not any(s.hash in done for s in all_specs(profile)):
+        raise UsageError(
+            f"no finished run of profile {profile!r} in the run store {store.root} "
+            "(set RGSC_RUNS or --runs-dir, or train first)"
+        )
 
 
 def _selected(cfg: Config, manifest: dict[str, Any]) -> list[dict[str, Any]]:
@@ -229,6 +247,8 @@ def run_pipeline(
     for p in (dirs.results, dirs.figures, dirs.reports, dirs.executed):
         p.mkdir(parents=True, exist_ok=True)
     params = notebook_parameters(cfg, dirs)
+    if not cfg.train:
+        _check_store_has_runs(cfg.profile, params["runs_dir"])
     kernel = cfg.kernel or manifest.get("kernel", "rgsc")
     declared = expected_outputs(manifest, dirs)
     optional = expected_outputs(manifest, dirs, optional=True)
@@ -391,6 +411,8 @@ def main(argv: list[str] | None = None) -> int:
             a.log_output,
         )
         validate(cfg, load_manifest())
+        if not cfg.train:
+            _check_store_has_runs(cfg.profile, notebook_parameters(cfg)["runs_dir"])
     except UsageError as e:
         print(
             f"{prog}: error: {str(e).splitlines()[0] if str(e) else 'bad arguments'}",
