@@ -112,6 +112,18 @@ def test_group_checks_members():
         agent.state_dict()
 
 
+def test_a_member_cannot_train_after_leaving():
+    cfg = DDPGConfig(**SMALL)
+    group = StackGroup(1)
+    agent = StackedDDPG.for_env("rgsc/Pendulum-v0", cfg, 0, group=group, slot=0)
+    env = gym.make("rgsc/Pendulum-v0")
+    agent.train_episodes(env, 1, seeds=[0])
+    agent.leave()
+    agent.act(env.reset(seed=1)[0][None], explore=False)  # acting still works
+    with pytest.raises(RuntimeError, match="left its stack group"):
+        agent.train_episodes(env, 1, seeds=[1])
+
+
 def test_member_that_never_joins_does_not_block_the_others():
     """A run that fails before building its agent leaves; the rest train as if alone."""
     cfg = DDPGConfig(**SMALL)

@@ -340,6 +340,8 @@ class StackGroup:
         """Hand in ``slot``'s minibatch; return its TD errors ``(B, 1)`` after the update."""
         with self._cv:
             self._raise_if_failed()
+            if slot not in self._live:  # its optimiser state stayed with the group
+                raise RuntimeError(f"slot {slot} has left its stack group and cannot train")
             self._pending[slot] = batch
             gen = self._generation
             self._maybe_update()
@@ -356,14 +358,19 @@ class StackGroup:
             self._live.discard(slot)
             self._pending.pop(slot, None)
             member = self._members.get(slot)
-            if self._stack is not None and member is not None:
-                for p in (*member._online, *member._target):
-                    p.data = p.data.clone()
-                keep = [i for i, s in enumerate(self._order) if s != slot]
-                self._order = [self._order[i] for i in keep]
-                if self._order:
-                    members = [self._members[s] for s in self._order]
-                    self._stack = _Stack(members, self._stack, keep)
+            if self._stack is not None and member is not None and slot in self._order:
+                try:
+                    for p in (*member._online, *member._target):
+                        p.data = p.data.clone()
+                    keep = [i for i, s in enumerate(self._order) if s != slot]
+                    self._order = [self._order[i] for i in keep]
+                    if self._order:
+                        members = [self._members[s] for s in self._order]
+                        self._stack = _Stack(members, self._stack, keep)
+                except BaseException as e:  # the others must not wait for ever
+                    self._error = e
+                    self._cv.notify_all()
+                    raise
             if self._error is None:
                 self._maybe_update()
 
@@ -410,7 +417,8 @@ class StackedDDPG(DDPG):
         return self.group.submit(self.slot, b)
 
     def leave(self) -> None:
-        """Leave the group (idempotent): later updates would run alone, so refuse them."""
+        """Leave the group (idempotent). The agent keeps its weights, not its Adam state, so
+        it can act and be evaluated afterwards but not train."""
         self.group.leave(self.slot)
 
     def state_dict(self) -> dict[str, Any]:
