@@ -114,8 +114,9 @@ def build_parser() -> argparse.ArgumentParser:
         "--stack",
         type=_positive_int,
         default=None,
-        help="train up to N compatible runs per process as one stacked network "
-        "(same results, faster; default 1 or $RGSC_STACK)",
+        help="train up to N compatible runs per process as one stacked network: "
+        "bit-identical records; measured slower on this 2-vCPU CPU, meant for GPUs "
+        "(default 1 or $RGSC_STACK)",
     )
     r.add_argument("--save-weights", action="store_true", help="keep each run's actor weights")
     r.add_argument("--no-progress", action="store_true")

@@ -113,6 +113,8 @@ def stack_groups(specs: list[RunSpec], stack: int) -> list[list[RunSpec]]:
     runs should take similar time (a group runs as fast as its members allow), which runs
     of one experiment do.
     """
+    if stack == 1:
+        return [[s] for s in specs]  # the sweep's own order
     by_key: dict[str, list[RunSpec]] = {}
     for s in specs:
         key = json.dumps([s.env_id, s.agent_config().to_dict()], sort_keys=True)
@@ -121,6 +123,7 @@ def stack_groups(specs: list[RunSpec], stack: int) -> list[list[RunSpec]]:
 
 
 def check_stack(stack: Any) -> int:
+    """``stack`` (an int, or the text of ``RGSC_STACK``) as an integer >= 1, else ValueError."""
     if isinstance(stack, str):
         try:
             stack = int(stack)
