@@ -53,12 +53,17 @@ def _eval_files(store_root, specs):
 def test_kill_9_mid_sweep_then_rerun_completes_identically(tmp_path):
     specs = experiment_specs("table1", "smoke")
     ref, victim = tmp_path / "ref", tmp_path / "victim"
+    t0 = time.perf_counter()
     p = _cli(["run", "table1", "--profile", "smoke"], ref)
     assert p.wait(timeout=900) == 0, p.stderr.read()
+    whole = time.perf_counter() - t0
     rng = np.random.default_rng(1234)
     kills = 0
-    for delay in rng.uniform(4.0, 30.0, size=3):  # 3 injected kills at seeded points
+    # 3 injected kills at seeded points *of the sweep's own duration*, so they land mid-sweep
+    # on a fast machine as on a slow one (fixed delays let a quiet machine finish first).
+    for frac in rng.uniform(0.2, 0.7, size=3):
         p = _cli(["run", "table1", "--profile", "smoke"], victim)
+        delay = frac * whole
         time.sleep(float(delay))
         if p.poll() is None:
             os.killpg(p.pid, signal.SIGKILL)  # the sweep and its workers, mid-write
