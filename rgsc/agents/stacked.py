@@ -1,12 +1,14 @@
 """Stacked DDPG: the independent agents of a sweep updated together, as one batched network.
 
 A sweep trains many agents with one architecture and one set of hyper-parameters, each with
-its own seed, env settings, replay and curriculum. One (400, 300) DDPG update at batch 64 is
-too small to keep a CPU core busy: per-op overhead in PyTorch costs about as much as the
-arithmetic. A :class:`StackGroup` makes the updates of N such agents one update: every
-parameter gets a leading agent axis, each ``Linear`` becomes a ``baddbmm`` over the stack,
-the losses are each agent's own mean *summed* over agents (so agent i's gradient is exactly
-its own), and Adam, which is elementwise, steps the stacked tensors.
+its own seed, env settings, replay and curriculum. A :class:`StackGroup` makes the updates of
+N such agents one update: every parameter gets a leading agent axis, each ``Linear`` becomes
+a ``baddbmm`` over the stack, and the losses are each agent's own mean *summed* over agents
+(so agent i's gradient is exactly its own). The aim is to amortise PyTorch's per-op
+overhead, expected to dominate small updates on a GPU (not measured: no GPU was available).
+On this project's 2-vCPU CPU it does not pay (MKL already runs one agent's matmuls near
+peak): it measured 0.8× of the plain path in a real sweep, so it is opt-in
+(``docs/decisions.md``, "Performance").
 
 Everything else stays per agent and unchanged: each agent is a :class:`StackedDDPG` — a
 :class:`rgsc.agents.DDPG` whose networks' parameters are *views* into the group's stacked
@@ -16,12 +18,13 @@ training loop (any curriculum, PER, evaluations) in its own thread; when every l
 has handed in a minibatch, the last one to arrive makes the joint update for all. A member
 that is evaluating simply makes the others wait: the process has one core's work either way.
 
-**Same results as the plain path.** On this CPU build a slice of a ``baddbmm`` is bit-equal
-to the ``addmm`` of ``nn.Linear`` on that slice, and independent of how many agents are
-stacked (``tests/test_stacked.py`` checks both, for whole updates, uniform and prioritized).
-So a stacked agent's weights are bit-identical to the same agent trained alone, whoever
-shares its group; a run's record does not depend on which executor or grouping ran it. The
-test is the guard: on a platform where it fails, use the plain path (``stack=1``).
+**Same results as the plain path, bit for bit.** A layer runs as one ``baddbmm`` only where a
+probe finds its slices bit-equal to ``nn.Linear``'s ``addmm`` for that shape and stack size
+(:func:`_stacking_exact`), else per agent; Adam and the target update step each agent's rows
+as separate tensors (:class:`_RowAdam`). So a stacked agent's weights are bit-identical to
+the same agent trained alone, whoever shares its group, and a run's record does not depend
+on which executor or grouping ran it. ``tests/test_stacked.py`` is the guard (whole training
+runs and sweeps); on a platform where it fails, use the plain path (``stack=1``).
 
 Constraints: members share their config's update hyper-parameters (checked on joining), and
 all members start their updates together (they share Adam's step counter), so a group is

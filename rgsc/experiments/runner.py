@@ -148,7 +148,6 @@ def _train_and_record(
     spec: RunSpec, store: RunStore, d, save_weights: bool, group: Any, slot: int
 ) -> dict[str, Any]:
     from rgsc.agents import DDPG
-    from rgsc.agents.stacked import StackedDDPG
     from rgsc.evaluation import evaluate
 
     fault = _fault(spec)
@@ -161,6 +160,8 @@ def _train_and_record(
     if group is None:
         agent = DDPG.for_env(spec.env_id, config, seed=spec.seed)
     else:
+        from rgsc.agents.stacked import StackedDDPG
+
         agent = StackedDDPG.for_env(spec.env_id, config, spec.seed, group=group, slot=slot)
     curriculum = curriculum_for(spec)
     checkpoints: list[dict[str, Any]] = []

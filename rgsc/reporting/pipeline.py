@@ -165,6 +165,8 @@ def validate(cfg: Config, manifest: dict[str, Any]) -> None:
     for nb in manifest["notebooks"]:
         if not (ROOT / nb["path"]).is_file():
             raise UsageError(f"notebook {nb['path']} is missing (scripts/make_notebooks.py)")
+    if not cfg.train:
+        _check_store_has_runs(cfg.profile, params["runs_dir"])
 
 
 def notebook_parameters(cfg: Config, dirs: Dirs | None = None) -> dict[str, Any]:
@@ -247,8 +249,6 @@ def run_pipeline(
     for p in (dirs.results, dirs.figures, dirs.reports, dirs.executed):
         p.mkdir(parents=True, exist_ok=True)
     params = notebook_parameters(cfg, dirs)
-    if not cfg.train:
-        _check_store_has_runs(cfg.profile, params["runs_dir"])
     kernel = cfg.kernel or manifest.get("kernel", "rgsc")
     declared = expected_outputs(manifest, dirs)
     optional = expected_outputs(manifest, dirs, optional=True)
@@ -411,8 +411,6 @@ def main(argv: list[str] | None = None) -> int:
             a.log_output,
         )
         validate(cfg, load_manifest())
-        if not cfg.train:
-            _check_store_has_runs(cfg.profile, notebook_parameters(cfg)["runs_dir"])
     except UsageError as e:
         print(
             f"{prog}: error: {str(e).splitlines()[0] if str(e) else 'bad arguments'}",
