@@ -67,14 +67,14 @@ def rollout(
     alive = np.zeros((n, steps), dtype=bool)
     term_buf = np.zeros((n, steps), dtype=bool)
     obs_buf[:, 0] = batch.reset(list(seeds))
+    low, high = batch.action_low, batch.action_high
     for t in range(steps):
         alive[:, t] = ~batch.done
         if not alive[:, t].any():
             obs_buf[:, t + 1 :] = obs_buf[:, t : t + 1]
             break
         act = np.asarray(policy(obs_buf[:, t]), dtype=np.float32).reshape(n, batch.act_dim)
-        act = np.clip(act, batch.action_low, batch.action_high)
-        act_buf[:, t] = act
+        act = np.clip(act, low, high, out=act_buf[:, t])
         obs, rew, term, _trunc = batch.step(act)
         obs_buf[:, t + 1] = obs
         rew_buf[:, t] = rew

@@ -35,6 +35,7 @@ import gymnasium as gym
 import numpy as np
 import torch
 from torch import nn
+from torch.nn import functional as F
 
 from rgsc.agents.noise import make_noise
 from rgsc.agents.policy import Actor, Policy, fan_in_uniform_, save_policy
@@ -333,11 +334,14 @@ class Critic(nn.Module):
             fan_in_uniform_(self.out, generator, final_init)
 
     def forward(self, obs: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
-        x = torch.relu(self.fc_obs(obs))
-        x = torch.relu(torch.addmm(self.joint_h(x), action, self.joint_a.weight.t()))
+        # F.linear is nn.Linear.forward without the module call (as in Actor.forward).
+        fc, jh = self.fc_obs, self.joint_h
+        x = torch.relu(F.linear(obs, fc.weight, fc.bias))
+        x = F.linear(x, jh.weight, jh.bias)
+        x = torch.relu(torch.addmm(x, action, self.joint_a.weight.t()))
         for layer in self.hidden:
-            x = torch.relu(layer(x))
-        return self.out(x)
+            x = torch.relu(F.linear(x, layer.weight, layer.bias))
+        return F.linear(x, self.out.weight, self.out.bias)
 
 
 # ----------------------------------------------------------------------------------------

@@ -23,6 +23,7 @@ from typing import Any
 import numpy as np
 import torch
 from torch import nn
+from torch.nn import functional as F
 
 FORMAT = "rgsc-policy"
 FORMAT_VERSION = 1
@@ -73,10 +74,14 @@ class Actor(nn.Module):
             fan_in_uniform_(self.out, generator, final_init)
 
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
+        # F.linear on the layers' own parameters is exactly nn.Linear.forward, without a
+        # module call per layer: that overhead is ~10% of a 60-row evaluation step.
         x = obs
         for layer in self.hidden:
-            x = torch.relu(layer(x))
-        return torch.addcmul(self.action_offset, self.action_scale, torch.tanh(self.out(x)))
+            x = torch.relu(F.linear(x, layer.weight, layer.bias))
+        out = self.out
+        y = torch.tanh(F.linear(x, out.weight, out.bias))
+        return torch.addcmul(self.action_offset, self.action_scale, y)
 
 
 class Policy:

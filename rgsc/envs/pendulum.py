@@ -342,11 +342,20 @@ class PendulumBatch(NativeBatch):
         u = np.clip(actions[:, 0].astype(np.float32), -MAX_TORQUE, MAX_TORQUE)
         th, thdot = self._state[:, 0], self._state[:, 1]
         new_th, new_thdot, reward = pendulum_step(th, thdot, u, self.mass)
+        # The pendulum never terminates: members only truncate, together, so every member
+        # is alive until the batch ends and the masking can usually be skipped.
+        if alive.all():
+            self._state[:, 0] = new_th
+            self._state[:, 1] = new_thdot
+            return reward, np.zeros(self.num_envs, dtype=bool)
         self._state[:, 0] = np.where(alive, new_th, th)
         self._state[:, 1] = np.where(alive, new_thdot, thdot)
-        # The pendulum never terminates: members only truncate, together.
         return np.where(alive, reward, 0.0), np.zeros(self.num_envs, dtype=bool)
 
     def _obs(self) -> np.ndarray:
         th, thdot = self._state[:, 0], self._state[:, 1]
-        return np.stack([np.cos(th), np.sin(th), thdot], axis=1).astype(np.float32)
+        obs = np.empty((self.num_envs, 3), dtype=np.float32)  # float64 -> float32 on assignment
+        np.cos(th, out=obs[:, 0], casting="same_kind")
+        np.sin(th, out=obs[:, 1], casting="same_kind")
+        obs[:, 2] = thdot
+        return obs
