@@ -138,6 +138,7 @@ def test_actor_output_within_bounds():
         ("prioritized", "yes"),
         ("device", "gpu"),
         ("torch_threads", 0),
+        ("grad", "fast"),
     ],
 )
 def test_bad_config_raises_naming_field(field, value):
@@ -196,6 +197,42 @@ def test_deterministic_bit_identical_weights():
     # Adam's moment estimates too.
     sa, sb = a.critic_opt.state_dict()["state"], b.critic_opt.state_dict()["state"]
     assert all(torch.equal(sa[k]["exp_avg"], sb[k]["exp_avg"]) for k in sa)
+
+
+@pytest.mark.parametrize(
+    ("env_id", "episodes", "overrides"),
+    [
+        (ENV, 2, {}),
+        (ENV, 2, {"hidden_sizes": (400, 300), "batch_size": 64, "learning_starts": 64}),
+        (ENV, 2, {"prioritized": True, "critic_weight_decay": 1e-2}),
+        (ENV, 2, {"hidden_sizes": (32, 24, 16), "batch_size": 37}),  # deeper; 1/37 inexact
+        (ENV, 1, {"batch_size": 1, "learning_starts": 1}),  # falls back to autograd
+        ("rgsc/BallPush-v0", 2, {"prioritized": True}),  # 2-d actions
+        ("rgsc/CartPoleContinuous-v0", 8, {"batch_size": 20, "learning_starts": 20}),
+    ],
+)
+def test_manual_gradients_equal_autograd_bitwise(env_id, episodes, overrides, monkeypatch):
+    """The default hand-written backward (rgsc.agents.manual_grad) is the autograd update."""
+    from rgsc.agents import manual_grad
+
+    calls = []
+    learn = manual_grad.learn
+    monkeypatch.setattr(manual_grad, "learn", lambda *a: calls.append(1) or learn(*a))
+
+    def run(grad: str) -> tuple[DDPG, np.ndarray]:
+        cfg = DDPGConfig(device="cpu", grad=grad, **{**SMALL, **overrides})
+        agent = DDPG.for_env(env_id, cfg, seed=3)
+        res = agent.train_episodes(gym.make(env_id), episodes, seeds=list(range(episodes)))
+        return agent, res.td_errors
+
+    (a, td_a), (m, td_m) = run("autograd"), run("manual")
+    assert DDPGConfig().grad == "manual"
+    assert a.num_updates == m.num_updates > 0
+    assert len(calls) == (0 if overrides.get("batch_size") == 1 else m.num_updates)
+    np.testing.assert_array_equal(td_a, td_m)
+    assert all(torch.equal(x, y) for x, y in zip(params(a), params(m), strict=True))
+    sa, sm = a.actor_opt.state_dict()["state"], m.actor_opt.state_dict()["state"]
+    assert all(torch.equal(sa[k]["exp_avg_sq"], sm[k]["exp_avg_sq"]) for k in sa)
 
 
 def test_resume_from_state_dict_is_bit_exact():

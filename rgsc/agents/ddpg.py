@@ -37,6 +37,7 @@ import torch
 from torch import nn
 from torch.nn import functional as F
 
+from rgsc.agents import manual_grad
 from rgsc.agents.noise import make_noise
 from rgsc.agents.policy import Actor, Policy, fan_in_uniform_, save_policy
 from rgsc.agents.replay import PrioritizedReplayBuffer, ReplayBuffer
@@ -47,6 +48,7 @@ from rgsc.evaluation import eval_seeds
 EVAL_SEEDS: tuple[int, ...] = tuple(eval_seeds(6))
 
 NOISE_KINDS = ("ou", "gaussian", "none")
+GRAD_KINDS = ("manual", "autograd")
 
 
 # ----------------------------------------------------------------------------------------
@@ -127,6 +129,11 @@ class DDPGConfig:
     """Torch device: ``"auto"`` (CUDA when available, else CPU), ``"cpu"``, ``"cuda"``, ..."""
     torch_threads: int = 1
     """``torch.set_num_threads`` for this process (1 is fastest for these small nets)."""
+    grad: str = "manual"
+    """How the update's gradients are computed: ``"manual"`` (hand-written backward passes,
+    :mod:`rgsc.agents.manual_grad`: bit-identical to autograd on the CPU and 1.2–1.3×
+    faster) or ``"autograd"`` (the reference; use it to change the losses). A batch of one
+    always uses autograd: for one row autograd picks other kernels by layout."""
 
     def __post_init__(self) -> None:
         if isinstance(self.hidden_sizes, list):
@@ -169,6 +176,8 @@ class DDPGConfig:
             except (RuntimeError, TypeError, ValueError):
                 raise _bad("device", self.device, "must be 'auto' or a torch device") from None
         _check_int("torch_threads", self.torch_threads, 1)
+        if self.grad not in GRAD_KINDS:
+            raise _bad("grad", self.grad, f"must be one of {GRAD_KINDS}")
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-friendly dict (tuples become lists)."""
@@ -569,10 +578,14 @@ class DDPG:
     def _learn(self, b: Any) -> torch.Tensor:
         """The gradient step on minibatch ``b``; returns its TD errors ``y − Q(s, a)``.
 
-        :class:`rgsc.agents.stacked.StackedDDPG` replaces this with one joint step of a
-        group of agents.
+        The code below is the algorithm, with autograd (``grad="autograd"``); the default
+        ``grad="manual"`` computes the same numbers with hand-written gradients
+        (:func:`rgsc.agents.manual_grad.learn`). :class:`rgsc.agents.stacked.StackedDDPG`
+        replaces this with one joint step of a group of agents.
         """
         c = self.config
+        if c.grad == "manual" and c.batch_size > 1:
+            return manual_grad.learn(self, b)
         # Critic: regress Q(s, a) onto the bootstrapped target from the target networks.
         with torch.no_grad():
             q_next = self.critic_target(b.next_obs, self.actor_target(b.next_obs))
