@@ -16,6 +16,10 @@ Everything runs in one invocation on one machine, with the paper's network (400,
                 nothing subtracted), and separately the pool's start-up and the per-run
                 times from each run's ``timings.json``; then the same sweep with
                 ``stack=N`` (:mod:`rgsc.agents.stacked`, same records), interleaved.
+                Before each repeat, two ceilings at that moment, both cores busy: rgsc's
+                update alone (no env, no evaluation) and the update's own fp32 matmuls alone
+                (captured from one update and replayed), so a miss can be read as the
+                code's or the host's: this VM's speed drifts by up to 1.7× within an hour.
 ``success``     time to the paper's success criterion on test mass 1 (6 fixed test episodes,
                 mean over episodes of the max |deviation| over the last 100 of 300 steps
                 < 15°), checked at the first episode end at or after every ``check_every``
@@ -105,6 +109,7 @@ SIZES: dict[str, dict[str, Any]] = {
         "curriculum_K": 1,
         "curriculum_parallel": True,
         "sweep_probe": False,
+        "ceiling_s": 0.2,
         "inline": True,
     },
     # The real bench: about 15 minutes on 2 cores.
@@ -122,6 +127,7 @@ SIZES: dict[str, dict[str, Any]] = {
         "curriculum_K": 3,
         "curriculum_parallel": True,
         "sweep_probe": True,
+        "ceiling_s": 3.0,
         "inline": False,
     },
 }
@@ -512,7 +518,60 @@ def task_eval(p: dict[str, Any]) -> dict[str, Any]:
     }
 
 
+def task_ceiling(p: dict[str, Any]) -> dict[str, Any]:
+    """The sweep's ceilings at this moment, in one process: rgsc's update alone (no env, no
+    evaluation), and the same update's matmuls alone (each ``mm``/``addmm`` it dispatches,
+    with its shapes and layouts, replayed on stored operands): the fp32 arithmetic floor.
+    """
+    import numpy as np
+    import torch
+    from torch.utils._python_dispatch import TorchDispatchMode
+
+    agent = _rgsc_agent(0)
+    rng = np.random.default_rng(0)
+    for _ in range(2 * BATCH):
+        o, o2 = rng.normal(size=(2, agent.obs_dim)).astype(np.float32)
+        agent.buffer.add(o, rng.uniform(-2, 2, size=1).astype(np.float32), -1.0, o2, False)
+    matmuls = {torch.ops.aten.mm.default, torch.ops.aten.addmm.default}
+    calls: list[tuple[Any, list[Any], dict[str, Any]]] = []
+
+    class Capture(TorchDispatchMode):
+        def __torch_dispatch__(self, func, types, args=(), kwargs=None):
+            kwargs = kwargs or {}
+            if func in matmuls:
+                ops = [torch.empty_strided(a.shape, a.stride()).normal_()
+                       if isinstance(a, torch.Tensor) else a for a in args]  # fmt: skip
+                calls.append((func, ops, dict(kwargs)))
+            return func(*args, **kwargs)
+
+    for _ in range(20):
+        agent._update()
+    with Capture():
+        agent._update()
+    flops = sum(2 * a[-2].shape[0] * a[-2].shape[1] * a[-1].shape[1] for _, a, _ in calls)
+
+    def rate(step, seconds: float) -> float:
+        n, t0 = 0, time.perf_counter()
+        while time.perf_counter() - t0 < seconds:
+            for _ in range(10):
+                step()
+            n += 10
+        return n / (time.perf_counter() - t0)
+
+    def replay() -> None:
+        for f, a, kw in calls:
+            f(*a, **kw)
+
+    seconds = float(p["seconds"])
+    return {
+        "update_per_s": rate(agent._update, seconds),
+        "matmul_floor_per_s": rate(replay, seconds),
+        "matmul_mflop_per_update": flops / 1e6,
+    }
+
+
 TASKS = {
+    "ceiling": task_ceiling,
     "train_rgsc": task_train_rgsc,
     "train_sb3": task_train_sb3,
     "success_rgsc": task_success_rgsc,
@@ -615,12 +674,30 @@ def _sweep_once(n_specs: int, eps: int, seed0: int, stack: int) -> dict[str, Any
     }
 
 
+def _ceilings(seconds: float) -> dict[str, float]:
+    """:func:`task_ceiling` on both cores at once (one process each), summed."""
+    n = 1 if INLINE["value"] else 2
+    with concurrent.futures.ThreadPoolExecutor(n) as pool:
+        res = list(pool.map(lambda _: run_task("ceiling", {"seconds": seconds}), range(n)))
+    return {
+        "update_per_s": sum(r["update_per_s"] for r in res),
+        "matmul_floor_per_s": sum(r["matmul_floor_per_s"] for r in res),
+        "matmul_mflop_per_update": res[0]["matmul_mflop_per_update"],
+        "processes": n,
+    }
+
+
 def section_sweep(cfg: dict[str, Any], repeats: int) -> dict[str, Any]:
     n_specs, eps, stack = int(cfg["sweep_specs"]), int(cfg["sweep_eps"]), int(cfg["sweep_stack"])
     plain: list[dict[str, Any]] = []
     stacked: list[dict[str, Any]] = []
     startup = []
+    ceilings = []
     for r in range(repeats):
+        # What any executor could reach at this moment: the update alone and its matmuls
+        # alone, both cores busy. This host's speed drifts by up to 1.7× within an hour.
+        log(f"sweep: repeat {r + 1}/{repeats}, ceilings (update only, matmuls only; 2 at once)")
+        ceilings.append(_ceilings(float(cfg["ceiling_s"])))
         # The default executor, then the same sweep with --stack, interleaved per repeat.
         log(f"sweep: repeat {r + 1}/{repeats} ({n_specs} runs × {eps} episodes, 2 workers)")
         plain.append(_sweep_once(n_specs, eps, 100 * r, 1))
@@ -639,6 +716,14 @@ def section_sweep(cfg: dict[str, Any], repeats: int) -> dict[str, Any]:
         "stacked_gross_updates_per_s": summary(
             [x["gross"] for x in stacked], f"agent-updates/s, stack={stack}"
         ),
+        "ceiling_update_only_per_s": summary(
+            [c["update_per_s"] for c in ceilings], "agent-updates/s, update only, 2 processes"
+        ),
+        "floor_matmul_only_per_s": summary(
+            [c["matmul_floor_per_s"] for c in ceilings],
+            "agent-updates/s if an update were only its fp32 matmuls, 2 processes",
+        ),
+        "matmul_mflop_per_update": ceilings[0]["matmul_mflop_per_update"],
         "pool_startup_s": summary(startup, "s (spawn pool of 2, imports)"),
         "non_run_overhead_s": summary(
             [x["overhead"] for x in plain], "s (wall − busiest worker's Σ total_s)"
@@ -648,6 +733,13 @@ def section_sweep(cfg: dict[str, Any], repeats: int) -> dict[str, Any]:
     }
     g = out["gross_updates_per_s"]["median"]
     out["ratio_stacked_plain"] = ratio(out["stacked_gross_updates_per_s"]["median"], g)
+    # Per repeat (same moment), then the median: the sweep's share of each ceiling.
+    out["share_of_update_only"] = median(
+        [x["gross"] / c["update_per_s"] for x, c in zip(plain, ceilings, strict=True)]
+    )
+    out["share_of_matmul_floor"] = median(
+        [x["gross"] / c["matmul_floor_per_s"] for x, c in zip(plain, ceilings, strict=True)]
+    )
     out["pass"] = None if g is None else g >= out["target"]
     return out
 
@@ -875,6 +967,13 @@ def table_rows(res: dict[str, Any]) -> list[dict[str, str]]:
         row(f"  same sweep with `--stack {w['params']['stack']}` (agent-updates/s, gross)",
             _f(w["stacked_gross_updates_per_s"]["median"]), "—",
             _f(w["ratio_stacked_plain"], "{:.2f}× plain"), "—", "info")  # fmt: skip
+        row("  ceiling at the same moments: the update alone, 2 processes (agent-updates/s)",
+            _f(w["ceiling_update_only_per_s"]["median"]), "—",
+            _f(w["share_of_update_only"], "sweep {:.0%} of it"), "—", "info")  # fmt: skip
+        row(f"  fp32 floor: the update's matmuls alone ({w['matmul_mflop_per_update']:.0f} "
+            "MFLOP), 2 processes (agent-updates/s)",
+            _f(w["floor_matmul_only_per_s"]["median"]), "—",
+            _f(w["share_of_matmul_floor"], "sweep {:.0%} of it"), "—", "info")  # fmt: skip
         row(
             "  per-worker training rate inside runs (updates/s)",
             _f(w["per_worker_train_updates_per_s"]["median"]),
