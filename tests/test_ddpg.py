@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import subprocess
+import sys
 
 import gymnasium as gym
 import numpy as np
@@ -357,10 +359,34 @@ def test_fast_adam_matches_torch_adam_bitwise():
         fast.step()
         ref.step()
         assert all(torch.equal(p, q) for p, q in zip(a, b, strict=True))
+    # A parameter without a gradient is skipped, as torch's Adam skips it.
+    fast.zero_grad()
+    ref.zero_grad()
+    a[0].grad, b[0].grad = torch.ones(40, 3), torch.ones(40, 3)
+    fast.step()
+    ref.step()
+    assert all(torch.equal(p, q) for p, q in zip(a, b, strict=True))
     sa, sb = fast.state_dict()["state"], ref.state_dict()["state"]
     assert all(torch.equal(sa[k]["exp_avg_sq"], sb[k]["exp_avg_sq"]) for k in sa)
+    assert [float(sa[k]["step"]) for k in sa] == [float(sb[k]["step"]) for k in sb] == [6, 5, 5]
     fast.zero_grad()
     assert all(p.grad is None for p in a)
+
+
+def test_training_never_imports_torch_dynamo():
+    """Building torch.optim.Adam imports torch._dynamo (~1.5 s per fresh process); the
+    training path's FastAdam calls the fused kernel itself and must not pay that."""
+    code = (
+        "import sys, gymnasium as gym, rgsc\n"
+        "from rgsc.agents import DDPG, DDPGConfig\n"
+        "cfg = DDPGConfig(device='cpu', hidden_sizes=(16, 16), batch_size=8, learning_starts=8)\n"
+        "a = DDPG.for_env('rgsc/Pendulum-v0', cfg, 0)\n"
+        "a.train_episodes(gym.make('rgsc/Pendulum-v0'), 1, seeds=[0])\n"
+        "assert a.num_updates > 0\n"
+        "print('torch._dynamo' in sys.modules)\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "False", out.stdout + out.stderr
 
 
 def test_noise_processes():

@@ -202,14 +202,44 @@ def resolve_device(device: str) -> torch.device:
     return torch.device(device)
 
 
+#: ``torch.optim.Adam``'s defaults, which every optimiser here uses.
+ADAM_BETAS, ADAM_EPS = (0.9, 0.999), 1e-8
+
+
+def _fused_adam_step(params, grads, exp_avgs, exp_avg_sqs, steps, lr, weight_decay) -> None:
+    """One step of the fused Adam kernel, exactly as ``torch.optim.Adam(fused=True)`` calls it."""
+    torch._foreach_add_(steps, 1)
+    torch._fused_adam_(
+        params,
+        grads,
+        exp_avgs,
+        exp_avg_sqs,
+        [],
+        steps,
+        amsgrad=False,
+        lr=float(lr),
+        beta1=ADAM_BETAS[0],
+        beta2=ADAM_BETAS[1],
+        weight_decay=float(weight_decay),
+        eps=ADAM_EPS,
+        maximize=False,
+        grad_scale=None,
+        found_inf=None,
+    )
+
+
 @functools.cache
 def _fused_adam_works(device_type: str) -> bool:
-    """Does ``Adam(fused=True)`` construct and step on this device type? (probed once)"""
+    """Does the fused Adam kernel run on this device type? (probed once per process)
+
+    Probed by calling the kernel, not by building ``torch.optim.Adam``: that imports
+    ``torch._dynamo``, ~1.5 s of every fresh process's start.
+    """
     try:
-        p = nn.Parameter(torch.zeros(4, device=device_type))
-        opt = torch.optim.Adam([p], lr=1e-3, fused=True)
-        p.grad = torch.ones_like(p)
-        opt.step()
+        p = torch.zeros(4, device=device_type)
+        m, v = torch.zeros_like(p), torch.zeros_like(p)
+        step = torch.zeros((), dtype=torch.float32, device=device_type)
+        _fused_adam_step([p], [torch.ones_like(p)], [m], [v], [step], 1e-3, 0.0)
         return bool(torch.isfinite(p).all())
     except (RuntimeError, TypeError, ValueError, NotImplementedError):
         return False
@@ -224,81 +254,80 @@ def make_adam(params, lr: float, weight_decay: float, device: torch.device) -> t
 
 
 class FastAdam:
-    """``torch.optim.Adam`` with a leaner ``step`` for the training loop.
+    """``torch.optim.Adam(fused=True)``'s arithmetic without ``torch.optim``'s costs.
 
-    ``Optimizer.step`` spends about as long in per-call Python bookkeeping (grouping
-    tensors by device, state look-ups, hooks) as the fused kernel itself needs for these
-    small nets. After a first regular step has created the state, :meth:`step` calls the
-    same fused kernel directly on cached state lists, which gives bit-identical results
-    (tested). Anything unusual (no fused support, a missing gradient, amsgrad, several
-    param groups) falls back to ``Optimizer.step``. ``opt`` is the real optimiser; its
-    ``state_dict`` is the one saved.
+    ``Optimizer.step`` spends about as long in per-call Python bookkeeping (grouping tensors
+    by device, state look-ups, hooks) as the fused kernel itself needs for these small nets,
+    and building a ``torch.optim.Adam`` imports ``torch._dynamo`` (~1.5 s per process).
+    So this keeps Adam's state itself (zeros, as torch initialises it) and calls the same
+    fused kernel with the same arguments: bit-identical results (tested against
+    ``torch.optim.Adam``). A real ``torch.optim.Adam`` is built only to save or load state
+    (:meth:`state_dict` is torch's format), or where the fused kernel is unavailable (then
+    every step is its foreach ``step``).
     """
 
     def __init__(self, params, lr: float, weight_decay: float, device: torch.device):
         self.params = list(params)
-        self.opt = make_adam(self.params, lr, weight_decay, device)
+        self.lr, self.weight_decay, self.device = float(lr), float(weight_decay), device
+        self._opt: torch.optim.Adam | None = None
         self._state: tuple[list[torch.Tensor], ...] | None = None
+        if _fused_adam_works(device.type):
+            self._state = (
+                [torch.zeros_like(p, memory_format=torch.preserve_format) for p in self.params],
+                [torch.zeros_like(p, memory_format=torch.preserve_format) for p in self.params],
+                [torch.zeros((), dtype=torch.float32, device=p.device) for p in self.params],
+            )
+        else:
+            self._opt = make_adam(self.params, lr, weight_decay, device)
+
+    @property
+    def opt(self) -> torch.optim.Adam:
+        """A ``torch.optim.Adam`` holding this optimiser's state (built on first use)."""
+        if self._opt is None:
+            self._opt = torch.optim.Adam(
+                self.params, lr=self.lr, weight_decay=self.weight_decay, fused=True
+            )
+        if self._state is not None:
+            m, v, steps = self._state
+            for p, mp, vp, sp in zip(self.params, m, v, steps, strict=True):
+                self._opt.state[p] = {"step": sp, "exp_avg": mp, "exp_avg_sq": vp}
+        return self._opt
 
     def zero_grad(self) -> None:
         """``zero_grad(set_to_none=True)`` without the optimiser's per-call overhead."""
         for p in self.params:
             p.grad = None
 
-    def _bind(self) -> None:
-        groups = self.opt.param_groups
-        g = groups[0]
-        direct = (
-            len(groups) == 1
-            and g.get("fused")
-            and not g["amsgrad"]
-            and not g["maximize"]
-            and not g.get("decoupled_weight_decay", False)
-            and all(p in self.opt.state for p in self.params)
-        )
-        if direct:
-            st = [self.opt.state[p] for p in self.params]
-            self._state = (
-                [s["exp_avg"] for s in st],
-                [s["exp_avg_sq"] for s in st],
-                [s["step"] for s in st],
-            )
-
     def step(self) -> None:
-        grads = [p.grad for p in self.params]
-        if self._state is None or any(g is None for g in grads):
+        if self._state is None:
             self.opt.step()
-            if self._state is None:
-                self._bind()
             return
-        g = self.opt.param_groups[0]
-        beta1, beta2 = g["betas"]
-        exp_avgs, exp_avg_sqs, steps = self._state
-        torch._foreach_add_(steps, 1)
-        torch._fused_adam_(
-            self.params,
-            grads,
-            exp_avgs,
-            exp_avg_sqs,
-            [],
-            steps,
-            amsgrad=False,
-            lr=float(g["lr"]),
-            beta1=float(beta1),
-            beta2=float(beta2),
-            weight_decay=float(g["weight_decay"]),
-            eps=float(g["eps"]),
-            maximize=False,
-            grad_scale=None,
-            found_inf=None,
-        )
+        m, v, steps = self._state
+        grads = [p.grad for p in self.params]
+        if any(g is None for g in grads):  # as torch: a parameter without a gradient is skipped
+            keep = [i for i, g in enumerate(grads) if g is not None]
+            params, grads = [self.params[i] for i in keep], [grads[i] for i in keep]
+            m, v, steps = ([t[i] for i in keep] for t in (m, v, steps))
+        else:
+            params = self.params
+        if params:
+            _fused_adam_step(params, grads, m, v, steps, self.lr, self.weight_decay)
 
     def state_dict(self) -> dict[str, Any]:
         return self.opt.state_dict()
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
-        self.opt.load_state_dict(state)
-        self._state = None  # state tensors were replaced: rebind after the next step
+        opt = self.opt
+        opt.load_state_dict(state)
+        group = opt.param_groups[0]
+        self.lr, self.weight_decay = float(group["lr"]), float(group["weight_decay"])
+        if self._state is not None:  # take over the loaded tensors
+            st = [opt.state[p] for p in self.params]
+            self._state = (
+                [s["exp_avg"] for s in st],
+                [s["exp_avg_sq"] for s in st],
+                [s["step"] for s in st],
+            )
 
 
 # ----------------------------------------------------------------------------------------

@@ -42,7 +42,7 @@ from typing import Any
 import numpy as np
 import torch
 
-from rgsc.agents.ddpg import DDPG, DDPGConfig
+from rgsc.agents.ddpg import ADAM_BETAS, ADAM_EPS, DDPG, DDPGConfig
 
 #: Config fields that must agree within a group: they shape or drive the joint update.
 SHARED_FIELDS = (
@@ -159,10 +159,6 @@ def stacked_critic(p: Sequence[torch.Tensor], obs, act) -> torch.Tensor:
     return _linear(x, p[-2], p[-1])
 
 
-#: ``torch.optim.Adam``'s defaults, which :func:`rgsc.agents.ddpg.make_adam` uses.
-ADAM_BETAS, ADAM_EPS = (0.9, 0.999), 1e-8
-
-
 def _rows(tensors: Sequence[torch.Tensor], n: int) -> list[torch.Tensor]:
     """Every agent's row of every stacked tensor, agent-major: what one agent alone has."""
     return [t.detach()[i] for i in range(n) for t in tensors]
@@ -174,8 +170,8 @@ class _RowAdam:
     Adam is elementwise, but a vectorised kernel treats the tail of a tensor differently
     from its body, so one fused step over a whole stack does not round like N separate
     steps. Handing the fused kernel each agent's rows as separate tensors does, and still
-    costs one call. The first step of :class:`rgsc.agents.ddpg.FastAdam` is
-    ``torch.optim.Adam.step``, which makes this same call.
+    costs one call: the call :class:`rgsc.agents.ddpg.FastAdam` (and
+    ``torch.optim.Adam(fused=True)``) makes for one agent.
     """
 
     def __init__(self, params: list[torch.Tensor], n: int, lr: float, weight_decay: float):
