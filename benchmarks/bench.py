@@ -617,9 +617,9 @@ def section_train(cfg: dict[str, Any], repeats: int, sb3: bool) -> dict[str, Any
 def _startup_probe(workers: int) -> float:
     """Seconds for a fresh spawn pool of ``workers`` to be ready to train (imports done).
 
-    The sweep's own pool pays this too, but there the first optimiser construction (which
-    imports torch._dynamo) falls inside each worker's first ``train_s``. A separate pool:
-    nothing is subtracted from the sweep's numbers.
+    The sweep's own pool pays this too, but there the first agent's construction falls
+    inside each worker's first ``train_s``. A separate pool: nothing is subtracted from the
+    sweep's numbers.
     """
     import multiprocessing as mp
     from concurrent.futures import ProcessPoolExecutor
@@ -631,11 +631,10 @@ def _startup_probe(workers: int) -> float:
         max_workers=workers, mp_context=mp.get_context("spawn"), initializer=_init_worker
     )
     try:
-        # Imports, plus the first optimiser: it imports torch._dynamo (~2 s), which every
-        # worker otherwise pays inside its first run's train_s.
+        # Imports, plus a first agent (its optimisers probe the fused Adam kernel once).
         ready = (
-            "import rgsc.experiments.runner, rgsc.agents, torch; "
-            "torch.optim.Adam([torch.nn.Parameter(torch.zeros(1))])"
+            "import rgsc.experiments.runner, rgsc.agents as A; "
+            "A.DDPG.for_env('rgsc/Pendulum-v0', A.DDPGConfig(device='cpu'), 0)"
         )
         futs = [pool.submit(exec, ready) for _ in range(workers)]
         for f in futs:
