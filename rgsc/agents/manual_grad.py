@@ -1,8 +1,8 @@
 """DDPG's update with hand-written gradients: autograd's exact arithmetic, without autograd.
 
-Why: on a CPU, a (400, 300) update spends about a quarter of its time in autograd's
+Why: on a CPU, a (400, 300) update spent about a seventh of its time in autograd's
 bookkeeping (graph nodes, saved tensors, transposed views, the engine's walk) rather than in
-arithmetic; doing the backward by hand measured 1.2–1.3× faster per update
+arithmetic; doing the backward by hand measured 1.16× faster per update
 (``docs/decisions.md``, "Performance"). The two networks are small and fixed in shape
 (:class:`rgsc.agents.policy.Actor`, :class:`rgsc.agents.ddpg.Critic`), so their backward
 passes are short to write out.
@@ -36,10 +36,10 @@ _tanh_backward = torch.ops.aten.tanh_backward
 
 
 def _linear_back(
-    g: torch.Tensor, x: torch.Tensor, w: torch.Tensor, need_x: bool
-) -> tuple[torch.Tensor | None, torch.Tensor]:
+    g: torch.Tensor, x: torch.Tensor, w: torch.Tensor, need_x: bool, need_w: bool = True
+) -> tuple[torch.Tensor | None, torch.Tensor | None]:
     """Gradients of ``x Wᵀ (+ b)`` given the output's gradient ``g``: ``(g_x, g_W)``."""
-    return (torch.mm(g, w) if need_x else None), torch.mm(g.t(), x)
+    return (torch.mm(g, w) if need_x else None), (torch.mm(g.t(), x) if need_w else None)
 
 
 def actor_forward(actor: Actor, obs: torch.Tensor) -> tuple[torch.Tensor, list[torch.Tensor]]:
@@ -109,8 +109,8 @@ def critic_grads(
     g = g_q
     upper: list[torch.Tensor] = []
     for k in range(len(top) - 1, -1, -1):
-        gx, gw = _linear_back(g, saved[k + 1], top[k].weight, need_x=True)
-        if params:
+        gx, gw = _linear_back(g, saved[k + 1], top[k].weight, need_x=True, need_w=params)
+        if gw is not None:
             upper[:0] = [gw, g.sum(0)]
         g = _threshold_backward(gx, saved[k + 1], 0)
     # The joint layer: x = relu(W_h h + b + W_a a).
