@@ -71,3 +71,21 @@ def test_bench_tiny_with_sb3(tmp_path):
     assert isinstance(res["targets"]["train"], bool)
     assert "env_steps" in s["success"]["sb3"]
     assert res["meta"]["stable_baselines3"]
+
+
+def test_quick_wallclock_compares_records_byte_for_byte(tmp_path):
+    """benchmarks/quick_wallclock.py's verdict per record (its full run takes an hour)."""
+    from benchmarks.quick_wallclock import COMPARED, compare
+
+    ref, new = tmp_path / "ref", tmp_path / "new"
+    for d in (ref, new):
+        d.mkdir()
+        for name in COMPARED[:2]:
+            (d / name).write_text("a,b\n1,2\n")
+        (d / "timings.json").write_text(json.dumps({"total_s": len(d.name)}))
+    assert compare(new, ref) == "no reference"  # not finished: no DONE marker
+    (ref / "DONE").write_text("")
+    assert compare(new, ref) == "same"  # timings.json differs and is not compared
+    (new / "curve.csv").write_text("a,b\n1,3\n")
+    (new / "curriculum.json").write_text("{}")
+    assert compare(new, ref) == "differs: curve.csv, curriculum.json"

@@ -1,0 +1,106 @@
+"""Measure the wall clock of the whole ``quick`` profile (issue #7, item 6), from nothing.
+
+Runs every ``quick`` run (``all_specs("quick")``, the runs ``rgsc run all --profile quick``
+makes) with the default executor and 2 workers into a fresh, empty store, times it, and
+compares each new record with the one in a reference store (the committed
+``data/runs/quick``): ``eval.csv``, ``curve.csv``, ``checkpoints.csv`` and
+``curriculum.json`` byte for byte (``timings.json`` holds wall clocks, so it is not
+compared). A record that differs means the code no longer computes what the store holds.
+Writes ``benchmarks/results/quick_profile_wallclock.json``, which ``benchmarks/bench.py``
+then quotes instead of its estimate.
+
+    python benchmarks/quick_wallclock.py                  # ~1 h on 2 cores
+    python benchmarks/quick_wallclock.py --reference DIR --out FILE
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime
+import json
+import os
+import platform
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+from benchmarks.bench import cpu_model, loadavg  # noqa: E402
+
+COMPARED = ("eval.csv", "curve.csv", "checkpoints.csv", "curriculum.json")
+
+
+def compare(new_dir: Path, ref_dir: Path) -> str:
+    """``same``, ``differs: <files>`` or ``no reference``."""
+    if not (ref_dir / "DONE").exists():
+        return "no reference"
+    bad = [
+        name
+        for name in COMPARED
+        if (new_dir / name).exists() != (ref_dir / name).exists()
+        or (
+            (new_dir / name).exists()
+            and (new_dir / name).read_bytes() != (ref_dir / name).read_bytes()
+        )
+    ]
+    return "same" if not bad else "differs: " + ", ".join(bad)
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--reference", default=str(ROOT / "data" / "runs" / "quick"))
+    ap.add_argument(
+        "--out", default=str(ROOT / "benchmarks" / "results" / "quick_profile_wallclock.json")
+    )
+    ap.add_argument("--workers", type=int, default=2)
+    args = ap.parse_args(argv)
+
+    from rgsc.experiments import RunStore, all_specs, run_sweep
+
+    specs = all_specs("quick")
+    ref = Path(args.reference)
+    commit = subprocess.run(
+        ["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True, text=True
+    ).stdout.strip()
+    with tempfile.TemporaryDirectory(prefix="rgsc-quick-") as tmp:
+        store = RunStore(tmp)
+        load0, t0 = loadavg(), time.perf_counter()
+        res = run_sweep(specs, store, executor="local", workers=args.workers, desc="quick runs")
+        wall = time.perf_counter() - t0
+        verdicts = {s.hash: compare(store.run_dir(s), ref / s.hash) for s in specs}
+    counts: dict[str, int] = {}
+    for v in verdicts.values():
+        key = v if not v.startswith("differs") else "differs"
+        counts[key] = counts.get(key, 0) + 1
+    out = {
+        "wall_s": wall,
+        "runs": len(specs),
+        "ok": bool(res.ok),
+        "failures": [str(f.error) for f in res.failures],
+        "workers": args.workers,
+        "executor": "local",
+        "records_vs_reference": counts,
+        "differing": {h: v for h, v in verdicts.items() if v.startswith("differs")},
+        "reference": os.path.relpath(ref, ROOT),
+        "commit": commit,
+        "date": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"),
+        "cpu": cpu_model(),
+        "cores": os.cpu_count(),
+        "python": platform.python_version(),
+        "load_start": load0,
+        "load_end": loadavg(),
+    }
+    path = Path(args.out)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp_path = path.with_suffix(".json.tmp")
+    tmp_path.write_text(json.dumps(out, indent=2) + "\n")
+    os.replace(tmp_path, path)
+    print(json.dumps({k: out[k] for k in ("wall_s", "runs", "ok", "records_vs_reference")}))
+    return 0 if res.ok else 1
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
