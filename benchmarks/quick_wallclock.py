@@ -3,20 +3,23 @@
 Runs every ``quick`` run (``all_specs("quick")``, the runs ``rgsc run all --profile quick``
 makes) with the default executor and 2 workers into a fresh, empty store, times it, and
 compares each new record with the one in a reference store (the committed
-``data/runs/quick``): ``eval.csv``, ``curve.csv``, ``checkpoints.csv`` and
-``curriculum.json`` byte for byte (``timings.json`` holds wall clocks, so it is not
-compared). A record that differs means the code no longer computes what the store holds.
+``data/runs/quick``): ``eval.csv``, ``checkpoints.csv`` and ``curriculum.json`` byte for
+byte, and ``curve.csv`` byte for byte once its ``wall_time`` column is dropped
+(``timings.json`` and that column hold wall clocks). A record that differs means the code
+no longer computes what the store holds.
 Writes ``benchmarks/results/quick_profile_wallclock.json``, which ``benchmarks/bench.py``
 then quotes instead of its estimate.
 
-    python benchmarks/quick_wallclock.py                  # ~1 h on 2 cores
-    python benchmarks/quick_wallclock.py --reference DIR --out FILE
+    python benchmarks/quick_wallclock.py                  # ~40 min on 2 cores
+    python benchmarks/quick_wallclock.py --experiment table1 --out FILE --keep DIR
 """
 
 from __future__ import annotations
 
 import argparse
+import csv
 import datetime
+import io
 import json
 import os
 import platform
@@ -31,21 +34,26 @@ sys.path.insert(0, str(ROOT))
 from benchmarks.bench import cpu_model, loadavg  # noqa: E402
 
 COMPARED = ("eval.csv", "curve.csv", "checkpoints.csv", "curriculum.json")
+#: Columns that hold wall clocks, dropped before comparing a CSV.
+WALL_CLOCK_COLUMNS = ("wall_time",)
+
+
+def _content(path: Path) -> bytes | None:
+    """A record file's bytes, CSVs without their wall-clock columns; None when missing."""
+    if not path.exists():
+        return None
+    if path.suffix != ".csv":
+        return path.read_bytes()
+    rows = list(csv.reader(io.StringIO(path.read_text())))
+    keep = [i for i, name in enumerate(rows[0] if rows else []) if name not in WALL_CLOCK_COLUMNS]
+    return "\n".join(",".join(r[i] for i in keep) for r in rows).encode()
 
 
 def compare(new_dir: Path, ref_dir: Path) -> str:
     """``same``, ``differs: <files>`` or ``no reference``."""
     if not (ref_dir / "DONE").exists():
         return "no reference"
-    bad = [
-        name
-        for name in COMPARED
-        if (new_dir / name).exists() != (ref_dir / name).exists()
-        or (
-            (new_dir / name).exists()
-            and (new_dir / name).read_bytes() != (ref_dir / name).read_bytes()
-        )
-    ]
+    bad = [name for name in COMPARED if _content(new_dir / name) != _content(ref_dir / name)]
     return "same" if not bad else "differs: " + ", ".join(bad)
 
 
@@ -56,17 +64,24 @@ def main(argv: list[str] | None = None) -> int:
         "--out", default=str(ROOT / "benchmarks" / "results" / "quick_profile_wallclock.json")
     )
     ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--experiment", default="all", help="all (the profile) or one, e.g. table1")
+    ap.add_argument("--keep", default=None, help="an empty folder to keep the new store in")
     args = ap.parse_args(argv)
 
-    from rgsc.experiments import RunStore, all_specs, run_sweep
+    from rgsc.experiments import RunStore, all_specs, experiment_specs, run_sweep
 
-    specs = all_specs("quick")
+    if args.experiment == "all":
+        specs = all_specs("quick")
+    else:
+        specs = experiment_specs(args.experiment, "quick")
     ref = Path(args.reference)
     commit = subprocess.run(
         ["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True, text=True
     ).stdout.strip()
     with tempfile.TemporaryDirectory(prefix="rgsc-quick-") as tmp:
-        store = RunStore(tmp)
+        if args.keep and Path(args.keep).exists() and any(Path(args.keep).iterdir()):
+            raise SystemExit(f"--keep folder {args.keep!r} is not empty")
+        store = RunStore(args.keep or tmp)
         load0, t0 = loadavg(), time.perf_counter()
         res = run_sweep(specs, store, executor="local", workers=args.workers, desc="quick runs")
         wall = time.perf_counter() - t0
@@ -78,6 +93,7 @@ def main(argv: list[str] | None = None) -> int:
     out = {
         "wall_s": wall,
         "runs": len(specs),
+        "experiment": args.experiment,
         "ok": bool(res.ok),
         "failures": [str(f.error) for f in res.failures],
         "workers": args.workers,

@@ -86,6 +86,9 @@ def test_quick_wallclock_compares_records_byte_for_byte(tmp_path):
     assert compare(new, ref) == "no reference"  # not finished: no DONE marker
     (ref / "DONE").write_text("")
     assert compare(new, ref) == "same"  # timings.json differs and is not compared
-    (new / "curve.csv").write_text("a,b\n1,3\n")
+    (ref / "curve.csv").write_text("a,wall_time,b\n1,0.5,2\n")
+    (new / "curve.csv").write_text("a,wall_time,b\n1,0.7,2\n")
+    assert compare(new, ref) == "same"  # so does the curve's wall-clock column
+    (new / "curve.csv").write_text("a,wall_time,b\n1,0.5,3\n")
     (new / "curriculum.json").write_text("{}")
     assert compare(new, ref) == "differs: curve.csv, curriculum.json"
