@@ -10,7 +10,7 @@ PROFILE ?= paper
 EXTRAS ?= dev,ray
 KERNEL := rgsc
 
-.PHONY: help install test test-slow lint format reproduce figures lab bench clean
+.PHONY: help install test test-slow lint format reproduce figures lab bench bench-quick clean
 
 help: ## Show this help
 	@grep -hE '^[a-zA-Z_-]+:.*?## ' $(MAKEFILE_LIST) | \
@@ -57,6 +57,9 @@ lab: $(STAMP) ## Open the notebooks in JupyterLab (kernel "rgsc")
 bench: $(STAMP) ## Benchmark against Stable-Baselines3 (installs the bench extra; ~20 min)
 	$(PY) -m pip install -q -e ".[bench]" torch==2.13.0
 	$(PY) benchmarks/bench.py --size full --repeats 3
+
+bench-quick: $(STAMP) ## Time the whole quick profile from an empty store, check records (~40 min)
+	$(PY) benchmarks/quick_wallclock.py
 
 clean: ## Remove build outputs (keeps the run store)
 	rm -rf build reports .pytest_cache .ruff_cache
