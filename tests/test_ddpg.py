@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import json
 import subprocess
@@ -369,6 +370,36 @@ def test_fast_adam_matches_torch_adam_bitwise():
     sa, sb = fast.state_dict()["state"], ref.state_dict()["state"]
     assert all(torch.equal(sa[k]["exp_avg_sq"], sb[k]["exp_avg_sq"]) for k in sa)
     assert [float(sa[k]["step"]) for k in sa] == [float(sb[k]["step"]) for k in sb] == [6, 5, 5]
+    # torch increments every step tensor it holds: each parameter's must be its own.
+    steps = [fast.opt.state[p]["step"] for p in a]
+    assert len({id(t) for t in steps}) == len(steps)
+
+    def step_both(opts, params_pairs):
+        for o in opts:
+            o.zero_grad()
+        for p, q in params_pairs:
+            x = torch.randn(p.shape, generator=g)
+            p.grad, q.grad = x.clone(), x.clone()
+        for o in opts:
+            o.step()
+        assert all(torch.equal(p, q) for p, q in params_pairs)
+
+    # After the counts diverged, and after a state round trip (counts unequal, then equal).
+    step_both([fast, ref], list(zip(a, b, strict=True)))
+    again = FastAdam(a, 1e-3, 1e-2, torch.device("cpu"))
+    again.load_state_dict(copy.deepcopy(fast.state_dict()))
+    step_both([again, ref], list(zip(a, b, strict=True)))
+    c, d = make(), make()
+    fresh = FastAdam(c, 1e-3, 1e-2, torch.device("cpu"))
+    ref2 = torch.optim.Adam(d, lr=1e-3, weight_decay=1e-2, fused=fast.opt.defaults["fused"])
+    for _ in range(3):
+        step_both([fresh, ref2], list(zip(c, d, strict=True)))
+    loaded = FastAdam(c, 1e-3, 1e-2, torch.device("cpu"))
+    loaded.load_state_dict(copy.deepcopy(fresh.state_dict()))
+    assert loaded._shared is not None  # equal counts: one shared counter again
+    for _ in range(2):
+        step_both([loaded, ref2], list(zip(c, d, strict=True)))
+    assert [float(s["step"]) for s in loaded.state_dict()["state"].values()] == [5, 5, 5]
     fast.zero_grad()
     assert all(p.grad is None for p in a)
 

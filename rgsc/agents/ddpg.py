@@ -206,9 +206,12 @@ def resolve_device(device: str) -> torch.device:
 ADAM_BETAS, ADAM_EPS = (0.9, 0.999), 1e-8
 
 
-def _fused_adam_step(params, grads, exp_avgs, exp_avg_sqs, steps, lr, weight_decay) -> None:
-    """One step of the fused Adam kernel, exactly as ``torch.optim.Adam(fused=True)`` calls it."""
-    torch._foreach_add_(steps, 1)
+def fused_adam_kernel(params, grads, exp_avgs, exp_avg_sqs, steps, lr, weight_decay) -> None:
+    """The fused Adam kernel, called as ``torch.optim.Adam(fused=True)`` calls it.
+
+    ``steps`` must already be incremented (torch increments them just before this call); one
+    tensor may stand for several parameters, since the kernel only reads it.
+    """
     torch._fused_adam_(
         params,
         grads,
@@ -226,6 +229,12 @@ def _fused_adam_step(params, grads, exp_avgs, exp_avg_sqs, steps, lr, weight_dec
         grad_scale=None,
         found_inf=None,
     )
+
+
+def _fused_adam_step(params, grads, exp_avgs, exp_avg_sqs, steps, lr, weight_decay) -> None:
+    """One step of the fused Adam kernel, exactly as ``torch.optim.Adam(fused=True)`` takes it."""
+    torch._foreach_add_(steps, 1)
+    fused_adam_kernel(params, grads, exp_avgs, exp_avg_sqs, steps, lr, weight_decay)
 
 
 @functools.cache
@@ -264,21 +273,39 @@ class FastAdam:
     ``torch.optim.Adam``). A real ``torch.optim.Adam`` is built only to save or load state
     (:meth:`state_dict` is torch's format), or where the fused kernel is unavailable (then
     every step is its foreach ``step``).
+
+    One step counter serves all parameters while they all get gradients (they always do in
+    DDPG's losses): torch keeps one per parameter with the same value, and incrementing them
+    one by one cost ~0.1 ms of each ~3 ms update (a scalar ``add_`` each). A step where a
+    parameter has no gradient skips it, as torch does, and from then on each parameter
+    counts its own steps.
     """
 
     def __init__(self, params, lr: float, weight_decay: float, device: torch.device):
         self.params = list(params)
         self.lr, self.weight_decay, self.device = float(lr), float(weight_decay), device
         self._opt: torch.optim.Adam | None = None
-        self._state: tuple[list[torch.Tensor], ...] | None = None
+        self._state: tuple[list[torch.Tensor], list[torch.Tensor]] | None = None
+        self._shared: torch.Tensor | None = None
+        self._steps: list[torch.Tensor] = []
         if _fused_adam_works(device.type):
             self._state = (
                 [torch.zeros_like(p, memory_format=torch.preserve_format) for p in self.params],
                 [torch.zeros_like(p, memory_format=torch.preserve_format) for p in self.params],
-                [torch.zeros((), dtype=torch.float32, device=p.device) for p in self.params],
             )
+            zero = torch.zeros((), dtype=torch.float32, device=device)
+            self._set_steps([zero] * len(self.params))
         else:
             self._opt = make_adam(self.params, lr, weight_decay, device)
+
+    def _set_steps(self, steps: list[torch.Tensor]) -> None:
+        """Per-parameter step tensors; one shared tensor if their counts are all equal."""
+        if steps and all(torch.equal(s, steps[0]) for s in steps):
+            self._shared = steps[0].detach().clone()
+            self._steps = [self._shared] * len(steps)
+        else:
+            self._shared = None
+            self._steps = [s.detach().clone() for s in steps]
 
     @property
     def opt(self) -> torch.optim.Adam:
@@ -288,9 +315,10 @@ class FastAdam:
                 self.params, lr=self.lr, weight_decay=self.weight_decay, fused=True
             )
         if self._state is not None:
-            m, v, steps = self._state
-            for p, mp, vp, sp in zip(self.params, m, v, steps, strict=True):
-                self._opt.state[p] = {"step": sp, "exp_avg": mp, "exp_avg_sq": vp}
+            m, v = self._state
+            for p, mp, vp, sp in zip(self.params, m, v, self._steps, strict=True):
+                # Each its own copy of the count: torch increments each one it holds.
+                self._opt.state[p] = {"step": sp.clone(), "exp_avg": mp, "exp_avg_sq": vp}
         return self._opt
 
     def zero_grad(self) -> None:
@@ -302,16 +330,27 @@ class FastAdam:
         if self._state is None:
             self.opt.step()
             return
-        m, v, steps = self._state
+        m, v = self._state
         grads = [p.grad for p in self.params]
-        if any(g is None for g in grads):  # as torch: a parameter without a gradient is skipped
-            keep = [i for i, g in enumerate(grads) if g is not None]
-            params, grads = [self.params[i] for i in keep], [grads[i] for i in keep]
-            m, v, steps = ([t[i] for i in keep] for t in (m, v, steps))
-        else:
-            params = self.params
-        if params:
-            _fused_adam_step(params, grads, m, v, steps, self.lr, self.weight_decay)
+        if self._shared is not None and all(g is not None for g in grads):
+            self._shared.add_(1)
+            fused_adam_kernel(self.params, grads, m, v, self._steps, self.lr, self.weight_decay)
+            return
+        if self._shared is not None:  # counts will diverge: one tensor per parameter
+            self._steps = [self._shared.clone() for _ in self.params]
+            self._shared = None
+        # As torch: a parameter without a gradient is skipped.
+        keep = [i for i, g in enumerate(grads) if g is not None]
+        if keep:
+            _fused_adam_step(
+                [self.params[i] for i in keep],
+                [grads[i] for i in keep],
+                [m[i] for i in keep],
+                [v[i] for i in keep],
+                [self._steps[i] for i in keep],
+                self.lr,
+                self.weight_decay,
+            )
 
     def state_dict(self) -> dict[str, Any]:
         return self.opt.state_dict()
@@ -323,11 +362,8 @@ class FastAdam:
         self.lr, self.weight_decay = float(group["lr"]), float(group["weight_decay"])
         if self._state is not None:  # take over the loaded tensors
             st = [opt.state[p] for p in self.params]
-            self._state = (
-                [s["exp_avg"] for s in st],
-                [s["exp_avg_sq"] for s in st],
-                [s["step"] for s in st],
-            )
+            self._state = ([s["exp_avg"] for s in st], [s["exp_avg_sq"] for s in st])
+            self._set_steps([s["step"] for s in st])
 
 
 # ----------------------------------------------------------------------------------------

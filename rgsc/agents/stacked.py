@@ -42,7 +42,7 @@ from typing import Any
 import numpy as np
 import torch
 
-from rgsc.agents.ddpg import ADAM_BETAS, ADAM_EPS, DDPG, DDPGConfig
+from rgsc.agents.ddpg import DDPG, DDPGConfig, fused_adam_kernel
 
 #: Config fields that must agree within a group: they shape or drive the joint update.
 SHARED_FIELDS = (
@@ -207,23 +207,7 @@ class _RowAdam:
     def step(self) -> None:
         grads = _rows([p.grad for p in self.params], self.n)
         self.step_count.add_(1)
-        torch._fused_adam_(
-            self._p,
-            grads,
-            self._m,
-            self._v,
-            [],
-            self._steps,
-            amsgrad=False,
-            lr=self.lr,
-            beta1=ADAM_BETAS[0],
-            beta2=ADAM_BETAS[1],
-            weight_decay=self.weight_decay,
-            eps=ADAM_EPS,
-            maximize=False,
-            grad_scale=None,
-            found_inf=None,
-        )
+        fused_adam_kernel(self._p, grads, self._m, self._v, self._steps, self.lr, self.weight_decay)
 
 
 class _Stack:
