@@ -131,9 +131,10 @@ class DDPGConfig:
     """``torch.set_num_threads`` for this process (1 is fastest for these small nets)."""
     grad: str = "manual"
     """How the update's gradients are computed: ``"manual"`` (hand-written backward passes,
-    :mod:`rgsc.agents.manual_grad`: bit-identical to autograd on the CPU and 1.2–1.3×
-    faster) or ``"autograd"`` (the reference; use it to change the losses). A batch of one
-    always uses autograd: for one row autograd picks other kernels by layout."""
+    :mod:`rgsc.agents.manual_grad`: bit-identical to autograd on the CPU and about
+    1.25× faster per update) or ``"autograd"`` (the reference; use it to change the
+    losses). A batch of one always uses autograd: for one row autograd picks other kernels
+    by layout."""
 
     def __post_init__(self) -> None:
         if isinstance(self.hidden_sizes, list):
@@ -326,12 +327,20 @@ class FastAdam:
         for p in self.params:
             p.grad = None
 
-    def step(self) -> None:
+    def step(self, grads: list[torch.Tensor | None] | None = None) -> None:
+        """One Adam step with each parameter's ``.grad``, or with ``grads`` (one per
+        parameter, in order; ``.grad`` is then neither read nor set)."""
+        if grads is not None and len(grads) != len(self.params):
+            raise ValueError(f"got {len(grads)} gradients for {len(self.params)} parameters")
         if self._state is None:
+            if grads is not None:
+                for p, g in zip(self.params, grads, strict=True):
+                    p.grad = g
             self.opt.step()
             return
         m, v = self._state
-        grads = [p.grad for p in self.params]
+        if grads is None:
+            grads = [p.grad for p in self.params]
         if self._shared is not None and all(g is not None for g in grads):
             self._shared.add_(1)
             fused_adam_kernel(self.params, grads, m, v, self._steps, self.lr, self.weight_decay)
@@ -528,6 +537,9 @@ class DDPG:
         self.critic_opt = FastAdam(
             self._critic_params, config.critic_lr, config.critic_weight_decay, self.device
         )
+        # The hand-written update's view of the four nets (parameters change in place only).
+        self._layers = manual_grad.Layers.of(self)
+        self._seeds: Any = None  # its constant loss-gradient seeds, made at the first update
 
         # numpy generators for noise and replay, independent streams from the one seed.
         noise_ss, replay_ss = np.random.SeedSequence(self.seed).spawn(2)

@@ -18,11 +18,20 @@ gives ``(g · w) · (2 δ)``). No tensor receives two gradient contributions in 
 so there is no accumulation order to match. The parameters must be contiguous (they are:
 ``nn.Linear``'s own, or rows of a stack), since autograd picks its formula by layout.
 ``DDPGConfig(grad="autograd")`` runs the plain autograd version instead, the reference.
+
+**Per-op overhead.** An update is about a hundred small tensor ops, and at these sizes the
+Python call and dispatcher cost of each is a measurable share of the update. So the
+networks' tensors are looked up once (:class:`ActorLayers`, :class:`CriticLayers`; the
+agent's parameters are updated in place and never replaced), the update runs under
+``torch.inference_mode`` (no autograd bookkeeping on any op; same kernels, same bits), the
+loss gradients' constant seeds (``1/n``, ``−1/n``) are made once per batch size, and the
+gradients go to the optimisers as lists instead of through ``.grad``. Measured 1.08–1.10×
+per update (``docs/decisions.md``, "Performance").
 """
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import torch
 from torch.nn import functional as F
@@ -33,65 +42,118 @@ if TYPE_CHECKING:  # pragma: no cover
 
 _threshold_backward = torch.ops.aten.threshold_backward
 _tanh_backward = torch.ops.aten.tanh_backward
+_WB = tuple[torch.Tensor, torch.Tensor]
 
 
-def _linear_back(
-    g: torch.Tensor, x: torch.Tensor, w: torch.Tensor, need_x: bool, need_w: bool = True
-) -> tuple[torch.Tensor | None, torch.Tensor | None]:
-    """Gradients of ``x Wᵀ (+ b)`` given the output's gradient ``g``: ``(g_x, g_W)``."""
-    return (torch.mm(g, w) if need_x else None), (torch.mm(g.t(), x) if need_w else None)
+class ActorLayers(NamedTuple):
+    """An :class:`~rgsc.agents.policy.Actor`'s tensors: ``(weight, bias)`` per layer."""
+
+    hidden: tuple[_WB, ...]
+    out: _WB
+    offset: torch.Tensor
+    scale: torch.Tensor
+
+    @classmethod
+    def of(cls, actor: Actor) -> ActorLayers:
+        return cls(
+            tuple((m.weight, m.bias) for m in actor.hidden),
+            (actor.out.weight, actor.out.bias),
+            actor.action_offset,
+            actor.action_scale,
+        )
 
 
-def actor_forward(actor: Actor, obs: torch.Tensor) -> tuple[torch.Tensor, list[torch.Tensor]]:
+class CriticLayers(NamedTuple):
+    """A :class:`~rgsc.agents.ddpg.Critic`'s tensors, in its forward's order."""
+
+    obs: _WB
+    joint_h: _WB
+    joint_a: torch.Tensor
+    hidden: tuple[_WB, ...]
+    out: _WB
+
+    @classmethod
+    def of(cls, critic: Critic) -> CriticLayers:
+        return cls(
+            (critic.fc_obs.weight, critic.fc_obs.bias),
+            (critic.joint_h.weight, critic.joint_h.bias),
+            critic.joint_a.weight,
+            tuple((m.weight, m.bias) for m in critic.hidden),
+            (critic.out.weight, critic.out.bias),
+        )
+
+
+class Layers(NamedTuple):
+    """The four networks of a :class:`~rgsc.agents.ddpg.DDPG` agent, looked up once."""
+
+    actor: ActorLayers
+    critic: CriticLayers
+    actor_target: ActorLayers
+    critic_target: CriticLayers
+
+    @classmethod
+    def of(cls, agent: DDPG) -> Layers:
+        return cls(
+            ActorLayers.of(agent.actor),
+            CriticLayers.of(agent.critic),
+            ActorLayers.of(agent.actor_target),
+            CriticLayers.of(agent.critic_target),
+        )
+
+
+def actor_forward(net: ActorLayers, obs: torch.Tensor) -> tuple[torch.Tensor, list[torch.Tensor]]:
     """``actor(obs)`` computed as :meth:`Actor.forward` does; also the layers' outputs.
 
     Returns ``(action, [h_1, …, h_k, tanh_out])``.
     """
     saved = []
     x = obs
-    for layer in actor.hidden:
-        x = torch.relu(F.linear(x, layer.weight, layer.bias))
+    for w, b in net.hidden:
+        x = torch.relu(F.linear(x, w, b))
         saved.append(x)
-    out = actor.out
-    y = torch.tanh(F.linear(x, out.weight, out.bias))
+    y = torch.tanh(F.linear(x, *net.out))
     saved.append(y)
-    return torch.addcmul(actor.action_offset, actor.action_scale, y), saved
+    return torch.addcmul(net.offset, net.scale, y), saved
 
 
 def actor_grads(
-    actor: Actor, obs: torch.Tensor, saved: list[torch.Tensor], g_action: torch.Tensor
+    net: ActorLayers, obs: torch.Tensor, saved: list[torch.Tensor], g_action: torch.Tensor
 ) -> list[torch.Tensor]:
-    """Gradients of the actor's parameters (``actor.parameters()`` order) from ``∂L/∂action``."""
-    layers = [*actor.hidden, actor.out]
+    """Gradients of the actor's parameters (``actor.parameters()`` order) from ``∂L/∂action``.
+
+    For each layer ``y = x Wᵀ + b`` from the top: ``∂W = gᵀ x``, ``∂b = Σ_rows g``, and
+    ``g ← relu'(x) · (g W)`` for the layer below.
+    """
+    weights = [w for w, _ in net.hidden] + [net.out[0]]
     inputs = [obs, *saved[:-1]]
     # action = offset + scale · tanh(z): autograd's addcmul gives g · (scale · 1).
-    g = _tanh_backward(g_action * actor.action_scale, saved[-1])
-    grads: list[torch.Tensor] = []
-    for k in range(len(layers) - 1, -1, -1):
-        gx, gw = _linear_back(g, inputs[k], layers[k].weight, need_x=k > 0)
-        grads[:0] = [gw, g.sum(0)]
-        if gx is not None:
-            g = _threshold_backward(gx, inputs[k], 0)
+    g = _tanh_backward(g_action * net.scale, saved[-1])
+    grads: list[torch.Tensor] = []  # built top-down, reversed at the end
+    for k in range(len(weights) - 1, -1, -1):
+        x = inputs[k]
+        grads += (g.sum(0), torch.mm(g.t(), x))
+        if k > 0:
+            g = _threshold_backward(torch.mm(g, weights[k]), x, 0)
+    grads.reverse()
     return grads
 
 
 def critic_forward(
-    critic: Critic, obs: torch.Tensor, action: torch.Tensor
+    net: CriticLayers, obs: torch.Tensor, action: torch.Tensor
 ) -> tuple[torch.Tensor, list[torch.Tensor]]:
     """``critic(obs, action)`` computed as :meth:`Critic.forward` does, and its hidden outputs."""
-    fc, jh = critic.fc_obs, critic.joint_h
-    h = torch.relu(F.linear(obs, fc.weight, fc.bias))
+    h = torch.relu(F.linear(obs, *net.obs))
     saved = [h]
-    x = torch.relu(torch.addmm(F.linear(h, jh.weight, jh.bias), action, critic.joint_a.weight.t()))
+    x = torch.relu(torch.addmm(F.linear(h, *net.joint_h), action, net.joint_a.t()))
     saved.append(x)
-    for layer in critic.hidden:
-        x = torch.relu(F.linear(x, layer.weight, layer.bias))
+    for w, b in net.hidden:
+        x = torch.relu(F.linear(x, w, b))
         saved.append(x)
-    return F.linear(x, critic.out.weight, critic.out.bias), saved
+    return F.linear(x, *net.out), saved
 
 
 def critic_grads(
-    critic: Critic,
+    net: CriticLayers,
     obs: torch.Tensor,
     action: torch.Tensor,
     saved: list[torch.Tensor],
@@ -105,58 +167,68 @@ def critic_grads(
     ``params=False`` only ``∂L/∂action`` is computed (the actor's loss: autograd, asked for
     the actor's gradients only, skips the critic's weights and its observation branch).
     """
-    top = [*critic.hidden, critic.out]  # layers above the joint layer, bottom to top
+    top = [w for w, _ in net.hidden] + [net.out[0]]  # above the joint layer, bottom to top
     g = g_q
-    upper: list[torch.Tensor] = []
+    upper: list[torch.Tensor] = []  # built top-down, reversed below
     for k in range(len(top) - 1, -1, -1):
-        gx, gw = _linear_back(g, saved[k + 1], top[k].weight, need_x=True, need_w=params)
-        if gw is not None:
-            upper[:0] = [gw, g.sum(0)]
-        g = _threshold_backward(gx, saved[k + 1], 0)
+        x = saved[k + 1]
+        gx = torch.mm(g, top[k])
+        if params:
+            upper += (g.sum(0), torch.mm(g.t(), x))
+        g = _threshold_backward(gx, x, 0)
     # The joint layer: x = relu(W_h h + b + W_a a).
-    g_action = torch.mm(g, critic.joint_a.weight)
+    g_action = torch.mm(g, net.joint_a)
     if not params:
         return [], g_action
-    jh, fc = critic.joint_h, critic.fc_obs
-    g_h, g_wh = _linear_back(g, saved[0], jh.weight, need_x=True)
-    g_wa = torch.mm(g.t(), action)
-    joint = [g_wh, g.sum(0), g_wa]
-    g = _threshold_backward(g_h, saved[0], 0)
-    _, g_wo = _linear_back(g, obs, fc.weight, need_x=False)
-    return [g_wo, g.sum(0), *joint, *upper], g_action
+    upper.reverse()
+    h = saved[0]
+    g_h, g_wh = torch.mm(g, net.joint_h[0]), torch.mm(g.t(), h)
+    joint = [g_wh, g.sum(0), torch.mm(g.t(), action)]
+    g = _threshold_backward(g_h, h, 0)
+    return [torch.mm(g.t(), obs), g.sum(0), *joint, *upper], g_action
+
+
+class _Seeds:
+    """The losses' constant gradient seeds for one batch size, made once.
+
+    ``∂ mean(·)/∂x = ones/n`` (autograd divides a tensor of ones by ``n``) for the critic's
+    loss, and ``−1/n`` (``full(−1)/n``) for the actor's ``−mean(Q)``; they do not change
+    between updates, so computing them again each time is pure overhead.
+    """
+
+    def __init__(self, like: torch.Tensor):
+        self.n = like.shape[0]
+        self.mean = torch.ones_like(like) / like.numel()
+        self.neg_mean = torch.full_like(like, -1.0) / like.numel()
 
 
 def learn(agent: DDPG, b: Any) -> torch.Tensor:
     """:meth:`rgsc.agents.ddpg.DDPG._learn` with hand-written gradients (same results)."""
     c = agent.config
-    actor, critic = agent.actor, agent.critic
-    with torch.no_grad():
+    net = agent._layers
+    seeds = agent._seeds
+    if seeds is None or seeds.n != b.obs.shape[0]:
+        with torch.inference_mode():
+            seeds = agent._seeds = _Seeds(b.rewards)
+    with torch.inference_mode():
         # Critic: regress Q(s, a) onto the bootstrapped target from the target networks.
-        mu_next, _ = actor_forward(agent.actor_target, b.next_obs)
-        q_next, _ = critic_forward(agent.critic_target, b.next_obs, mu_next)
+        mu_next, _ = actor_forward(net.actor_target, b.next_obs)
+        q_next, _ = critic_forward(net.critic_target, b.next_obs, mu_next)
         y = torch.addcmul(b.rewards, 1.0 - b.dones, q_next, value=c.gamma)
-        q, saved = critic_forward(critic, b.obs, b.actions)
+        q, saved = critic_forward(net.critic, b.obs, b.actions)
         td = y - q
         # d/dQ of mean(w · δ²) (or mean(δ²)), in autograd's order: mean's 1/n, then the
         # product with w, then square's 2δ, then the difference's sign.
-        g = torch.ones_like(td) / td.numel()
-        if c.prioritized:
-            g = g * b.weights
+        g = seeds.mean * b.weights if c.prioritized else seeds.mean
         g_q = torch.neg(g * (2.0 * td))
-        grads, _ = critic_grads(critic, b.obs, b.actions, saved, g_q)
-        for p, gp in zip(agent._critic_params, grads, strict=True):
-            p.grad = gp
-        agent.critic_opt.step()
+        grads, _ = critic_grads(net.critic, b.obs, b.actions, saved, g_q)
+        agent.critic_opt.step(grads)
 
         # Actor: ascend Q(s, μ(s)) through the updated critic; d/dQ of −mean(Q) is −1/n.
-        mu, saved_a = actor_forward(actor, b.obs)
-        q, saved_c = critic_forward(critic, b.obs, mu)
-        g_q = torch.full_like(q, -1.0) / q.numel()
-        _, g_mu = critic_grads(critic, b.obs, mu, saved_c, g_q, params=False)
-        grads = actor_grads(actor, b.obs, saved_a, g_mu)
-        for p, gp in zip(agent._actor_params, grads, strict=True):
-            p.grad = gp
-        agent.actor_opt.step()
+        mu, saved_a = actor_forward(net.actor, b.obs)
+        q, saved_c = critic_forward(net.critic, b.obs, mu)
+        _, g_mu = critic_grads(net.critic, b.obs, mu, saved_c, seeds.neg_mean, params=False)
+        agent.actor_opt.step(actor_grads(net.actor, b.obs, saved_a, g_mu))
 
         # Targets: θ' ← θ' + τ (θ − θ').
         torch._foreach_lerp_(agent._target, agent._online, c.tau)
