@@ -65,6 +65,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -520,35 +521,20 @@ def task_eval(p: dict[str, Any]) -> dict[str, Any]:
 
 def task_ceiling(p: dict[str, Any]) -> dict[str, Any]:
     """The sweep's ceilings at this moment, in one process: rgsc's update alone (no env, no
-    evaluation), and the same update's matmuls alone (each ``mm``/``addmm`` it dispatches,
-    with its shapes and layouts, replayed on stored operands): the fp32 arithmetic floor.
+    evaluation), and the same update's matmuls alone (each ``mm``/``addmm``/``linear`` it
+    dispatches, with its shapes and layouts, replayed on stored operands): the fp32
+    arithmetic floor.
     """
     import numpy as np
-    import torch
-    from torch.utils._python_dispatch import TorchDispatchMode
 
     agent = _rgsc_agent(0)
     rng = np.random.default_rng(0)
     for _ in range(2 * BATCH):
         o, o2 = rng.normal(size=(2, agent.obs_dim)).astype(np.float32)
         agent.buffer.add(o, rng.uniform(-2, 2, size=1).astype(np.float32), -1.0, o2, False)
-    matmuls = {torch.ops.aten.mm.default, torch.ops.aten.addmm.default}
-    calls: list[tuple[Any, list[Any], dict[str, Any]]] = []
-
-    class Capture(TorchDispatchMode):
-        def __torch_dispatch__(self, func, types, args=(), kwargs=None):
-            kwargs = kwargs or {}
-            if func in matmuls:
-                ops = [torch.empty_strided(a.shape, a.stride()).normal_()
-                       if isinstance(a, torch.Tensor) else a for a in args]  # fmt: skip
-                calls.append((func, ops, dict(kwargs)))
-            return func(*args, **kwargs)
-
     for _ in range(20):
         agent._update()
-    with Capture():
-        agent._update()
-    flops = sum(2 * a[-2].shape[0] * a[-2].shape[1] * a[-1].shape[1] for _, a, _ in calls)
+    calls, flops = capture_matmuls(agent._update)
 
     def rate(step, seconds: float) -> float:
         n, t0 = 0, time.perf_counter()
@@ -568,6 +554,45 @@ def task_ceiling(p: dict[str, Any]) -> dict[str, Any]:
         "matmul_floor_per_s": rate(replay, seconds),
         "matmul_mflop_per_update": flops / 1e6,
     }
+
+
+def _matmul_flops(func: Any, args: Sequence[Any]) -> int | None:
+    """FLOPs of one dispatched matmul (``mm``, ``addmm`` or ``linear``), else ``None``."""
+    import torch
+
+    aten = torch.ops.aten
+    if func in (aten.mm.default, aten.addmm.default):
+        a, b = args[-2], args[-1]  # (M, K) @ (K, N)
+        return 2 * a.shape[0] * a.shape[1] * b.shape[1]
+    if func is aten.linear.default:  # (M, K) @ W(N, K)ᵀ; seen as one op under inference_mode
+        x, w = args[0], args[1]
+        return 2 * x.shape[0] * x.shape[1] * w.shape[0]
+    return None
+
+
+def capture_matmuls(step: Any) -> tuple[list[tuple[Any, list[Any], dict[str, Any]]], int]:
+    """Run ``step()`` once and record every matmul it dispatches, on fresh random operands
+    of the same shapes and strides (to replay), with their total FLOPs."""
+    import torch
+    from torch.utils._python_dispatch import TorchDispatchMode
+
+    calls: list[tuple[Any, list[Any], dict[str, Any]]] = []
+    total = [0]
+
+    class Capture(TorchDispatchMode):
+        def __torch_dispatch__(self, func, types, args=(), kwargs=None):
+            kwargs = kwargs or {}
+            f = _matmul_flops(func, args)
+            if f is not None:
+                ops = [torch.empty_strided(a.shape, a.stride()).normal_()
+                       if isinstance(a, torch.Tensor) else a for a in args]  # fmt: skip
+                calls.append((func, ops, dict(kwargs)))
+                total[0] += f
+            return func(*args, **kwargs)
+
+    with Capture():
+        step()
+    return calls, total[0]
 
 
 TASKS = {

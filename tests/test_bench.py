@@ -8,6 +8,7 @@ sections (training throughput and time to success) when SB3 is installed.
 from __future__ import annotations
 
 import importlib.util
+import itertools
 import json
 import subprocess
 import sys
@@ -92,3 +93,46 @@ def test_quick_wallclock_compares_records_byte_for_byte(tmp_path):
     (new / "curve.csv").write_text("a,wall_time,b\n1,0.5,3\n")
     (new / "curriculum.json").write_text("{}")
     assert compare(new, ref) == "differs: curve.csv, curriculum.json"
+
+
+@pytest.mark.parametrize("grad", ["manual", "autograd"])
+@pytest.mark.parametrize("hidden", [(400, 300), (32, 16, 8)])
+def test_matmul_floor_counts_every_matmul_of_the_update(grad, hidden):
+    """The bench's fp32 floor replays the matmuls one update dispatches: their FLOPs must be
+    the update's, worked out by hand (a capture that missed ``linear`` once reported 62 of
+    140 MFLOP)."""
+    import numpy as np
+
+    sys.path.insert(0, str(ROOT / "benchmarks"))
+    try:
+        import bench
+    finally:
+        sys.path.remove(str(ROOT / "benchmarks"))
+    from rgsc.agents import DDPG, DDPGConfig
+
+    cfg = DDPGConfig(device="cpu", hidden_sizes=hidden, batch_size=16, grad=grad)
+    agent = DDPG(3, 2, np.ones(2, np.float32), cfg, seed=0)
+    rng = np.random.default_rng(0)
+    for _ in range(40):
+        o, o2 = rng.normal(size=(2, 3)).astype(np.float32)
+        agent.buffer.add(o, rng.uniform(-1, 1, 2).astype(np.float32), -1.0, o2, False)
+    agent._update()
+    calls, flops = bench.capture_matmuls(agent._update)
+    b, o, a, h = 16, 3, 2, list(hidden)
+    actor_sizes = [o, *h, a]
+    actor_fwd = sum(x * y for x, y in itertools.pairwise(actor_sizes))
+    top = [*h[2:], 1]  # the critic above its joint layer: out sizes of h[1:]
+    upper = sum(x * y for x, y in zip(h[1:], top, strict=True))
+    critic_fwd = o * h[0] + h[0] * h[1] + a * h[1] + upper
+    # Critic loss: every weight's gradient, every layer's input gradient but the inputs'
+    # (observation and action: no parameter needs them).
+    critic_back = 2 * critic_fwd - o * h[0] - a * h[1]
+    # Actor loss: the critic's input gradients down to the action only; the actor's weights
+    # and inputs but its first layer's input.
+    critic_to_action = a * h[1] + upper
+    actor_back = 2 * actor_fwd - o * h[0]
+    per_update = (
+        2 * b * (2 * actor_fwd + 3 * critic_fwd + critic_back + critic_to_action + actor_back)
+    )
+    assert flops == per_update
+    assert len(calls) > 0

@@ -2,10 +2,10 @@
 
 Why: on a CPU, a (400, 300) update spent about a seventh of its time in autograd's
 bookkeeping (graph nodes, saved tensors, transposed views, the engine's walk) rather than in
-arithmetic; doing the backward by hand measured 1.16× faster per update
-(``docs/decisions.md``, "Performance"). The two networks are small and fixed in shape
-(:class:`rgsc.agents.policy.Actor`, :class:`rgsc.agents.ddpg.Critic`), so their backward
-passes are short to write out.
+arithmetic; doing the backward by hand measured 1.16× faster per update, and 1.34× with
+the overhead cuts below (``docs/decisions.md``, "Performance"). The two networks are small
+and fixed in shape (:class:`rgsc.agents.policy.Actor`, :class:`rgsc.agents.ddpg.Critic`),
+so their backward passes are short to write out.
 
 **Bit-identical to autograd** (``tests/test_ddpg.py`` checks whole training runs, uniform
 and prioritized, several batch sizes, depths and action sizes). Each step calls the kernel
@@ -25,8 +25,8 @@ networks' tensors are looked up once (:class:`ActorLayers`, :class:`CriticLayers
 agent's parameters are updated in place and never replaced), the update runs under
 ``torch.inference_mode`` (no autograd bookkeeping on any op; same kernels, same bits), the
 loss gradients' constant seeds (``1/n``, ``−1/n``) are made once per batch size, and the
-gradients go to the optimisers as lists instead of through ``.grad``. Measured 1.08–1.10×
-per update (``docs/decisions.md``, "Performance").
+gradients go to the optimisers as lists instead of through ``.grad``. Measured 1.13× per
+update over the same code without these (paired A/B, by hand).
 """
 
 from __future__ import annotations
@@ -160,12 +160,13 @@ def critic_grads(
     g_q: torch.Tensor,
     *,
     params: bool = True,
-) -> tuple[list[torch.Tensor], torch.Tensor]:
+) -> tuple[list[torch.Tensor], torch.Tensor | None]:
     """Backward through the critic from ``∂L/∂Q``.
 
-    Returns ``(parameter gradients in critic.parameters() order, ∂L/∂action)``; with
-    ``params=False`` only ``∂L/∂action`` is computed (the actor's loss: autograd, asked for
-    the actor's gradients only, skips the critic's weights and its observation branch).
+    Returns ``(parameter gradients in critic.parameters() order, None)``; with
+    ``params=False``, ``([], ∂L/∂action)``: only ``∂L/∂action`` is computed (the actor's
+    loss: autograd, asked for the actor's gradients only, skips the critic's weights and its
+    observation branch).
     """
     top = [w for w, _ in net.hidden] + [net.out[0]]  # above the joint layer, bottom to top
     g = g_q
@@ -176,16 +177,16 @@ def critic_grads(
         if params:
             upper += (g.sum(0), torch.mm(g.t(), x))
         g = _threshold_backward(gx, x, 0)
-    # The joint layer: x = relu(W_h h + b + W_a a).
-    g_action = torch.mm(g, net.joint_a)
+    # The joint layer: x = relu(W_h h + b + W_a a). ∂L/∂a only for the actor's loss (the
+    # critic's loss has no use for it, and autograd does not compute it there either).
     if not params:
-        return [], g_action
+        return [], torch.mm(g, net.joint_a)
     upper.reverse()
     h = saved[0]
     g_h, g_wh = torch.mm(g, net.joint_h[0]), torch.mm(g.t(), h)
     joint = [g_wh, g.sum(0), torch.mm(g.t(), action)]
     g = _threshold_backward(g_h, h, 0)
-    return [torch.mm(g.t(), obs), g.sum(0), *joint, *upper], g_action
+    return [torch.mm(g.t(), obs), g.sum(0), *joint, *upper], None
 
 
 class _Seeds:
