@@ -58,7 +58,7 @@ bench: $(STAMP) ## Benchmark against Stable-Baselines3 (installs the bench extra
 	$(PY) -m pip install -q -e ".[bench]" torch==2.13.0
 	$(PY) benchmarks/bench.py --size full --repeats 3
 
-bench-quick: $(STAMP) ## Time the whole quick profile from an empty store, check records (~40 min)
+bench-quick: $(STAMP) ## Time the whole quick profile from an empty store, check records (25–40 min here)
 	$(PY) benchmarks/quick_wallclock.py
 
 clean: ## Remove build outputs (keeps the run store)
