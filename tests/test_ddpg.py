@@ -404,6 +404,29 @@ def test_fast_adam_matches_torch_adam_bitwise():
     assert all(p.grad is None for p in a)
 
 
+def test_manual_update_with_the_foreach_adam_fallback(monkeypatch):
+    """Where the fused kernel is missing, FastAdam steps torch's foreach Adam; the manual
+    update (under inference_mode, gradients handed over as lists) must still train, save
+    and resume exactly."""
+    from rgsc.agents import ddpg
+
+    monkeypatch.setattr(ddpg, "_fused_adam_works", lambda device_type: False)
+    cfg = DDPGConfig(device="cpu", **SMALL)
+    a = DDPG.for_env(ENV, cfg, seed=4)
+    assert a.critic_opt._state is None  # the fallback is in use
+    before = [p.clone() for p in a._online]
+    a.train_episodes(make_env(), 1, seeds=[0])
+    assert a.num_updates > 0
+    assert not all(torch.equal(x, y) for x, y in zip(before, a._online, strict=True))
+    state = a.state_dict()
+    ra = a.train_episodes(make_env(), 1, seeds=[1])
+    b = DDPG.for_env(ENV, cfg, seed=5)
+    b.load_state_dict(state)
+    rb = b.train_episodes(make_env(), 1, seeds=[1])
+    np.testing.assert_array_equal(ra.td_errors, rb.td_errors)
+    assert all(torch.equal(x, y) for x, y in zip(params(a), params(b), strict=True))
+
+
 def test_training_never_imports_torch_dynamo():
     """Building torch.optim.Adam imports torch._dynamo (~1.5 s per fresh process); the
     training path's FastAdam calls the fused kernel itself and must not pay that."""

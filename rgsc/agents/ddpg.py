@@ -132,7 +132,7 @@ class DDPGConfig:
     grad: str = "manual"
     """How the update's gradients are computed: ``"manual"`` (hand-written backward passes,
     :mod:`rgsc.agents.manual_grad`: bit-identical to autograd on the CPU and about
-    1.25× faster per update) or ``"autograd"`` (the reference; use it to change the
+    1.3× faster per update) or ``"autograd"`` (the reference; use it to change the
     losses). A batch of one always uses autograd: for one row autograd picks other kernels
     by layout."""
 
@@ -276,10 +276,10 @@ class FastAdam:
     every step is its foreach ``step``).
 
     One step counter serves all parameters while they all get gradients (they always do in
-    DDPG's losses): torch keeps one per parameter with the same value, and incrementing them
-    one by one cost ~0.1 ms of each ~3 ms update (a scalar ``add_`` each). A step where a
-    parameter has no gradient skips it, as torch does, and from then on each parameter
-    counts its own steps.
+    DDPG's losses): torch keeps one per parameter, all with the same value, and the kernel
+    only reads them, so one scalar ``add_`` per step does (as the stacked path's
+    ``_RowAdam``). A step where a parameter has no gradient skips it, as torch does, and
+    from then on each parameter counts its own steps.
     """
 
     def __init__(self, params, lr: float, weight_decay: float, device: torch.device):
