@@ -238,17 +238,25 @@ def test_manual_gradients_equal_autograd_bitwise(env_id, episodes, overrides, mo
     assert all(torch.equal(sa[k]["exp_avg_sq"], sm[k]["exp_avg_sq"]) for k in sa)
 
 
+def assert_resumes_exactly(a: DDPG, seed: int) -> DDPG:
+    """Snapshot ``a``, train it one more episode, and check that a fresh agent loaded from
+    the snapshot trains that episode to the same bits; returns the fresh agent."""
+    state = a.state_dict()
+    ra = a.train_episodes(make_env(), 1, seeds=[seed])
+    b = DDPG.for_env(ENV, a.config, seed=99)
+    b.load_state_dict(state)
+    rb = b.train_episodes(make_env(), 1, seeds=[seed])
+    np.testing.assert_array_equal(ra.td_errors, rb.td_errors)
+    assert all(torch.equal(x, y) for x, y in zip(params(a), params(b), strict=True))
+    return b
+
+
 def test_resume_from_state_dict_is_bit_exact():
     cfg = DDPGConfig(device="cpu", prioritized=True, **SMALL)
     a = DDPG.for_env(ENV, cfg, seed=2)
     a.train_episodes(make_env(), 1, seeds=[1])
     state = a.state_dict()
-    ra = a.train_episodes(make_env(), 1, seeds=[2])
-    b = DDPG.for_env(ENV, cfg, seed=99)
-    b.load_state_dict(state)
-    rb = b.train_episodes(make_env(), 1, seeds=[2])
-    np.testing.assert_array_equal(ra.td_errors, rb.td_errors)
-    assert all(torch.equal(x, y) for x, y in zip(params(a), params(b), strict=True))
+    b = assert_resumes_exactly(a, seed=2)
     assert a.global_step == b.global_step == 600
     other = DDPG.for_env(ENV, dataclasses.replace(cfg, tau=0.01), seed=2)
     with pytest.raises(ValueError, match="tau"):
@@ -418,13 +426,7 @@ def test_manual_update_with_the_foreach_adam_fallback(monkeypatch):
     a.train_episodes(make_env(), 1, seeds=[0])
     assert a.num_updates > 0
     assert not all(torch.equal(x, y) for x, y in zip(before, a._online, strict=True))
-    state = a.state_dict()
-    ra = a.train_episodes(make_env(), 1, seeds=[1])
-    b = DDPG.for_env(ENV, cfg, seed=5)
-    b.load_state_dict(state)
-    rb = b.train_episodes(make_env(), 1, seeds=[1])
-    np.testing.assert_array_equal(ra.td_errors, rb.td_errors)
-    assert all(torch.equal(x, y) for x, y in zip(params(a), params(b), strict=True))
+    assert_resumes_exactly(a, seed=1)
 
 
 def test_training_never_imports_torch_dynamo():
