@@ -152,24 +152,12 @@ def critic_forward(
     return F.linear(x, *net.out), saved
 
 
-def critic_grads(
-    net: CriticLayers,
-    obs: torch.Tensor,
-    action: torch.Tensor,
-    saved: list[torch.Tensor],
-    g_q: torch.Tensor,
-    *,
-    params: bool = True,
-) -> tuple[list[torch.Tensor], torch.Tensor | None]:
-    """Backward through the critic from ``∂L/∂Q``.
-
-    Returns ``(parameter gradients in critic.parameters() order, None)``; with
-    ``params=False``, ``([], ∂L/∂action)``: only ``∂L/∂action`` is computed (the actor's
-    loss: autograd, asked for the actor's gradients only, skips the critic's weights and its
-    observation branch).
-    """
+def _critic_top_back(
+    net: CriticLayers, saved: list[torch.Tensor], g: torch.Tensor, params: bool
+) -> tuple[torch.Tensor, list[torch.Tensor]]:
+    """Backward from ``∂L/∂Q`` down to the joint layer's pre-activation; with ``params``,
+    also the weights' and biases' gradients of the layers above it (bottom to top)."""
     top = [w for w, _ in net.hidden] + [net.out[0]]  # above the joint layer, bottom to top
-    g = g_q
     upper: list[torch.Tensor] = []  # built top-down, reversed below
     for k in range(len(top) - 1, -1, -1):
         x = saved[k + 1]
@@ -177,16 +165,37 @@ def critic_grads(
         if params:
             upper += (g.sum(0), torch.mm(g.t(), x))
         g = _threshold_backward(gx, x, 0)
-    # The joint layer: x = relu(W_h h + b + W_a a). ∂L/∂a only for the actor's loss (the
-    # critic's loss has no use for it, and autograd does not compute it there either).
-    if not params:
-        return [], torch.mm(g, net.joint_a)
     upper.reverse()
+    return g, upper
+
+
+def critic_grads(
+    net: CriticLayers,
+    obs: torch.Tensor,
+    action: torch.Tensor,
+    saved: list[torch.Tensor],
+    g_q: torch.Tensor,
+) -> list[torch.Tensor]:
+    """The critic's parameter gradients (``critic.parameters()`` order) from ``∂L/∂Q``.
+
+    The inputs' gradients are not computed (no parameter needs them; nor does autograd).
+    """
+    g, upper = _critic_top_back(net, saved, g_q, params=True)
+    # The joint layer: x = relu(W_h h + b + W_a a).
     h = saved[0]
     g_h, g_wh = torch.mm(g, net.joint_h[0]), torch.mm(g.t(), h)
     joint = [g_wh, g.sum(0), torch.mm(g.t(), action)]
     g = _threshold_backward(g_h, h, 0)
-    return [torch.mm(g.t(), obs), g.sum(0), *joint, *upper], None
+    return [torch.mm(g.t(), obs), g.sum(0), *joint, *upper]
+
+
+def critic_action_grad(
+    net: CriticLayers, saved: list[torch.Tensor], g_q: torch.Tensor
+) -> torch.Tensor:
+    """``∂L/∂action`` through the critic from ``∂L/∂Q`` — the actor's loss: autograd, asked
+    for the actor's gradients only, skips the critic's weights and its observation branch."""
+    g, _ = _critic_top_back(net, saved, g_q, params=False)
+    return torch.mm(g, net.joint_a)
 
 
 class _Seeds:
@@ -222,13 +231,12 @@ def learn(agent: DDPG, b: Any) -> torch.Tensor:
         # product with w, then square's 2δ, then the difference's sign.
         g = seeds.mean * b.weights if c.prioritized else seeds.mean
         g_q = torch.neg(g * (2.0 * td))
-        grads, _ = critic_grads(net.critic, b.obs, b.actions, saved, g_q)
-        agent.critic_opt.step(grads)
+        agent.critic_opt.step(critic_grads(net.critic, b.obs, b.actions, saved, g_q))
 
         # Actor: ascend Q(s, μ(s)) through the updated critic; d/dQ of −mean(Q) is −1/n.
         mu, saved_a = actor_forward(net.actor, b.obs)
         q, saved_c = critic_forward(net.critic, b.obs, mu)
-        _, g_mu = critic_grads(net.critic, b.obs, mu, saved_c, seeds.neg_mean, params=False)
+        g_mu = critic_action_grad(net.critic, saved_c, seeds.neg_mean)
         agent.actor_opt.step(actor_grads(net.actor, b.obs, saved_a, g_mu))
 
         # Targets: θ' ← θ' + τ (θ − θ').
