@@ -577,22 +577,19 @@ def capture_matmuls(step: Any) -> tuple[list[tuple[Any, list[Any], dict[str, Any
     from torch.utils._python_dispatch import TorchDispatchMode
 
     calls: list[tuple[Any, list[Any], dict[str, Any]]] = []
-    total = [0]
 
     class Capture(TorchDispatchMode):
         def __torch_dispatch__(self, func, types, args=(), kwargs=None):
             kwargs = kwargs or {}
-            f = _matmul_flops(func, args)
-            if f is not None:
+            if _matmul_flops(func, args) is not None:
                 ops = [torch.empty_strided(a.shape, a.stride()).normal_()
                        if isinstance(a, torch.Tensor) else a for a in args]  # fmt: skip
                 calls.append((func, ops, dict(kwargs)))
-                total[0] += f
             return func(*args, **kwargs)
 
     with Capture():
         step()
-    return calls, total[0]
+    return calls, sum(_matmul_flops(f, a) or 0 for f, a, _ in calls)
 
 
 TASKS = {

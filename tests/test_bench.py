@@ -103,11 +103,7 @@ def test_matmul_floor_counts_every_matmul_of_the_update(grad, hidden):
     140 MFLOP)."""
     import numpy as np
 
-    sys.path.insert(0, str(ROOT / "benchmarks"))
-    try:
-        import bench
-    finally:
-        sys.path.remove(str(ROOT / "benchmarks"))
+    from benchmarks import bench
     from rgsc.agents import DDPG, DDPGConfig
 
     cfg = DDPGConfig(device="cpu", hidden_sizes=hidden, batch_size=16, grad=grad)

@@ -216,11 +216,10 @@ def learn(agent: DDPG, b: Any) -> torch.Tensor:
     """:meth:`rgsc.agents.ddpg.DDPG._learn` with hand-written gradients (same results)."""
     c = agent.config
     net = agent._layers
-    seeds = agent._seeds
-    if seeds is None or seeds.n != b.obs.shape[0]:
-        with torch.inference_mode():
-            seeds = agent._seeds = _Seeds(b.rewards)
     with torch.inference_mode():
+        seeds = agent._seeds
+        if seeds is None or seeds.n != b.obs.shape[0]:
+            seeds = agent._seeds = _Seeds(b.rewards)
         # Critic: regress Q(s, a) onto the bootstrapped target from the target networks.
         mu_next, _ = actor_forward(net.actor_target, b.next_obs)
         q_next, _ = critic_forward(net.critic_target, b.next_obs, mu_next)
