@@ -618,10 +618,16 @@ class DDPG:
         return np.clip(a, self.action_low, self.action_high).astype(np.float32, copy=False)
 
     def _explore_one(self, obs: np.ndarray) -> np.ndarray:
-        """The training loop's ``act(obs[None], explore=True)[0]`` without allocations."""
+        """The training loop's ``act(obs[None], explore=True)[0]`` without allocations.
+
+        The actor's forward goes through the layers looked up once
+        (:func:`rgsc.agents.manual_grad.actor_forward`: the same ops as ``Actor.forward``,
+        so the same bits), not the module call: ~20 µs less per env step here.
+        """
         self._obs_np[0] = obs
         with torch.inference_mode():
-            a = self.actor(self._obs_t.to(self.device)).cpu().numpy()
+            mu, _ = manual_grad.actor_forward(self._layers.actor, self._obs_t.to(self.device))
+            a = mu.cpu().numpy()
         noise = self.noise.sample(1)
         out = self._act_np
         np.multiply(noise[0], self._noise_scale, out=out, casting="same_kind")
