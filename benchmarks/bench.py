@@ -12,8 +12,9 @@ Everything runs in one invocation on one machine, with the paper's network (400,
                 ``torch.set_flush_denormal(True)`` (rgsc's DDPG sets it) as an extra row,
                 so the table shows how much of the gap that one setting explains.
 ``sweep``       agent-updates/s of ``run_sweep(..., workers=2)`` (the local executor) over a
-                few identical fixed-pendulum specs: gross (wall clock of the whole sweep,
-                nothing subtracted), and separately the pool's start-up and the per-run
+                few identical fixed-pendulum specs (``full``: 4 runs of 20 episodes, two per
+                worker): gross (wall clock of the whole sweep, from a fresh pool, nothing
+                subtracted), and separately the pool's start-up and the per-run
                 times from each run's ``timings.json``; then the same sweep with
                 ``stack=N`` (:mod:`rgsc.agents.stacked`, same records), interleaved.
                 Before each repeat, two ceilings at that moment, both cores busy: rgsc's
@@ -118,9 +119,12 @@ SIZES: dict[str, dict[str, Any]] = {
         "ep_len": None,
         "train_warm_eps": 1,
         "train_eps": 4,
-        "sweep_specs": 8,
-        "sweep_eps": 6,
-        "sweep_stack": 4,
+        # 4 runs of 20 episodes (6,000 steps; the quick profile's are 60 episodes): with the
+        # earlier 8 × 6 the pool's fixed ~2.5 s start-up was ~10% of a 26-s sweep, a share
+        # no real sweep has; here it is ~5% (and reported on its own).
+        "sweep_specs": 4,
+        "sweep_eps": 20,
+        "sweep_stack": 2,
         "success_cap": 30_000,
         "success_every": 2_000,
         "eval_masses": TEST_MASSES,
