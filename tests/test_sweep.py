@@ -108,3 +108,35 @@ def test_run_all_smoke_from_a_clean_store(tmp_path):
     for line in lines:
         _, done, total, *_ = line.split()
         assert done == total
+
+
+def _register_marker(path: str) -> int:
+    """A task that registers an atexit handler writing ``path`` (after the pool's own)."""
+    import atexit
+    import os
+    from pathlib import Path
+
+    atexit.register(Path(path).write_text, "ran")
+    return os.getpid()
+
+
+def test_workers_exit_without_a_full_interpreter_shutdown(tmp_path):
+    """The pool's workers leave at once at shutdown (``executors._init_worker``): a full
+    shutdown with torch loaded took 1.0–1.5 s per sweep here. Handlers a task registers
+    still run first, so nothing a run set up to happen at exit is lost."""
+    import multiprocessing as mp
+    import time
+    from concurrent.futures import ProcessPoolExecutor
+
+    from rgsc.experiments.executors import _init_worker
+
+    marker = tmp_path / "atexit-ran"
+    pool = ProcessPoolExecutor(1, mp_context=mp.get_context("spawn"), initializer=_init_worker)
+    try:
+        pool.submit(_register_marker, str(marker)).result(timeout=120)
+    finally:
+        t0 = time.perf_counter()
+        pool.shutdown(wait=True)
+        seconds = time.perf_counter() - t0
+    assert marker.read_text() == "ran"
+    assert seconds < 0.5, f"worker shutdown took {seconds:.2f} s"

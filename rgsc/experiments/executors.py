@@ -23,9 +23,11 @@ keeps every finished run (each is marked done only after all its files are writt
 
 from __future__ import annotations
 
+import atexit
 import json
 import multiprocessing as mp
 import os
+import sys
 import traceback
 from collections import deque
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
@@ -66,6 +68,19 @@ def _init_worker() -> None:
     import torch
 
     torch.set_num_threads(1)
+    # A spawned worker ends with a full interpreter shutdown, which with torch loaded took
+    # 1.0–1.5 s here, and the sweep waits for it (``pool.shutdown(wait=True)``): ~0.04 s
+    # with this. By then every result has been sent and every run's files are written and
+    # renamed (the pool exits workers only after their last task), so nothing is lost;
+    # atexit handlers registered before this one (logging's, a coverage tool's) are skipped.
+    atexit.register(_exit_now)
+
+
+def _exit_now() -> None:
+    """Leave the worker process at once (its first atexit handler to run)."""
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(0)
 
 
 def _run_one(
