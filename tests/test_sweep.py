@@ -122,7 +122,7 @@ def _register_marker(path: str) -> int:
 
 def test_workers_exit_without_a_full_interpreter_shutdown(tmp_path):
     """The pool's workers leave at once at shutdown (``executors._init_worker``): a full
-    shutdown with torch loaded took 1.0–1.5 s per sweep here. Handlers a task registers
+    shutdown with torch loaded took 1.0–1.6 s per sweep here. Handlers a task registers
     still run first, so nothing a run set up to happen at exit is lost."""
     import multiprocessing as mp
     import time

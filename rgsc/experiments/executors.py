@@ -69,7 +69,7 @@ def _init_worker() -> None:
 
     torch.set_num_threads(1)
     # A spawned worker ends with a full interpreter shutdown, which with torch loaded took
-    # 1.0–1.5 s here, and the sweep waits for it (``pool.shutdown(wait=True)``): ~0.04 s
+    # 1.0–1.6 s here, and the sweep waits for it (``pool.shutdown(wait=True)``): ~0.04 s
     # with this. By then every result has been sent and every run's files are written and
     # renamed (the pool exits workers only after their last task), so nothing is lost;
     # atexit handlers registered before this one (logging's, a coverage tool's) are skipped.
