@@ -29,7 +29,10 @@ Everything runs in one invocation on one machine, with the paper's network (400,
                 first), so these wall clocks are measured with two benchmark processes busy.
 ``eval``        the Table 1 protocol (10 test masses × 6 episodes × 300 steps) for one
                 policy: batched (``pendulum_success``) against one episode at a time (a
-                plain loop over ``gym.make`` envs, one actor forward per step).
+                plain loop over ``gym.make`` envs, one actor forward per step). Per repeat
+                the one-at-a-time protocol is timed once (~1.5 s) and the batched one over
+                15 whole protocols back to back, per protocol (one is ~0.1 s: too short to
+                time alone on this host).
 ``curriculum``  RGSC over masses [2, 4, 6, 8, 10] against a fixed setting (mass 6) with the
                 same training budget, both through ``rgsc.experiments.runner.execute``
                 (``run_sweep``), the two of a pair at once, one per core, so that both see
@@ -107,6 +110,7 @@ SIZES: dict[str, dict[str, Any]] = {
         "success_cap": 200,
         "success_every": 200,
         "eval_masses": [1.0, 2.0],
+        "eval_batched_calls": 1,
         "curriculum_budget": 2,
         "curriculum_K": 1,
         "curriculum_parallel": True,
@@ -128,6 +132,7 @@ SIZES: dict[str, dict[str, Any]] = {
         "success_cap": 30_000,
         "success_every": 2_000,
         "eval_masses": TEST_MASSES,
+        "eval_batched_calls": 15,  # ~1–2 s of batched protocols per repeat
         "curriculum_budget": 9,
         "curriculum_K": 3,
         "curriculum_parallel": True,
@@ -507,10 +512,15 @@ def task_eval(p: dict[str, Any]) -> dict[str, Any]:
     pendulum_success(policy, masses[:1])  # warm-up
     one_at_a_time(policy, masses[:1], n_episodes=1)
     batched_s, single_s, diffs, steps = [], [], [], 0
+    calls = int(p.get("batched_calls", 1))
     for _ in range(int(p["repeats"])):
+        # The batched protocol takes ~0.1 s, the one-at-a-time one ~1.5 s: timed once, the
+        # short one is at the mercy of a single scheduler hiccup. So it is timed over
+        # ``calls`` whole protocols back to back (about as long as the other), per call.
         t0 = time.perf_counter()
-        res = pendulum_success(policy, masses)
-        batched_s.append(time.perf_counter() - t0)
+        for _ in range(calls):
+            res = pendulum_success(policy, masses)
+        batched_s.append((time.perf_counter() - t0) / calls)
         t0 = time.perf_counter()
         dev, steps = one_at_a_time(policy, masses)
         single_s.append(time.perf_counter() - t0)
@@ -808,13 +818,16 @@ def section_success(cfg: dict[str, Any], repeats: int, sb3: bool) -> dict[str, A
 def section_eval(cfg: dict[str, Any], repeats: int) -> dict[str, Any]:
     masses = cfg["eval_masses"]
     log(f"eval: {len(masses)} masses × 6 episodes × 300 steps, batched vs one at a time")
-    res = run_task("eval", {"masses": masses, "seed": 0, "repeats": repeats})
+    calls = int(cfg["eval_batched_calls"])
+    res = run_task(
+        "eval", {"masses": masses, "seed": 0, "repeats": repeats, "batched_calls": calls}
+    )
     n = res["episode_steps"]
     batched = summary([n / s for s in res["batched_s"]], "episode-steps/s")
     single = summary([n / s for s in res["single_s"]], "episode-steps/s")
     speedups = [s1 / b for s1, b in zip(res["single_s"], res["batched_s"], strict=True)]
     out = {
-        "params": {"test_masses": masses, "episodes": 6, "steps": 300},
+        "params": {"test_masses": masses, "episodes": 6, "steps": 300, "batched_calls": calls},
         "batched": {**batched, "protocol_s": summary(res["batched_s"], "s")},
         "one_at_a_time": {**single, "protocol_s": summary(res["single_s"], "s")},
         "speedup": summary(speedups, "×"),
