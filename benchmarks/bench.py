@@ -30,7 +30,7 @@ Everything runs in one invocation on one machine, with the paper's network (400,
 ``eval``        the Table 1 protocol (10 test masses × 6 episodes × 300 steps) for one
                 policy: batched (``pendulum_success``) against one episode at a time (a
                 plain loop over ``gym.make`` envs, one actor forward per step). Per repeat
-                the one-at-a-time protocol is timed once (~1.5 s) and the batched one over
+                the one-at-a-time protocol is timed once (1.3–3 s) and the batched one over
                 15 whole protocols back to back, per protocol (one is ~0.1 s: too short to
                 time alone on this host).
 ``curriculum``  RGSC over masses [2, 4, 6, 8, 10] against a fixed setting (mass 6) with the
@@ -514,7 +514,7 @@ def task_eval(p: dict[str, Any]) -> dict[str, Any]:
     batched_s, single_s, diffs, steps = [], [], [], 0
     calls = int(p.get("batched_calls", 1))
     for _ in range(int(p["repeats"])):
-        # The batched protocol takes ~0.1 s, the one-at-a-time one ~1.5 s: timed once, the
+        # The batched protocol takes ~0.1 s, the one-at-a-time one 1.3–3 s: timed once, the
         # short one is at the mercy of a single scheduler hiccup. So it is timed over
         # ``calls`` whole protocols back to back (about as long as the other), per call.
         t0 = time.perf_counter()
