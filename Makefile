@@ -54,11 +54,11 @@ figures: $(STAMP) ## Re-run the notebooks from the run store, without training (
 lab: $(STAMP) ## Open the notebooks in JupyterLab (kernel "rgsc")
 	$(VENV)/bin/jupyter lab notebooks
 
-bench: $(STAMP) ## Benchmark against Stable-Baselines3 (installs the bench extra; ~20 min)
+bench: $(STAMP) ## Benchmark against Stable-Baselines3 (installs the bench extra; ~15 min here)
 	$(PY) -m pip install -q -e ".[bench]" torch==2.13.0
 	$(PY) benchmarks/bench.py --size full --repeats 3
 
-bench-quick: $(STAMP) ## Time the whole quick profile from an empty store, check records (25–40 min here)
+bench-quick: $(STAMP) ## Time the whole quick profile from an empty store, check records (24–40 min here)
 	$(PY) benchmarks/quick_wallclock.py
 
 clean: ## Remove build outputs (keeps the run store)

@@ -10,7 +10,7 @@ no longer computes what the store holds.
 Writes ``benchmarks/results/quick_profile_wallclock.json``, which ``benchmarks/bench.py``
 then quotes instead of its estimate.
 
-    python benchmarks/quick_wallclock.py                  # 25–40 min on 2 cores here
+    python benchmarks/quick_wallclock.py                  # 24–40 min on 2 cores here
     python benchmarks/quick_wallclock.py --experiment table1 --out FILE --keep DIR
 """
 
