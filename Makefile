@@ -25,6 +25,8 @@ $(STAMP): pyproject.toml
 	$(PY) -m pip install -q torch==2.13.0
 	$(PY) -m pip install -q -e ".[$(EXTRAS)]"
 	$(PY) -m ipykernel install --sys-prefix --name $(KERNEL) --display-name "Python (rgsc)" >/dev/null
+	@# The C++ update (rgsc/agents/native.py): built once here; without a compiler, Python.
+	$(PY) -c "from rgsc.agents import native; raise SystemExit(native.main())"
 	touch $(STAMP)
 
 install: $(STAMP) ## Create or refresh .venv from pyproject.toml

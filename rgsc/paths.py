@@ -19,3 +19,12 @@ BENCH_RESULTS = ROOT / "benchmarks" / "results"
 def runs_dir() -> Path:
     """The run store: ``$RGSC_RUNS`` if set, else ``runs/`` at the repo root."""
     return Path(os.environ.get("RGSC_RUNS", ROOT / "runs")).expanduser()
+
+
+def extensions_dir() -> Path:
+    """Compiled C++ extensions (:mod:`rgsc.agents.native`): ``$RGSC_EXT_DIR`` if set, else
+    ``$XDG_CACHE_HOME/rgsc/extensions`` (``~/.cache/rgsc/extensions``)."""
+    if os.environ.get("RGSC_EXT_DIR"):
+        return Path(os.environ["RGSC_EXT_DIR"]).expanduser()
+    cache = os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache"
+    return Path(cache).expanduser() / "rgsc" / "extensions"

@@ -214,13 +214,22 @@ def test_deterministic_bit_identical_weights():
         ("rgsc/CartPoleContinuous-v0", 8, {"batch_size": 20, "learning_starts": 20}),
     ],
 )
-def test_manual_gradients_equal_autograd_bitwise(env_id, episodes, overrides, monkeypatch):
-    """The default hand-written backward (rgsc.agents.manual_grad) is the autograd update."""
-    from rgsc.agents import manual_grad
+@pytest.mark.parametrize("impl", ["python", "native"])
+def test_manual_gradients_equal_autograd_bitwise(
+    env_id, episodes, overrides, impl, use_native, monkeypatch
+):
+    """The default hand-written backward (rgsc.agents.manual_grad) is the autograd update,
+    made from Python or from C++ (rgsc.agents.native)."""
+    from rgsc.agents import manual_grad, native
 
+    use_native(impl == "native")
     calls = []
-    learn = manual_grad.learn
-    monkeypatch.setattr(manual_grad, "learn", lambda *a: calls.append(1) or learn(*a))
+    if impl == "native":
+        learn = native.NativeLearner.learn
+        monkeypatch.setattr(native.NativeLearner, "learn", lambda *a: calls.append(1) or learn(*a))
+    else:
+        learn = manual_grad.learn
+        monkeypatch.setattr(manual_grad, "learn", lambda *a: calls.append(1) or learn(*a))
 
     def run(grad: str) -> tuple[DDPG, np.ndarray]:
         cfg = DDPGConfig(device="cpu", grad=grad, **{**SMALL, **overrides})

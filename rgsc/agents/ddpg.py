@@ -37,7 +37,7 @@ import torch
 from torch import nn
 from torch.nn import functional as F
 
-from rgsc.agents import manual_grad
+from rgsc.agents import manual_grad, native
 from rgsc.agents.noise import make_noise
 from rgsc.agents.policy import Actor, Policy, fan_in_uniform_, save_policy
 from rgsc.agents.replay import PrioritizedReplayBuffer, ReplayBuffer
@@ -540,6 +540,7 @@ class DDPG:
         # The hand-written update's view of the four nets (parameters change in place only).
         self._layers = manual_grad.Layers.of(self)
         self._seeds: Any = None  # its constant loss-gradient seeds, made at the first update
+        self._native: native.NativeLearner | None = None  # the C++ update, at the first one
 
         # numpy generators for noise and replay, independent streams from the one seed.
         noise_ss, replay_ss = np.random.SeedSequence(self.seed).spawn(2)
@@ -668,6 +669,13 @@ class DDPG:
         """
         c = self.config
         if c.grad == "manual" and c.batch_size > 1:
+            # The same update from C++ where it is built (rgsc.agents.native: same bits).
+            nat = self._native
+            if nat is not None and nat.valid(self, b.rewards.shape[0]):
+                return nat.learn(b)
+            if native.NativeLearner.usable(self):
+                self._native = native.NativeLearner(self, manual_grad.seeds_of(self, b.rewards))
+                return self._native.learn(b)
             return manual_grad.learn(self, b)
         # Critic: regress Q(s, a) onto the bootstrapped target from the target networks.
         with torch.no_grad():

@@ -212,14 +212,22 @@ class _Seeds:
         self.neg_mean = torch.full_like(like, -1.0) / like.numel()
 
 
+def seeds_of(agent: DDPG, rewards: torch.Tensor) -> _Seeds:
+    """The agent's seeds for a batch like ``rewards`` (made at its first update, and anew
+    only if the batch size changes)."""
+    seeds = agent._seeds
+    if seeds is None or seeds.n != rewards.shape[0]:
+        with torch.inference_mode():
+            seeds = agent._seeds = _Seeds(rewards)
+    return seeds
+
+
 def learn(agent: DDPG, b: Any) -> torch.Tensor:
     """:meth:`rgsc.agents.ddpg.DDPG._learn` with hand-written gradients (same results)."""
     c = agent.config
     net = agent._layers
     with torch.inference_mode():
-        seeds = agent._seeds
-        if seeds is None or seeds.n != b.obs.shape[0]:
-            seeds = agent._seeds = _Seeds(b.rewards)
+        seeds = seeds_of(agent, b.rewards)
         # Critic: regress Q(s, a) onto the bootstrapped target from the target networks.
         mu_next, _ = actor_forward(net.actor_target, b.next_obs)
         q_next, _ = critic_forward(net.critic_target, b.next_obs, mu_next)
