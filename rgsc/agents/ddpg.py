@@ -621,14 +621,19 @@ class DDPG:
     def _explore_one(self, obs: np.ndarray) -> np.ndarray:
         """The training loop's ``act(obs[None], explore=True)[0]`` without allocations.
 
-        The actor's forward goes through the layers looked up once
-        (:func:`rgsc.agents.manual_grad.actor_forward`: the same ops as ``Actor.forward``,
-        so the same bits), not the module call: ~20 µs less per env step here.
+        The actor's forward makes the same ops as ``Actor.forward`` (so the same bits)
+        without the module call: from C++ once the agent's C++ update exists
+        (:mod:`rgsc.agents.native`), else through the layers looked up once
+        (:func:`rgsc.agents.manual_grad.actor_forward`). The forward to a numpy action,
+        by hand here: module call ~73 µs, looked-up layers 46–51 µs, C++ 30 µs.
         """
         self._obs_np[0] = obs
-        with torch.inference_mode():
-            mu, _ = manual_grad.actor_forward(self._layers.actor, self._obs_t.to(self.device))
-            a = mu.cpu().numpy()
+        if self._native is not None:  # the same forward from C++ (CPU only: no copies)
+            a = self._native.act(self._obs_t).numpy()
+        else:
+            with torch.inference_mode():
+                x = self._obs_t.to(self.device)
+                a = manual_grad.actor_forward(self._layers.actor, x)[0].cpu().numpy()
         noise = self.noise.sample(1)
         out = self._act_np
         np.multiply(noise[0], self._noise_scale, out=out, casting="same_kind")

@@ -199,6 +199,10 @@ class NativeLearner:
         now = (ao._state, ao._shared, co._state, co._shared)
         return n == self.n and all(a is b for a, b in zip(self._key, now, strict=True))
 
+    def act(self, obs: torch.Tensor) -> torch.Tensor:
+        """The actor's output for ``obs`` (:func:`rgsc.agents.manual_grad.actor_forward`)."""
+        return self._impl.act(obs)
+
     def learn(self, b: Any) -> torch.Tensor:
         """:func:`rgsc.agents.manual_grad.learn` on batch ``b``; returns its TD errors."""
         w = b.weights if self._weights else None

@@ -111,6 +111,12 @@ class Learner {
     critic_opt_ = {c_params, c_m, c_v, TL(c_params.size(), c_step), c_step, c_lr, c_wd};
   }
 
+  // The training loop's acting forward, actor(obs) for one row, as actor_forward makes it.
+  Tensor act(const Tensor& obs) {
+    c10::InferenceMode guard;
+    return actor_forward(actor_, obs, nullptr);
+  }
+
   Tensor learn(const Tensor& obs, const Tensor& actions, const Tensor& rewards,
                const Tensor& next_obs, const Tensor& dones, const c10::optional<Tensor>& w) {
     c10::InferenceMode guard;
@@ -148,5 +154,6 @@ PYBIND11_MODULE(TORCH_EXTENSION_NAME, m) {
   pybind11::class_<Learner>(m, "Learner")
       .def(pybind11::init<TL, TL, TL, TL, TL, TL, TL, TL, TL, Tensor, double, double, TL, TL,
                           TL, Tensor, double, double, Tensor, Tensor, double, double>())
+      .def("act", &Learner::act)
       .def("learn", &Learner::learn, pybind11::call_guard<pybind11::gil_scoped_release>());
 }
