@@ -205,7 +205,17 @@ def machine_info(sb3: bool) -> dict[str, Any]:
         "gymnasium": _version("gymnasium"),
         "rgsc": _version("rgsc"),
         "torch_threads_per_process": 1,
+        "rgsc_update": _update_impl(),
     }
+
+
+def _update_impl() -> str:
+    """Which implementation of rgsc's DDPG update this process runs (the tasks inherit
+    ``RGSC_NATIVE`` and the built library)."""
+    from rgsc.agents import native
+
+    where = "C++ (rgsc.agents.native)" if native.extension() else "Python (manual_grad)"
+    return f"{where}, RGSC_NATIVE={native.mode()}"
 
 
 def median(values: list[float]) -> float | None:
@@ -1091,6 +1101,7 @@ def to_markdown(res: dict[str, Any]) -> str:
         f"numpy {m['numpy']}, gymnasium {m['gymnasium']}, Python {m['python']}",
         "* network (400, 300), batch 64, one update per env step, pendulum mass 1; "
         "each process one torch thread; medians over repeats",
+        f"* rgsc's DDPG update: {m.get('rgsc_update', 'not recorded')}",
         "",
         "| measure | rgsc | SB3 | ratio rgsc/SB3 | target | result |",
         "|---|---:|---:|---:|---|---|",

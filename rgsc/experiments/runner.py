@@ -221,6 +221,8 @@ def _train_and_record(
         "env_steps": int(agent.global_step),
         "episodes": int(len(curve)),
         "pid": os.getpid(),
+        # Which implementation made the updates (the same numbers either way).
+        "native_update": getattr(agent, "_native", None) is not None,
     }
     atomic_write_json(d / "timings.json", timings)
     if save_weights:
