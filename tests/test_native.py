@@ -111,7 +111,8 @@ def test_a_failed_build_falls_back_with_a_warning_or_fails_when_required(tmp_pat
     assert "could not be built" in auto.stdout
     required = _run(code, {**env, "RGSC_NATIVE": "1"})
     assert required.returncode != 0
-    assert "RGSC_NATIVE=1 but the C++ update cannot be built" in required.stderr
+    last = required.stderr.strip().splitlines()[-1]  # the error's one line ends the traceback
+    assert last.startswith("RuntimeError: RGSC_NATIVE=1 but the C++ update cannot be built")
     assert not list((tmp_path / "ext").glob("*.so"))  # nothing half-built left to load
 
 

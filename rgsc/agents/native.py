@@ -134,9 +134,10 @@ def extension() -> ModuleType | None:
     try:
         return build()
     except Exception as e:  # a missing compiler or ninja shows up as several error types
-        if m == "1":
-            raise RuntimeError(f"RGSC_NATIVE=1 but the C++ update cannot be built: {e}") from e
+        # One line (a compiler's output can be pages; the chained exception keeps it).
         first = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
+        if m == "1":
+            raise RuntimeError(f"RGSC_NATIVE=1 but the C++ update cannot be built: {first}") from e
         warnings.warn(
             f"rgsc: the C++ update could not be built ({first}); using the Python path "
             "(same results, ~1.15x slower updates). Set RGSC_NATIVE=0 to silence this.",
