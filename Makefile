@@ -29,7 +29,7 @@ $(STAMP): pyproject.toml
 	$(PY) -c "from rgsc.agents import native; raise SystemExit(native.main())"
 	touch $(STAMP)
 
-install: $(STAMP) ## Create or refresh .venv from pyproject.toml
+install: $(STAMP) ## Create or refresh .venv from pyproject.toml (and build the C++ update)
 	@true
 
 lint: $(STAMP) ## Run ruff (lint + format check)

@@ -132,7 +132,8 @@ class DDPGConfig:
     grad: str = "manual"
     """How the update's gradients are computed: ``"manual"`` (hand-written backward passes,
     :mod:`rgsc.agents.manual_grad`: bit-identical to autograd on the CPU and about
-    1.3× faster per update) or ``"autograd"`` (the reference; use it to change the
+    1.3× faster per update; made from C++ where :mod:`rgsc.agents.native` is built, ~1.15×
+    faster again with the same bits) or ``"autograd"`` (the reference; use it to change the
     losses). A batch of one always uses autograd: for one row autograd picks other kernels
     by layout."""
 

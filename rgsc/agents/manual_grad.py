@@ -18,6 +18,8 @@ gives ``(g · w) · (2 δ)``). No tensor receives two gradient contributions in 
 so there is no accumulation order to match. The parameters must be contiguous (they are:
 ``nn.Linear``'s own, or rows of a stack), since autograd picks its formula by layout.
 ``DDPGConfig(grad="autograd")`` runs the plain autograd version instead, the reference.
+:mod:`rgsc.agents.native` makes this module's :func:`learn` call for call from C++ (where it
+is built); this file stays the readable version of what it does.
 
 **Per-op overhead.** An update is about a hundred small tensor ops, and at these sizes the
 Python call and dispatcher cost of each is a measurable share of the update. So the
