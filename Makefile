@@ -9,13 +9,23 @@ STAMP := $(VENV)/.installed
 PROFILE ?= paper
 EXTRAS ?= dev,ray
 KERNEL := rgsc
+# The run store. quick and paper reuse their committed records (data/runs/<profile>); smoke,
+# and FRESH=1 (retrain from scratch, leaving the committed records alone), use runs/<profile>.
+# An RGSC_RUNS set in the environment wins.
+ifeq ($(FRESH)$(filter smoke,$(PROFILE)),)
+RGSC_RUNS ?= data/runs/$(PROFILE)
+else
+RGSC_RUNS ?= runs/$(PROFILE)
+endif
+export RGSC_RUNS
 
 .PHONY: help install test test-slow lint format reproduce figures lab bench bench-quick clean
 
 help: ## Show this help
 	@grep -hE '^[a-zA-Z_-]+:.*?## ' $(MAKEFILE_LIST) | \
 		awk 'BEGIN {FS = ":.*?## "}; {printf "  \033[36m%-12s\033[0m %s\n", $$1, $$2}'
-	@echo "  Variables: PROFILE=smoke|quick|paper (default paper), RGSC_RUNS=<run store>"
+	@echo "  Variables: PROFILE=smoke|quick|paper (default paper); FRESH=1 retrains from scratch"
+	@echo "  into runs/<profile> instead of reusing data/runs/<profile>; RGSC_RUNS=<run store>"
 
 # The venv is rebuilt whenever pyproject.toml is newer than the stamp.
 $(STAMP): pyproject.toml
@@ -46,11 +56,12 @@ test: $(STAMP) lint ## Run ruff and the test suite (slow checks excluded)
 test-slow: $(STAMP) ## Run only the long checks (marker `slow`)
 	$(PY) -m pytest -q -m slow
 
-reproduce: $(STAMP) ## Train every experiment for PROFILE, then run every notebook and HTML report
+reproduce: $(STAMP) ## Train what PROFILE's store lacks (budget study, then every experiment), then every notebook, HTML report and RESULTS.md
+	$(PY) -m rgsc run budgets --profile $(PROFILE)
 	$(PY) -m rgsc run all --profile $(PROFILE)
 	$(PY) -m rgsc.reporting.pipeline --profile $(PROFILE)
 
-figures: $(STAMP) ## Re-run the notebooks from the run store, without training (tables, figures, HTML)
+figures: $(STAMP) ## Re-run the notebooks from the run store, without training (tables, figures, HTML, RESULTS.md)
 	$(PY) -m rgsc.reporting.pipeline --profile $(PROFILE) --no-train
 
 lab: $(STAMP) ## Open the notebooks in JupyterLab (kernel "rgsc")

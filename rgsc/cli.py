@@ -3,6 +3,7 @@
     rgsc train --env rgsc/Pendulum-v0 --physics mass=1 --steps 30000 --seed 0 --out DIR
     rgsc run table1 --profile quick          # one experiment of the paper
     rgsc run all --profile smoke             # all of them
+    rgsc run budgets --profile paper         # the budget study (docs/decisions.md)
     rgsc status --profile quick              # done / total per experiment, time spent
     rgsc export --profile quick --out DIR    # tidy CSVs
 
@@ -106,7 +107,10 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--no-progress", action="store_true")
 
     r = sub.add_parser("run", help="run an experiment of the paper (or 'all')")
-    r.add_argument("experiment", help="table1..table7, fig1, fig6, or all")
+    r.add_argument(
+        "experiment",
+        help="table1..table7, fig1, fig6, all, or budgets (the study the budgets come from)",
+    )
     r.add_argument("--profile", default="paper", help="smoke, quick or paper")
     r.add_argument("--workers", type=_positive_int, default=None)
     r.add_argument("--executor", default=None, help="local (default) or ray")
@@ -118,7 +122,11 @@ def build_parser() -> argparse.ArgumentParser:
         "bit-identical records; measured slower on this 2-vCPU CPU, meant for GPUs "
         "(default 1 or $RGSC_STACK)",
     )
-    r.add_argument("--save-weights", action="store_true", help="keep each run's actor weights")
+    r.add_argument(
+        "--save-weights",
+        action="store_true",
+        help="keep each run's actor weights (always, for a profile that says so: paper)",
+    )
     r.add_argument("--no-progress", action="store_true")
 
     s = sub.add_parser("status", help="done / total runs per experiment")
@@ -171,8 +179,8 @@ def _cmd_train(args: argparse.Namespace) -> int:
 def _experiment_names(name: str) -> list[str]:
     from rgsc.experiments.profiles import EXPERIMENTS, get_experiment
 
-    if name == "all":
-        return list(EXPERIMENTS)
+    if name in ("all", "budgets"):
+        return list(EXPERIMENTS) if name == "all" else []
     get_experiment(name)
     return [name]
 
@@ -190,6 +198,10 @@ def _cmd_run(args: argparse.Namespace) -> int:
         check_stack(os.environ.get("RGSC_STACK", "1") if args.stack is None else args.stack)
         if args.experiment == "all":
             specs = all_specs(args.profile)
+        elif args.experiment == "budgets":
+            from rgsc.experiments.profiles import budget_specs
+
+            specs = budget_specs(args.profile)
         else:
             specs = experiment_specs(names[0], args.profile)
     res = run_sweep(
@@ -197,7 +209,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
         executor=args.executor,
         workers=args.workers,
         stack=args.stack,
-        save_weights=args.save_weights,
+        save_weights=args.save_weights or get_profile(args.profile).save_weights,
         progress=not args.no_progress,
         desc=f"{args.experiment} [{args.profile}]",
     )

@@ -110,12 +110,11 @@ def table_notebook(name: str, kind: str, title: str, table_label: str) -> dict:
             f"available.\n\n{PARAMS_MD}",
         ),
         ("params", PARAMETERS_CELL),
-        ("code", SETUP.format(imports="experiment_specs, run_sweep", modules="figures, tables")),
+        ("code", SETUP.format(imports="experiment_specs", modules="figures, tables")),
         ("md", "## Runs\n\nWith `train`, the sweep trains what is missing from the store."),
         (
             "code",
-            f'if train:\n    ctx.check_sweep(run_sweep(experiment_specs("{name}", profile), '
-            f'store=ctx.store, progress=False))\nctx.status("{name}")',
+            f'if train:\n    ctx.sweep(experiment_specs("{name}", profile))\nctx.status("{name}")',
         ),
         (
             "md",
@@ -157,13 +156,13 @@ def curricula_notebook() -> dict:
             f"{PARAMS_MD}",
         ),
         ("params", PARAMETERS_CELL),
-        ("code", SETUP.format(imports="experiment_specs, run_sweep", modules="figures")),
+        ("code", SETUP.format(imports="experiment_specs", modules="figures")),
         ("md", "## Runs"),
         (
             "code",
-            'if train:\n    ctx.check_sweep(run_sweep(experiment_specs("fig1", profile) + '
-            'experiment_specs("fig6", profile), store=ctx.store, progress=False))\n'
-            'ctx.status("fig1", "fig6", "table3", "table4", "table5")',
+            'if train:\n    ctx.sweep(experiment_specs("fig1", profile) + '
+            'experiment_specs("fig6", profile) + experiment_specs("fig_eta1", profile))\n'
+            'ctx.status("fig1", "fig6", "fig_eta1", "table3", "table4", "table5")',
         ),
         ("md", "## Curriculum histories (tidy)"),
         (
@@ -177,18 +176,24 @@ def curricula_notebook() -> dict:
         ("code", 'figures.curriculum_heatmaps("fig1", ctx)'),
         ("md", "## Figure 6"),
         ("code", 'figures.curriculum_heatmaps("fig6", ctx)'),
+        (
+            "md",
+            "## RGSC with η = 1, as eq. 2 is printed\n\nThe first runs of Table 3's "
+            "η = 1 column (rgsc's default η is a documented choice: `docs/decisions.md`).",
+        ),
+        ("code", 'figures.curriculum_heatmaps("fig_eta1", ctx)'),
         ("md", "## Mean curricula over trials"),
         ("code", "figures.curriculum_means(ctx)"),
     ]
     outputs = _meta(["curricula"]) + [
         f"{{figures}}/{s}.{fmt}"
-        for s in ("fig1_curricula", "fig6_curricula", "curricula_mean")
+        for s in ("fig1_curricula", "fig6_curricula", "fig_eta1_curricula", "curricula_mean")
         for fmt in ("png", "svg")
     ]
     return {
         "cells": cells,
-        "makes": ["fig1", "fig6"],
-        "experiments": ["fig1", "fig6"],
+        "makes": ["fig1", "fig6", "fig_eta1"],
+        "experiments": ["fig1", "fig6", "fig_eta1"],
         "outputs": outputs,
         "optional_outputs": [],
         "title": title,
@@ -210,14 +215,14 @@ def summary_notebook() -> dict:
         ("params", PARAMETERS_CELL),
         (
             "code",
-            SETUP.format(imports="all_specs, run_sweep", modules="claims, figures, tables")
+            SETUP.format(imports="all_specs", modules="claims, figures, results_page, tables")
             + "\nfrom rgsc.experiments.results import status_table",
         ),
         ("md", "## Runs"),
         (
             "code",
-            "if train:\n    ctx.check_sweep(run_sweep(all_specs(profile), store=ctx.store, "
-            "progress=False))\nstatus = status_table(profile, ctx.store)\nstatus",
+            "if train:\n    ctx.sweep(all_specs(profile))\n"
+            "status = status_table(profile, ctx.store)\nstatus",
         ),
         ("md", "## Compute: RGSC against the oracle's grid"),
         ("code", "compute = claims.compute_cost(ctx)\ncompute"),
@@ -242,6 +247,12 @@ def summary_notebook() -> dict:
         ),
         ("md", "## Figure"),
         ("code", "figures.compute_figure(compute, ctx)"),
+        (
+            "md",
+            "## RESULTS.md\n\nThe page a reader meets first: every table beside the paper's, "
+            "the claims, the heatmaps and the compute (`rgsc.reporting.results_page`).",
+        ),
+        ("code", "results_page.write_results(ctx, verdicts, compute, ceiling)"),
     ]
     outputs = _meta(["status", "compute", "ceiling_check", "overview", "claims"]) + [
         f"{{figures}}/compute.{fmt}" for fmt in ("png", "svg")
@@ -256,9 +267,72 @@ def summary_notebook() -> dict:
     }
 
 
+def budget_notebook() -> dict:
+    title = "Budget study — where each env's test curves plateau"
+    cells = [
+        (
+            "md",
+            f"# {title}\n\nThe profile's training budgets are read off these curves, not "
+            "argued: two seeds of a light and a heavy training setting per env, trained to "
+            "about twice the budget in question, with the env's whole test grid evaluated at "
+            "regular checkpoints (`budget_study` in `rgsc/experiments/profiles.py`). The "
+            "plateau rule is in `rgsc.reporting.budgets` and `docs/decisions.md`; the cost "
+            "table times the profile's budgets by the rates these runs measured. A profile "
+            f"without a study (quick) shows nothing here.\n\n{PARAMS_MD}",
+        ),
+        ("params", PARAMETERS_CELL),
+        (
+            "code",
+            SETUP.format(imports="budget_specs", modules="budgets")
+            + '\nstudy = budget_specs(profile)\nprint(f"{len(study)} runs in the study")',
+        ),
+        ("md", "## Runs"),
+        ("code", "if train and study:\n    ctx.sweep(study)"),
+        ("md", "## Checkpoints (tidy) and where they plateau"),
+        (
+            "code",
+            "frame = budgets.budget_frame(ctx)\nplateau = budgets.plateau_table(frame)\nplateau",
+        ),
+        (
+            "md",
+            "## The budget the rule gives, beside the profile's\n\n"
+            "1.5 × (`MARGIN`) the latest plateau step of the probed settings that learn, rounded "
+            "up to a whole checkpoint spacing (`rgsc.reporting.budgets.suggested_budgets`).",
+        ),
+        ("code", "suggested = budgets.suggested_budgets(plateau, ctx)\nsuggested"),
+        ("md", "## Measured cost, and the profile's cost at its budgets"),
+        ("code", "cost = budgets.cost_table(ctx)\ncost"),
+        ("md", "## Save"),
+        (
+            "code",
+            "if study:\n"
+            '    ctx.save_table(frame, "budget_checkpoints", index=False)\n'
+            '    ctx.save_table(plateau, "budget_plateau", index=False)\n'
+            '    ctx.save_table(suggested, "budget_suggested", index=False)\n'
+            '    ctx.save_table(cost, "budget_cost", index=False)',
+        ),
+        ("md", "## Every test setting against env steps"),
+        ("code", "if study:\n    budgets.budget_figure(ctx, frame)"),
+        ("md", "## Mean over test settings, each seed"),
+        ("code", "if study:\n    budgets.budget_mean_figure(ctx, frame)"),
+    ]
+    optional = _meta(
+        ["budget_checkpoints", "budget_plateau", "budget_suggested", "budget_cost"]
+    ) + [f"{{figures}}/{s}.{fmt}" for s in ("budgets", "budgets_mean") for fmt in ("png", "svg")]
+    return {
+        "cells": cells,
+        "makes": ["budgets"],
+        "experiments": [],
+        "outputs": [],
+        "optional_outputs": optional,
+        "title": title,
+    }
+
+
 def definitions() -> list[tuple[str, dict]]:
     """(notebook name, definition), in run order: grids before the comparisons that use them."""
     return [
+        ("00_budget_study", budget_notebook()),
         (
             "01_table1_gym_pendulum",
             table_notebook(

@@ -416,6 +416,39 @@ def test_loop_progress_bar():
     assert bar.n == 7
 
 
+@pytest.mark.parametrize("method", ["fixed", "joint", "rgsc"])
+def test_loop_budget_in_env_steps(method):
+    """A step budget stops after the episode (bandit step) that reaches it; checkpoints and
+    progress count env steps."""
+    agent, seen, progress = FakeAgent(), [], []
+    res = train_with_curriculum(
+        agent, PENDULUM, _pendulum_curriculum(method), method, budget_episodes=0, K=3, seed=0,
+        budget_steps=1000, eval_every_steps=500, eval_hook=seen.append,
+        progress=lambda done, total: progress.append((done, total)),
+    )  # fmt: skip
+    # Pendulum episodes are 300 steps: 4 episodes reach 1,000; a bandit step is 3 episodes.
+    episodes = 6 if method == "rgsc" else 4
+    assert res.episodes == episodes and res.env_steps == 300 * episodes
+    assert res.budget_steps == 1000 and res.history_dict()["budget_steps"] == 1000
+    assert seen == ([3, 6] if method == "rgsc" else [2, 4])  # env steps 600 / 900+, 1200+
+    assert progress[-1] == (1000, 1000)
+    # An episode budget's history has no budget_steps key (stored records keep their bytes).
+    plain = train_with_curriculum(FakeAgent(), PENDULUM, _pendulum_curriculum(method), method, 3)
+    assert "budget_steps" not in plain.history_dict()
+
+
+def test_loop_step_budget_arguments():
+    c = _pendulum_curriculum("joint")
+    with pytest.raises(ValueError, match="not both"):
+        train_with_curriculum(FakeAgent(), PENDULUM, c, "joint", 3, budget_steps=10)
+    with pytest.raises(ValueError, match="budget_steps"):
+        train_with_curriculum(FakeAgent(), PENDULUM, c, "joint", 0, budget_steps=-5)
+    with pytest.raises(ValueError, match="not both"):
+        train_with_curriculum(
+            FakeAgent(), PENDULUM, c, "joint", 3, eval_every=2, eval_every_steps=100
+        )
+
+
 def test_loop_rejects_bad_arguments():
     agent = FakeAgent()
     with pytest.raises(ValueError, match="method"):

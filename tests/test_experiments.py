@@ -9,7 +9,7 @@ import pytest
 
 from rgsc.cli import main
 from rgsc.experiments import EXPERIMENTS, PROFILES, RunSpec, RunStore, experiment_specs
-from rgsc.experiments.profiles import all_specs
+from rgsc.experiments.profiles import all_specs, budget_specs, column_of
 from rgsc.experiments.spec import CurriculumSpec
 from rgsc.experiments.store import atomic_write_text
 
@@ -55,6 +55,18 @@ def test_json_round_trip():
     s = _spec(method="rgsc", variables={"mass": [2, 4, 6]}, curriculum={"K": 2, "eps": 0.1})
     back = RunSpec.from_json_dict(json.loads(s.canonical_json()))
     assert back == s and back.hash == s.hash
+    steps = _spec(budget_episodes=0, budget_steps=60_000, eval_every_steps=10_000)
+    back = RunSpec.from_json_dict(json.loads(steps.canonical_json()))
+    assert back == steps and back.hash == steps.hash
+
+
+def test_step_budget_is_its_own_field():
+    """A budget in env steps enters the canonical JSON; an episode budget's does not change."""
+    steps = _spec(budget_episodes=0, budget_steps=60_000, eval_every_steps=10_000)
+    d = json.loads(steps.canonical_json())
+    assert d["budget_steps"] == 60_000 and d["budget_episodes"] == 0
+    assert d["eval"]["every_steps"] == 10_000
+    assert "budget_steps" not in json.loads(_spec().canonical_json())
 
 
 @pytest.mark.parametrize(
@@ -70,6 +82,10 @@ def test_json_round_trip():
         ({"method": "fixed", "variables": {"mass": [1.0, 2.0]}}, "fixed"),
         ({"agent": {"actor_lr": -1.0}}, "-1.0"),
         ({"agent": {"not_a_field": 1}}, "not_a_field"),
+        ({"budget_steps": 5000}, "budget_steps=5000"),
+        ({"budget_episodes": 0, "budget_steps": -1}, "-1"),
+        ({"budget_episodes": 0, "budget_steps": True}, "True"),
+        ({"eval_every": 2, "eval_every_steps": 100}, "not both"),
     ],
 )
 def test_bad_specs_name_the_value(kw, needle):
@@ -83,14 +99,22 @@ def test_profiles_cover_every_experiment_with_the_papers_shapes():
     for prof in PROFILES:
         for name, exp in EXPERIMENTS.items():
             specs = experiment_specs(name, prof)
-            assert specs, (prof, name)
+            # quick leaves out the η = 1 column (its committed records predate it)
+            assert specs or (prof, name) == ("quick", "fig_eta1"), (prof, name)
             assert all(s.env_id == exp.env_id or exp.kind == "methods" for s in specs)
     paper = {n: experiment_specs(n, "paper") for n in EXPERIMENTS}
     assert len(paper["table1"]) == 5 * 8  # 5 train masses × 8 trials (Table 1 caption)
     assert len(paper["table7"]) == 12 * 6
     t3 = [s for s in paper["table3"] if s.method != "fixed"]
     assert sorted({s.method for s in t3}) == ["joint", "per", "rgsc", "td"]
-    assert sum(s.method == "rgsc" for s in t3) == 14 and sum(s.method == "td" for s in t3) == 13
+    columns = [column_of(s) for s in t3]
+    assert columns.count("rgsc") == 14 and columns.count("td") == 13
+    # the algorithm as printed (eq. 2 without a step size: η = 1), 14 trials beside it
+    assert columns.count("rgsc_eta1") == 14
+    assert {s.curriculum.eta for s in t3 if column_of(s) == "rgsc_eta1"} == {1.0}
+    assert {s.curriculum.eta for s in t3 if column_of(s) == "rgsc"} == {None}
+    assert [column_of(s) for s in paper["fig_eta1"]] == ["rgsc_eta1"] * 4
+    assert len(all_specs("paper")) == 265 + 14
     assert all(dict(s.agent).get("prioritized") for s in t3 if s.method == "per")
     # Table 4's bandit: cart-pole's ε, β (Appendix B) and both variables.
     t4 = [s for s in paper["table4"] if s.method == "rgsc"]
@@ -98,6 +122,28 @@ def test_profiles_cover_every_experiment_with_the_papers_shapes():
     # shared runs are not duplicated
     hashes = [s.hash for s in all_specs("smoke")]
     assert len(hashes) == len(set(hashes))
+
+
+def test_budget_study_trains_light_and_heavy_settings_past_the_budget():
+    study = budget_specs("paper")
+    assert len(study) == 4 * 2 * 2  # 4 envs × (light, heavy) × 2 seeds
+    by_env: dict[str, list[RunSpec]] = {}
+    for s in study:
+        by_env.setdefault(s.env_id, []).append(s)
+        assert s.method == "fixed" and s.seed in (0, 1)
+    prof = PROFILES["paper"]
+    for env_id, specs in by_env.items():
+        grid = next(e for e in EXPERIMENTS.values() if e.env_id == env_id and e.kind == "grid")
+        assert all(s.test_settings == grid.test_settings for s in specs)
+        if env_id in prof.budget_steps:  # cart-pole: counted in env steps, twice the budget
+            assert {s.budget_steps for s in specs} == {2 * prof.budget_steps[env_id]}
+            assert all(s.eval.every_steps > 0 for s in specs)
+        else:
+            assert all(s.budget_episodes >= 2 * prof.budget_episodes[env_id] for s in specs)
+            assert all(s.eval.every_episodes > 0 for s in specs)
+    # the study is not part of `rgsc run all`, and quick has none
+    assert not {s.hash for s in study} & {s.hash for s in all_specs("paper")}
+    assert budget_specs("quick") == []
 
 
 def _fake_run(store: RunStore, spec: RunSpec) -> None:

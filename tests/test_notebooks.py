@@ -15,7 +15,7 @@ import pandas as pd
 import papermill as pm
 import pytest
 
-from rgsc.experiments import EXPERIMENTS
+from rgsc.experiments import EXPERIMENTS, all_specs
 from rgsc.paths import NOTEBOOKS, ROOT
 from rgsc.reporting import pipeline
 from tests.synthetic_store import fabricate_store
@@ -29,8 +29,8 @@ def _nb(path: Path) -> nbformat.NotebookNode:
     return nbformat.read(path, as_version=4)
 
 
-def test_there_are_nine_numbered_notebooks():
-    assert [p.stem[:2] for p in SOURCES] == [f"{i:02d}" for i in range(1, 10)]
+def test_there_are_ten_numbered_notebooks():
+    assert [p.stem[:2] for p in SOURCES] == [f"{i:02d}" for i in range(10)]
     assert [f"notebooks/{p.name}" for p in SOURCES] == [n["path"] for n in MANIFEST["notebooks"]]
 
 
@@ -93,7 +93,7 @@ def test_notebooks_match_their_generator():
 
 
 def test_manifest_covers_every_table_and_figure_in_order():
-    wanted = {f"table{i}" for i in range(1, 8)} | {"fig1", "fig6"}
+    wanted = {f"table{i}" for i in range(1, 8)} | {"fig1", "fig6", "fig_eta1", "budgets"}
     assert wanted <= set(MANIFEST["artifacts"])
     order = [n["name"] for n in MANIFEST["notebooks"]]
     for art, nb in MANIFEST["artifacts"].items():
@@ -215,7 +215,8 @@ def test_no_train_on_an_empty_store_refuses_before_any_notebook(tmp_path, capsys
 def test_one_notebook_on_a_fabricated_store(tmp_path):
     """Plumbing: papermill + nbconvert + declared outputs, without training (made-up values)."""
     fabricate_store(tmp_path / "store", "smoke")
-    before = (ROOT / MANIFEST["notebooks"][0]["path"]).read_text()
+    first = next(n for n in MANIFEST["notebooks"] if n["name"].startswith("01"))
+    before = (ROOT / first["path"]).read_text()
     cfg = pipeline.Config(
         "smoke",
         train=False,
@@ -227,13 +228,13 @@ def test_one_notebook_on_a_fabricated_store(tmp_path):
         only=["01"],
     )
     steps, dirs = pipeline.run_pipeline(cfg, log=lambda m: None)
-    assert [s.status for s in steps][:2] == ["ok", "not run"]
+    assert [s.status for s in steps][:3] == ["not run", "ok", "not run"]
     for p in pipeline.expected_outputs(MANIFEST, dirs)["01_table1_gym_pendulum"]:
         assert p.exists() and p.stat().st_size > 0, p
     t1 = pd.read_csv(dirs.results / "table1.csv", index_col=0)
     assert list(t1.index[:5]) == [f"mass={m}" for m in (2, 4, 6, 8, 10)]
     assert list(t1.columns) == [f"mass={m}" for m in range(1, 11)] + ["Avg"]
-    assert (ROOT / MANIFEST["notebooks"][0]["path"]).read_text() == before
+    assert (ROOT / first["path"]).read_text() == before
     executed = _nb(dirs.executed / "01_table1_gym_pendulum.ipynb")
     assert any(c.get("outputs") for c in executed.cells if c.cell_type == "code")
     html = (dirs.reports / "01_table1_gym_pendulum.html").read_text()
@@ -243,7 +244,7 @@ def test_one_notebook_on_a_fabricated_store(tmp_path):
 # -- the whole pipeline, training included (minutes) ---------------------------------------
 GRID_SHAPES = {"table1": (5, 11), "table6": (5, 11), "table2": (5, 6), "table7": (12, 13)}
 METHOD_COLS = {
-    "table3": ["oracle", "joint", "per", "td", "rgsc"],
+    "table3": ["oracle", "joint", "per", "td", "rgsc", "rgsc_eta1"],
     "table4": ["oracle", "joint", "rgsc"],
     "table5": ["oracle", "joint", "per", "rgsc"],
 }
@@ -278,7 +279,7 @@ def test_the_whole_smoke_pipeline(tmp_path):
         timeout=3600,
     )
     assert r.returncode == 0, r.stderr[-4000:]
-    assert "[9/9] 09_summary" in r.stderr
+    assert "[10/10] 09_summary" in r.stderr
     dirs = pipeline.resolve_dirs(
         "smoke",
         MANIFEST,
@@ -310,7 +311,9 @@ def test_the_whole_smoke_pipeline(tmp_path):
         "4a",
         "4b",
         "4c",
+        "4a′",
         "5a",
+        "5a′",
         "5b",
         "5c",
         "6a",
@@ -321,6 +324,18 @@ def test_the_whole_smoke_pipeline(tmp_path):
     } <= set(claims.index)
     curricula = pd.read_csv(dirs.results / "curricula.csv")
     assert curricula["run"].nunique() >= 2
+    assert set(pd.read_csv(dirs.results / "claims.csv")["eta"].dropna()) == {
+        "0.03 (default)",
+        "1 (as printed)",
+    }
+    # the budget study (smoke has a tiny one) and RESULTS.md, whose tables all have numbers
+    for f in ("budget_plateau.csv", "budget_cost.csv"):
+        assert (dirs.results / f).stat().st_size > 0
+    assert (dirs.figures / "budgets.png").stat().st_size > 0
+    page = (dirs.results / "RESULTS.md").read_text()
+    n = len(all_specs("smoke"))
+    assert f"**{n} of {n} runs**" in page and "runs** are finished: numbers" not in page
+    assert "### Table 3" in page and "RGSC, η = 1 (as written)" in page
     index = (dirs.reports / "index.html").read_text()
     for nb in MANIFEST["notebooks"]:
         assert f"{nb['name']}.html" in index

@@ -10,7 +10,7 @@ import pandas as pd
 import pytest
 
 from rgsc.experiments import EXPERIMENTS
-from rgsc.experiments.profiles import PROFILES
+from rgsc.experiments.profiles import PROFILES, VARIANTS
 from rgsc.experiments.runner import setting_label
 from rgsc.reporting import ReportContext, claims, figures, tables
 from rgsc.reporting.paper import PAPER_TABLE_NAMES, load_paper_table, paper_tables
@@ -55,7 +55,11 @@ def test_paper_tables_align_with_the_experiments():
             assert np.allclose(avg, t.frame["Avg"], atol=0.015), name  # printed, rounded
         else:
             assert sorted(t.frame.index[:-1]) == sorted(tests) and t.frame.index[-1] == "Avg"
-            assert list(t.frame.columns) == ["oracle", *exp.methods]
+            # variants (RGSC with η = 1) are ours: the paper prints one RGSC column
+            assert list(t.frame.columns) == [
+                "oracle",
+                *(m for m in exp.methods if m not in VARIANTS),
+            ]
             assert np.allclose(t.frame.iloc[:-1].mean(), t.frame.loc["Avg"], atol=0.01), name
 
 
@@ -107,7 +111,7 @@ def test_method_report(ctx):
     r = tables.method_report("table3", ctx)
     assert list(r.ours.columns[:5]) == ["oracle", "joint", "per", "td", "rgsc"]
     assert r.ours.index[-1] == "Avg" and r.oracle == "mass=10"
-    assert set(r.intervals.index) == {"oracle (mass=10)", "joint", "per", "td", "rgsc"}
+    assert set(r.intervals.index) == {"oracle (mass=10)", "joint", "per", "td", "rgsc", "rgsc_eta1"}
     r4 = tables.method_report("table4", ctx)
     assert list(r4.ours.index[:13]) == list(load_paper_table("table4").frame.index)
     r5 = tables.method_report("table5", ctx)
@@ -256,3 +260,32 @@ def test_checkpoint_legend_follows_the_experiments_order(tmp_path):
     fig = figures.checkpoint_curves("table1", c)
     labels = [t.get_text() for t in fig.axes[0].get_legend().get_texts()]
     assert labels == sorted(labels, key=float) and len(labels) >= 2, labels
+
+
+def test_results_page_shows_unfinished_tables_as_run_counts(tmp_path):
+    """RESULTS.md: a finished table has numbers; one with a run missing shows "n of N runs"
+    and no numbers; the page is a function of the store (the same bytes twice)."""
+    from rgsc.experiments.profiles import experiment_specs
+    from rgsc.reporting import claims, results_page
+
+    store = fabricate_store(tmp_path / "store", "smoke")
+    missing = experiment_specs("table5", "smoke")[-1]
+    (store.run_dir(missing) / "DONE").unlink()
+    c = ReportContext.create(
+        "smoke",
+        runs_dir=str(tmp_path / "store"),
+        results_dir=str(tmp_path / "res"),
+        figures_dir=str(tmp_path / "fig"),
+    )
+    compute, ceiling = claims.compute_cost(c), claims.ceiling_check(c)
+    verdicts = claims.check_claims(c, compute=compute, ceiling=ceiling)
+    page = results_page.write_results(c, verdicts, compute, ceiling)
+    assert page == tmp_path / "res" / "RESULTS.md"
+    text = page.read_text()
+    n5 = len(experiment_specs("table5", "smoke"))
+    section = text.split("### Table 5")[1].split("###")[0]
+    assert f"**{n5 - 1} of {n5} runs** are finished" in section and "|" not in section
+    t1 = text.split("### Table 1")[1].split("###")[0]
+    assert "| train \\ test mass |" in t1 and "The paper's:" in t1
+    assert "## Claims" in text and "| 4a′ |" in text
+    assert results_page.results_markdown(c, verdicts, compute, ceiling, page) == text

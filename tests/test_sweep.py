@@ -9,7 +9,7 @@ import sys
 import pandas as pd
 import pytest
 
-from rgsc.experiments import RunSpec, RunStore, run_sweep
+from rgsc.experiments import EXPERIMENTS, RunSpec, RunStore, run_sweep
 from rgsc.paths import ROOT
 
 # Small networks keep these tests quick; the code path is the same as the paper's.
@@ -104,7 +104,7 @@ def test_run_all_smoke_from_a_clean_store(tmp_path):
     )  # fmt: skip
     assert status.returncode == 0
     lines = status.stdout.splitlines()[1:]
-    assert len(lines) == 9
+    assert len(lines) == len(EXPERIMENTS)
     for line in lines:
         _, done, total, *_ = line.split()
         assert done == total

@@ -32,6 +32,11 @@ are timed separately (``curriculum_eval_s``). The last bandit step is cut short 
 budget does not divide by ``K · episodes_per_step``: it trains only the remaining episodes
 (the first ones of its schedule) and still evaluates on all K initial states.
 
+Or, with ``budget_steps``, counted in *training env steps*: training stops after the episode
+(or, for ``rgsc`` / ``td``, the whole bandit step) in which the count reaches the budget, so
+a run overshoots it by less than one episode (bandit step). Cart-pole needs this: an untrained
+pole falls in about ten steps, so a budget in episodes is spent before DDPG learns anything.
+
 Training initial-state seeds (every method) come from the loop's own generator, seeded from
 ``seed`` on a stream distinct from a curriculum seeded with the same number, and lie below
 :data:`rgsc.evaluation.EVAL_SEED`, so they never coincide with evaluation seeds.
@@ -79,6 +84,8 @@ class CurriculumResult:
     K: int
     episodes_per_step: int
     seed: int | None
+    budget_steps: int = 0
+    """Training env steps, when the budget is counted in steps (then ``budget_episodes`` is 0)."""
     curve: list[dict[str, Any]] = field(default_factory=list)
     """One row per training episode: ``episode`` (1-based), ``env_step`` (training env steps
     at the episode's end, counted by this loop), ``setting_index``, ``setting`` (a label such
@@ -116,10 +123,13 @@ class CurriculumResult:
 
     def history_dict(self) -> dict[str, Any]:
         """The curriculum history and per-step records, JSON-serialisable."""
+        # ``budget_steps`` appears only when set, so records of episode budgets keep their bytes.
+        steps = {"budget_steps": self.budget_steps} if self.budget_steps else {}
         return {
             "method": self.method,
             "env_id": self.env_id,
             "budget_episodes": self.budget_episodes,
+            **steps,
             "K": self.K,
             "episodes_per_step": self.episodes_per_step,
             "seed": self.seed,
@@ -234,8 +244,13 @@ def train_with_curriculum(
     eval_hook: Callable[[int], Any] | None = None,
     eval_every: int | None = None,
     env: gym.Env | None = None,
+    *,
+    budget_steps: int | None = None,
+    eval_every_steps: int | None = None,
 ) -> CurriculumResult:
-    """Train ``agent`` for ``budget_episodes`` training episodes under ``curriculum``.
+    """Train ``agent`` for ``budget_episodes`` training episodes under ``curriculum``, or,
+    where ``budget_steps`` is given (and ``budget_episodes`` is 0 or None), until that many
+    training env steps (see the module docstring).
 
     ``method`` is one of :data:`METHODS` (see the module docstring). ``rgsc`` and ``td``
     need a curriculum that takes feedback (:class:`BanditCurriculum`); the others one that
@@ -243,18 +258,29 @@ def train_with_curriculum(
 
     ``progress`` is called after every chunk of training (an episode, or a bandit step's
     episodes): ``progress(episodes_done, budget_episodes)`` for a plain callable, or
-    ``progress.update(n_new_episodes)`` for a tqdm-like bar. ``eval_hook(episodes_done)`` is
-    called after the chunk in which ``episodes_done`` reaches or passes a multiple of
-    ``eval_every`` (after every chunk when ``eval_every`` is None or 0); its time is kept out
-    of the training and curriculum timings, and a non-None return is kept in
-    ``result.evals``.
+    ``progress.update(n_new_episodes)`` for a tqdm-like bar (in env steps, against
+    ``budget_steps``, for a budget in steps). ``eval_hook(episodes_done)`` is called after
+    the chunk in which ``episodes_done`` reaches or passes a multiple of ``eval_every`` (or
+    the training env steps a multiple of ``eval_every_steps``; after every chunk when both
+    are None or 0); its time is kept out of the training and curriculum timings, and a
+    non-None return is kept in ``result.evals``.
 
     ``env`` defaults to ``gymnasium.make(env_id, **curriculum.settings[0])``; the physics of
     each episode are set with ``env.unwrapped.set_physics(**setting)`` before its reset.
     """
     if method not in METHODS:
         raise ValueError(f"unknown method {method!r} (known: {', '.join(METHODS)})")
-    budget = _check_positive_int("budget_episodes", budget_episodes)
+    if budget_steps is not None and budget_steps != 0:
+        steps_budget = _check_positive_int("budget_steps", budget_steps)
+        if budget_episodes:
+            raise ValueError(
+                f"a budget counts episodes or env steps, not both: got budget_episodes="
+                f"{budget_episodes!r} and budget_steps={budget_steps!r}"
+            )
+        budget = 0
+    else:
+        steps_budget = 0
+        budget = _check_positive_int("budget_episodes", budget_episodes)
     K = _check_positive_int("K", K)
     per_step = _check_positive_int("episodes_per_step", episodes_per_step)
     wants_feedback = method in BANDIT_METHODS
@@ -263,17 +289,28 @@ def train_with_curriculum(
         raise ValueError(f"method {method!r} needs {kind}, got {type(curriculum).__name__}")
     if eval_every is not None and (isinstance(eval_every, bool) or eval_every < 0):
         raise ValueError(f"eval_every must be None or an integer >= 0, got {eval_every!r}")
+    if eval_every_steps is not None and (
+        isinstance(eval_every_steps, bool) or eval_every_steps < 0
+    ):
+        raise ValueError(
+            f"eval_every_steps must be None or an integer >= 0, got {eval_every_steps!r}"
+        )
+    if eval_every and eval_every_steps:
+        raise ValueError("checkpoints are spaced by eval_every or eval_every_steps, not both")
 
     rng = np.random.default_rng(
         np.random.SeedSequence(seed, spawn_key=(_LOOP_STREAM,)) if seed is not None else None
     )
     if env is None:
         env = gym.make(env_id, **curriculum.settings[0])
-    result = CurriculumResult(method, env_id, budget, K, per_step, seed)
+    result = CurriculumResult(method, env_id, budget, K, per_step, seed, steps_budget)
     t_start = time.perf_counter()
     done = 0
     last_eval_mark = 0
     progress_done = 0
+
+    def exhausted() -> bool:
+        return result.env_steps >= steps_budget if steps_budget else done >= budget
 
     def draw_seeds(n: int) -> list[int]:
         return [int(s) for s in rng.integers(0, TRAIN_SEED_HIGH, size=n)]
@@ -312,15 +349,19 @@ def train_with_curriculum(
     def after_chunk() -> None:
         nonlocal last_eval_mark, progress_done
         if progress is not None:
+            count = min(result.env_steps, steps_budget) if steps_budget else done
             if hasattr(progress, "update"):  # a tqdm-like bar
-                progress.update(done - progress_done)
+                progress.update(count - progress_done)
             else:
-                progress(done, budget)
-            progress_done = done
+                progress(count, steps_budget or budget)
+            progress_done = count
         if eval_hook is None:
             return
-        if eval_every:
-            mark = done // int(eval_every)
+        if eval_every or eval_every_steps:
+            if eval_every_steps:
+                mark = result.env_steps // int(eval_every_steps)
+            else:
+                mark = done // int(eval_every)
             if mark <= last_eval_mark:
                 return
             last_eval_mark = mark
@@ -331,17 +372,17 @@ def train_with_curriculum(
             result.evals.append((done, value))
 
     if not wants_feedback:
-        while done < budget:
+        while not exhausted():
             index, setting = curriculum.next_setting()
             train(index, setting, draw_seeds(1), 0)
             after_chunk()
     else:
         step = 0
-        while done < budget:
+        while not exhausted():
             step += 1
             index, setting = curriculum.next_setting()
             seeds = draw_seeds(K)
-            n_train = min(K * per_step, budget - done)
+            n_train = K * per_step if steps_budget else min(K * per_step, budget - done)
             schedule = (seeds * per_step)[:n_train]
             row: dict[str, Any] = {"step": step, "index": index, "setting": dict(setting)}
             row["seeds"] = seeds

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from itertools import product
+from typing import Any
 
 from rgsc.experiments.spec import RunSpec
 
@@ -53,6 +54,24 @@ class Experiment:
     """Exp3.S ε and β from the paper's Appendix B for this env."""
 
 
+#: Comparison columns that are a method run with non-default curriculum settings. Eq. 2 as
+#: printed has no step size, i.e. η = 1; rgsc's default η is a documented choice
+#: (``docs/decisions.md``), so the algorithm as written runs beside it.
+VARIANTS: dict[str, tuple[str, dict[str, Any]]] = {
+    "rgsc_eta1": ("rgsc", {"eta": 1.0}),
+}
+
+
+def column_of(spec: RunSpec) -> str:
+    """The comparison column a run belongs to: a :data:`VARIANTS` name, else its method."""
+    for name, (method, overrides) in VARIANTS.items():
+        if spec.method == method and all(
+            getattr(spec.curriculum, k) == v for k, v in overrides.items()
+        ):
+            return name
+    return spec.method
+
+
 def _masses(ms: list[float]) -> list[dict[str, float]]:
     return [{"mass": m} for m in ms]
 
@@ -75,7 +94,7 @@ EXPERIMENTS: dict[str, Experiment] = {
         Experiment("table3", "Table 3: pendulum methods (success rate)",
                    "rgsc/Pendulum-v0", "methods", _masses(PENDULUM_TRAIN),
                    _masses(PENDULUM_TEST), "success",
-                   methods=("joint", "per", "td", "rgsc"), grid="table1"),
+                   methods=("joint", "per", "td", "rgsc", "rgsc_eta1"), grid="table1"),
         Experiment("table4", "Table 4: cart-pole methods (success rate)",
                    "rgsc/CartPoleContinuous-v0", "methods", CARTPOLE_SETTINGS,
                    CARTPOLE_SETTINGS, "success", methods=("joint", "rgsc"), grid="table7",
@@ -89,8 +108,30 @@ EXPERIMENTS: dict[str, Experiment] = {
         Experiment("fig6", "Figure 6: more RGSC curricula (pendulum)",
                    "rgsc/Pendulum-v0", "curricula", _masses(PENDULUM_TRAIN),
                    _masses(PENDULUM_TEST), "success", methods=("rgsc",), source="table3"),
+        Experiment("fig_eta1", "RGSC curricula with η = 1, as eq. 2 is printed (pendulum)",
+                   "rgsc/Pendulum-v0", "curricula", _masses(PENDULUM_TRAIN),
+                   _masses(PENDULUM_TEST), "success", methods=("rgsc_eta1",),
+                   source="table3"),
     ]
 }  # fmt: skip
+
+
+@dataclass(frozen=True)
+class Probe:
+    """One env's part of a profile's budget study (see :func:`budget_specs`)."""
+
+    env_id: str
+    grid: str
+    """The grid experiment whose test settings every checkpoint evaluates."""
+    settings: tuple[tuple[tuple[str, float], ...], ...]
+    """The training settings probed (a light and a heavy one), as sorted (name, value) pairs."""
+    budget_episodes: int = 0
+    """Training episodes, or 0 where the study counts env steps."""
+    budget_steps: int = 0
+    """Training env steps, where the study counts steps."""
+    every: int = 0
+    """Checkpoint spacing, in the budget's unit."""
+    seeds: tuple[int, ...] = (0, 1)
 
 
 @dataclass(frozen=True)
@@ -99,15 +140,25 @@ class Profile:
     budget_episodes: dict[str, int]
     """Training episodes per env id (pendulum episodes are 300 steps, cart-pole ≤ 500)."""
     trials: dict[str, int | dict[str, int]]
-    """Trials per experiment; for ``methods`` experiments, per method."""
+    """Trials per experiment; for ``methods`` experiments, per column (a method or a
+    :data:`VARIANTS` name; a column left out has no runs in this profile)."""
     eval_episodes: dict[str, int]
     """Test episodes per test setting, per env id."""
     figure_runs: dict[str, int] = field(default_factory=lambda: {"fig1": 2, "fig6": 4})
-    """How many RGSC runs each curriculum figure shows."""
+    """How many RGSC runs each curriculum figure shows (a figure left out shows none)."""
     K: int = 3
     """Initial states per bandit step."""
     eval_every: int = 0
     """Checkpoint evaluations every this many episodes (0: final only)."""
+    budget_steps: dict[str, int] = field(default_factory=dict)
+    """Envs whose budget counts training env steps instead (then ``budget_episodes`` is not
+    used for them), e.g. cart-pole, whose untrained episodes last ~10 steps."""
+    eval_every_steps: dict[str, int] = field(default_factory=dict)
+    """Checkpoint spacing in env steps, for the envs of ``budget_steps``."""
+    budget_study: tuple[Probe, ...] = ()
+    """The runs the budgets were chosen from (``rgsc run budgets``), env by env."""
+    save_weights: bool = False
+    """Keep each run's final actor in its record, to re-evaluate without retraining."""
 
 
 _EVAL = {
@@ -117,17 +168,39 @@ _EVAL = {
     "rgsc/BallPush-v0": 50,
 }
 
+
+def _s(**kw: float) -> tuple[tuple[str, float], ...]:
+    return tuple(sorted(kw.items()))
+
+
+_LIGHT_HEAVY = (_s(mass=2.0), _s(mass=10.0))
+_CARTPOLE_PROBES = (_s(pole_mass=0.1, cart_mass=1.0), _s(pole_mass=1.0, cart_mass=5.0))
+
+
+def _study(episodes: int, every: int, steps: int, every_steps: int) -> tuple[Probe, ...]:
+    """Light and heavy settings of every env, two seeds: ``episodes`` (pendulums, ball-push)
+    or ``steps`` (cart-pole) each, checkpoints every ``every`` / ``every_steps``."""
+    return (
+        Probe("rgsc/Pendulum-v0", "table1", _LIGHT_HEAVY, episodes, every=every),
+        Probe("rgsc/PymunkPendulum-v0", "table6", _LIGHT_HEAVY, episodes, every=every),
+        Probe("rgsc/BallPush-v0", "table2", _LIGHT_HEAVY, episodes, every=every),
+        Probe("rgsc/CartPoleContinuous-v0", "table7", _CARTPOLE_PROBES, budget_steps=steps,
+              every=every_steps),
+    )  # fmt: skip
+
+
 PROFILES: dict[str, Profile] = {
     "smoke": Profile(
         "smoke",
         budget_episodes={k: 4 for k in _EVAL},
         trials={"table1": 1, "table2": 1, "table6": 1, "table7": 1,
-                "table3": {"joint": 1, "per": 1, "td": 1, "rgsc": 2},
+                "table3": {"joint": 1, "per": 1, "td": 1, "rgsc": 2, "rgsc_eta1": 1},
                 "table4": {"joint": 1, "rgsc": 1}, "table5": {"joint": 1, "per": 1, "rgsc": 1}},
         eval_episodes={"rgsc/Pendulum-v0": 2, "rgsc/PymunkPendulum-v0": 2,
                        "rgsc/CartPoleContinuous-v0": 2, "rgsc/BallPush-v0": 5},
-        figure_runs={"fig1": 2, "fig6": 2},
+        figure_runs={"fig1": 2, "fig6": 2, "fig_eta1": 1},
         K=2,
+        budget_study=_study(episodes=4, every=2, steps=200, every_steps=100),
     ),
     "quick": Profile(
         "quick",
@@ -145,11 +218,15 @@ PROFILES: dict[str, Profile] = {
         budget_episodes={"rgsc/Pendulum-v0": 400, "rgsc/PymunkPendulum-v0": 400,
                          "rgsc/CartPoleContinuous-v0": 300, "rgsc/BallPush-v0": 400},
         trials={"table1": 8, "table2": 6, "table6": 6, "table7": 6,
-                "table3": {"joint": 14, "per": 14, "td": 13, "rgsc": 14},
+                "table3": {"joint": 14, "per": 14, "td": 13, "rgsc": 14, "rgsc_eta1": 14},
                 "table4": {"joint": 6, "rgsc": 14}, "table5": {"joint": 6, "per": 6, "rgsc": 6}},
         eval_episodes=_EVAL,
-        figure_runs={"fig1": 2, "fig6": 6},
+        figure_runs={"fig1": 2, "fig6": 6, "fig_eta1": 4},
         eval_every=50,
+        budget_steps={"rgsc/CartPoleContinuous-v0": 60_000},
+        eval_every_steps={"rgsc/CartPoleContinuous-v0": 10_000},
+        budget_study=_study(episodes=800, every=50, steps=120_000, every_steps=10_000),
+        save_weights=True,
     ),
 }  # fmt: skip
 
@@ -175,37 +252,51 @@ def _variables(settings: list[dict[str, float]]) -> dict[str, list[float]]:
     return {k: sorted({s[k] for s in settings}) for k in keys}
 
 
+def _budget(env_id: str, profile: Profile) -> dict[str, int]:
+    """:meth:`RunSpec.make`'s budget and checkpoint arguments for one env of a profile."""
+    if env_id in profile.budget_steps:
+        return {"budget_episodes": 0, "budget_steps": profile.budget_steps[env_id],
+                "eval_every_steps": profile.eval_every_steps.get(env_id, 0)}  # fmt: skip
+    return {"budget_episodes": profile.budget_episodes[env_id], "eval_every": profile.eval_every}
+
+
 def grid_specs(exp: Experiment, profile: Profile) -> list[RunSpec]:
     """One ``fixed`` run per (train setting, trial)."""
     n = profile.trials[exp.name]
     assert isinstance(n, int)
     return [
         RunSpec.make(
-            exp.env_id, "fixed", {k: [v] for k, v in s.items()},
-            profile.budget_episodes[exp.env_id], seed=trial,
+            exp.env_id, "fixed", {k: [v] for k, v in s.items()}, seed=trial,
             test_settings=exp.test_settings, n_episodes=profile.eval_episodes[exp.env_id],
-            eval_every=profile.eval_every,
+            **_budget(exp.env_id, profile),
         )
         for s in exp.train_settings
         for trial in range(n)
     ]  # fmt: skip
 
 
-def method_specs(exp: Experiment, profile: Profile, method: str) -> list[RunSpec]:
-    """The trials of one method of a comparison experiment."""
+def columns(exp: Experiment, profile: Profile) -> list[str]:
+    """A comparison's columns that have runs in ``profile`` (in the experiment's order)."""
     counts = profile.trials[exp.name]
     assert isinstance(counts, dict)
+    return [m for m in exp.methods if counts.get(m, 0) > 0]
+
+
+def method_specs(exp: Experiment, profile: Profile, column: str) -> list[RunSpec]:
+    """The trials of one column (a method, or a :data:`VARIANTS` name) of a comparison."""
+    counts = profile.trials[exp.name]
+    assert isinstance(counts, dict)
+    method, overrides = VARIANTS.get(column, (column, {}))
     agent = {"prioritized": True} if method == "per" else {}
-    curriculum = {"K": profile.K, "eps": exp.eps_beta, "beta": exp.eps_beta}
+    curriculum = {"K": profile.K, "eps": exp.eps_beta, "beta": exp.eps_beta, **overrides}
     return [
         RunSpec.make(
-            exp.env_id, method, _variables(exp.train_settings),
-            profile.budget_episodes[exp.env_id], seed=trial,
+            exp.env_id, method, _variables(exp.train_settings), seed=trial,
             test_settings=exp.test_settings, n_episodes=profile.eval_episodes[exp.env_id],
-            eval_every=profile.eval_every, agent=agent,
-            curriculum=curriculum if method in ("rgsc", "td") else None,
+            agent=agent, curriculum=curriculum if method in ("rgsc", "td") else None,
+            **_budget(exp.env_id, profile),
         )
-        for trial in range(counts[method])
+        for trial in range(counts.get(column, 0))
     ]  # fmt: skip
 
 
@@ -217,12 +308,39 @@ def experiment_specs(name: str, profile: str | Profile) -> list[RunSpec]:
         return grid_specs(exp, prof)
     if exp.kind == "methods":
         specs = experiment_specs(exp.grid, prof) if exp.grid else []
-        for m in exp.methods:
+        for m in columns(exp, prof):
             specs += method_specs(exp, prof, m)
         return specs
-    # curricula figures draw the first few RGSC runs of their source comparison
+    # curricula figures draw the first few runs of their column of the source comparison
     src = get_experiment(exp.source)
-    return method_specs(src, prof, "rgsc")[: prof.figure_runs[exp.name]]
+    return method_specs(src, prof, exp.methods[0])[: prof.figure_runs.get(exp.name, 0)]
+
+
+def budget_specs(profile: str | Profile) -> list[RunSpec]:
+    """The runs of a profile's budget study: every probed setting × seed, env by env.
+
+    Each run trains a light or a heavy setting to about twice the budget in question, with
+    the whole test grid of its env evaluated at regular checkpoints, so the curves show where
+    learning has plateaued (``figures/<profile>/budgets.png``, ``docs/decisions.md``).
+    """
+    prof = get_profile(profile) if isinstance(profile, str) else profile
+    specs = []
+    for p in prof.budget_study:
+        if p.budget_steps:
+            budget = {"budget_episodes": 0, "budget_steps": p.budget_steps,
+                      "eval_every_steps": p.every}  # fmt: skip
+        else:
+            budget = {"budget_episodes": p.budget_episodes, "eval_every": p.every}
+        specs += [
+            RunSpec.make(
+                p.env_id, "fixed", {k: [v] for k, v in setting}, seed=seed,
+                test_settings=EXPERIMENTS[p.grid].test_settings,
+                n_episodes=prof.eval_episodes[p.env_id], **budget,
+            )
+            for setting in p.settings
+            for seed in p.seeds
+        ]  # fmt: skip
+    return specs
 
 
 def all_specs(profile: str | Profile) -> list[RunSpec]:

@@ -15,6 +15,7 @@ import pandas as pd
 from rgsc.experiments.profiles import (
     EXPERIMENTS,
     Experiment,
+    column_of,
     experiment_specs,
     get_experiment,
     get_profile,
@@ -37,6 +38,7 @@ def collect(experiment: str, profile: str, store: RunStore | None = None) -> pd.
     frames = []
     for spec in _done_specs(experiment_specs(experiment, profile), store):
         df = store.load_eval(spec)
+        df["method"] = column_of(spec)  # a variant's column, e.g. rgsc_eta1
         df["hash"] = spec.hash
         frames.append(df)
     if not frames:
@@ -50,7 +52,7 @@ def collect_curves(experiment: str, profile: str, store: RunStore | None = None)
     frames = []
     for spec in _done_specs(experiment_specs(experiment, profile), store):
         df = store.load_curve(spec)
-        df["method"], df["train"], df["trial"] = spec.method, spec.train_label, spec.seed
+        df["method"], df["train"], df["trial"] = column_of(spec), spec.train_label, spec.seed
         frames.append(df)
     return pd.concat(frames, ignore_index=True) if frames else pd.DataFrame()
 
@@ -120,6 +122,8 @@ def status_table(profile: str, store: RunStore | None = None) -> pd.DataFrame:
     rows = []
     for name, exp in EXPERIMENTS.items():
         specs = experiment_specs(name, profile)
+        if not specs:  # a column this profile leaves out (quick has no η = 1 runs)
+            continue
         finished = [s for s in specs if s.hash in done]
         secs = sum(store.load_json(s, "timings.json")["total_s"] for s in finished)
         rows.append({"experiment": name, "done": len(finished), "total": len(specs),

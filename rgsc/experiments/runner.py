@@ -7,6 +7,7 @@ for a finished one.
 
 from __future__ import annotations
 
+import datetime as _dt
 import math
 import os
 import signal
@@ -20,6 +21,7 @@ from rgsc.curriculum import make_curriculum, product_settings, train_with_curric
 from rgsc.curriculum.loop import setting_label
 from rgsc.experiments.spec import RunSpec
 from rgsc.experiments.store import RunStore, StoreError, atomic_write_json, atomic_write_text
+from rgsc.machine import machine_label
 
 
 class NonFiniteError(RuntimeError):
@@ -124,6 +126,10 @@ def execute(
             group.leave(slot)  # never leave the other members waiting for this one
 
 
+def _utc_now() -> str:
+    return _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds")
+
+
 class _Guard:
     """Called after every chunk of training: stops a run whose parameters stop being finite."""
 
@@ -139,7 +145,7 @@ class _Guard:
             self.fault = None
         if not _all_finite(self.agent):
             raise NonFiniteError(
-                f"non-finite parameter after {done} episodes (env step {self.agent.global_step})",
+                f"non-finite parameter after {done} of {total} (env step {self.agent.global_step})",
                 env_step=int(self.agent.global_step),
             )
 
@@ -156,6 +162,7 @@ def _train_and_record(
     if fault == "kill":
         os.kill(os.getpid(), signal.SIGKILL)
     t_start = time.perf_counter()
+    started = _utc_now()
     config = spec.agent_config()
     if group is None:
         agent = DDPG.for_env(spec.env_id, config, seed=spec.seed)
@@ -174,7 +181,7 @@ def _train_and_record(
         checkpoints.extend(_tidy(spec, rows, episode=episode, env_step=agent.global_step))
         eval_s += time.perf_counter() - t0
 
-    every = spec.eval.every_episodes
+    every, every_steps = spec.eval.every_episodes, spec.eval.every_steps
     result = train_with_curriculum(
         agent,
         spec.env_id,
@@ -185,8 +192,10 @@ def _train_and_record(
         episodes_per_step=spec.curriculum.episodes_per_step,
         seed=spec.seed,
         progress=_Guard(agent, fault),
-        eval_hook=eval_hook if every > 0 else None,
+        eval_hook=eval_hook if every > 0 or every_steps > 0 else None,
         eval_every=every,
+        budget_steps=spec.budget_steps or None,
+        eval_every_steps=every_steps or None,
     )
     if group is not None:
         group.leave(slot)  # training is over: the others go on without this agent
@@ -221,6 +230,10 @@ def _train_and_record(
         "env_steps": int(agent.global_step),
         "episodes": int(len(curve)),
         "pid": os.getpid(),
+        # When the run was made (reports give the date range of a profile's runs).
+        "started_utc": started,
+        "finished_utc": _utc_now(),
+        "machine": machine_label(),
         # Which implementation made the updates (the same numbers either way).
         "native_update": getattr(agent, "_native", None) is not None,
     }

@@ -68,6 +68,8 @@ class EvalSpec:
     """Test episodes per test setting (6 for the pendulums and cart-pole, 50 for ball-push)."""
     every_episodes: int = 0
     """Also evaluate every this many training episodes (0: only at the end), for curves."""
+    every_steps: int = 0
+    """Or every this many training env steps (0: not by steps); at most one of the two."""
 
 
 @dataclass(frozen=True)
@@ -81,7 +83,8 @@ class RunSpec:
     variables: tuple[tuple[str, tuple[float, ...]], ...]
     """Training settings of interest: (physics name, values). ``fixed`` has one value each."""
     budget_episodes: int
-    """Training episodes (pre/post curriculum evaluations are not training)."""
+    """Training episodes (pre/post curriculum evaluations are not training); 0 when the budget
+    is counted in env steps (``budget_steps``)."""
     seed: int
     """Seeds the agent, noise, replay, curriculum and training initial states."""
     eval: EvalSpec
@@ -90,6 +93,10 @@ class RunSpec:
     """Overrides of :class:`rgsc.agents.DDPGConfig` defaults, as sorted (name, value) pairs."""
     curriculum: CurriculumSpec = field(default_factory=CurriculumSpec)
     """Bandit parameters, used by ``rgsc`` and ``td``."""
+    budget_steps: int = 0
+    """Training env steps, for envs where episodes are a poor unit (a falling cart-pole's last
+    ~10 steps). When set, ``budget_episodes`` is 0, and training stops after the episode (or
+    bandit step) in which the count reaches it."""
 
     def __post_init__(self) -> None:
         if self.env_id not in ENVS:
@@ -107,14 +114,27 @@ class RunSpec:
             raise ValueError("a run needs at least one training variable")
         if self.method == "fixed" and any(len(v) != 1 for _, v in self.variables):
             raise ValueError(f"method 'fixed' takes one value per variable, got {self.variables}")
-        if isinstance(self.budget_episodes, bool) or not isinstance(self.budget_episodes, int):
-            raise ValueError(f"budget_episodes must be an integer, got {self.budget_episodes!r}")
-        if self.budget_episodes < 1:
+        for name in ("budget_episodes", "budget_steps"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or value < 0:
+                raise ValueError(f"{name} must be a non-negative integer, got {value!r}")
+        if self.budget_steps and self.budget_episodes:
+            raise ValueError(
+                f"a budget counts episodes or env steps, not both: got budget_episodes="
+                f"{self.budget_episodes} and budget_steps={self.budget_steps}"
+            )
+        if not self.budget_steps and self.budget_episodes < 1:
             raise ValueError(f"budget_episodes must be >= 1, got {self.budget_episodes!r}")
         if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
             raise ValueError(f"seed must be a non-negative integer, got {self.seed!r}")
         if self.eval.n_episodes < 1:
             raise ValueError(f"eval n_episodes must be >= 1, got {self.eval.n_episodes!r}")
+        for name in ("every_episodes", "every_steps"):
+            value = getattr(self.eval, name)
+            if isinstance(value, bool) or not isinstance(value, int) or value < 0:
+                raise ValueError(f"eval {name} must be a non-negative integer, got {value!r}")
+        if self.eval.every_episodes and self.eval.every_steps:
+            raise ValueError("checkpoints are spaced in episodes or in env steps, not both")
         for s in self.eval.test_settings:
             for name, v in s:
                 if name not in keys:
@@ -136,6 +156,8 @@ class RunSpec:
         eval_every: int = 0,
         agent: dict[str, Any] | None = None,
         curriculum: dict[str, Any] | None = None,
+        budget_steps: int = 0,
+        eval_every_steps: int = 0,
     ) -> RunSpec:
         """Friendly constructor from plain dicts and lists (the JSON shape)."""
         if not isinstance(variables, dict):
@@ -167,9 +189,15 @@ class RunSpec:
             variables=var,
             budget_episodes=budget_episodes,
             seed=seed,
-            eval=EvalSpec(tests, n_episodes=n_episodes, every_episodes=eval_every),
+            eval=EvalSpec(
+                tests,
+                n_episodes=n_episodes,
+                every_episodes=eval_every,
+                every_steps=eval_every_steps,
+            ),
             agent=agent_t,
             curriculum=cur,
+            budget_steps=budget_steps,
         )
 
     # -- views --------------------------------------------------------------------------
@@ -225,6 +253,8 @@ class RunSpec:
                 eval_every=ev.get("every_episodes", 0),
                 agent=d.get("agent"),
                 curriculum=d.get("curriculum"),
+                budget_steps=d.get("budget_steps", 0),
+                eval_every_steps=ev.get("every_steps", 0),
             )
         except (KeyError, TypeError) as e:
             raise ValueError(f"broken run spec: missing or bad field {e}") from None

@@ -7,7 +7,8 @@ Layout of ``<store>/<hash>/``::
     checkpoints.csv   tidy evaluation rows at checkpoints (when the spec asks for them)
     eval.csv          tidy evaluation rows of the final policy
     curriculum.json   the curriculum's history (probabilities at every bandit step)
-    timings.json      wall-clock seconds: training, curriculum evaluations, final evaluation
+    timings.json      wall-clock seconds: training, curriculum evaluations, final evaluation;
+                      env steps; when the run started and finished (UTC)
     policy/           the actor weights + config JSON (optional)
     DONE              completion marker: JSON with the SHA-256 of every file above
 

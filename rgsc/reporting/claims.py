@@ -38,7 +38,14 @@ import numpy as np
 import pandas as pd
 from scipy.stats import rankdata
 
-from rgsc.experiments.profiles import experiment_specs, get_experiment
+from rgsc.curriculum.exp3s import DEFAULT_ETA
+from rgsc.experiments.profiles import (
+    VARIANTS,
+    columns,
+    experiment_specs,
+    get_experiment,
+    get_profile,
+)
 from rgsc.experiments.results import HIGHER_IS_BETTER, collect, trial_scores
 from rgsc.reporting.context import ReportContext
 from rgsc.reporting.paper import load_paper_table
@@ -65,6 +72,7 @@ COLUMNS = [
     "n_trials",
     "verdict",
     "note",
+    "eta",
 ]
 
 
@@ -82,6 +90,8 @@ class Claim:
     n_trials: int
     verdict: str
     note: str = ""
+    eta: str = ""
+    """The Exp3.S step size of the RGSC runs the verdict rests on (empty: no RGSC runs)."""
 
 
 def _quantiles(samples: np.ndarray) -> tuple[float, float]:
@@ -124,6 +134,21 @@ def verdict_at_most(lo: float, hi: float, threshold: float, n_min: int) -> str:
     if lo > threshold:
         return CONTRADICTED
     return INCONCLUSIVE
+
+
+def eta_of(column: str) -> str:
+    """Which η a comparison column's RGSC runs used, for the claims table."""
+    method, overrides = VARIANTS.get(column, (column, {}))
+    if method != "rgsc":
+        return ""
+    if "eta" in overrides:
+        return f"{overrides['eta']:g} (as printed)"
+    return f"{DEFAULT_ETA:g} (default)"
+
+
+def _paper_column(column: str) -> str:
+    """The paper's column a variant is compared with: its method's (the paper has one RGSC)."""
+    return VARIANTS.get(column, (column, {}))[0]
 
 
 # -- data --------------------------------------------------------------------------------------
@@ -230,12 +255,16 @@ def compare_claim(
     higher = HIGHER_IS_BETTER[exp.metric]
     sign = 1.0 if higher else -1.0
     paper = load_paper_table(name).frame
-    p = sign * (paper.loc[AVG, a] - paper.loc[AVG, b]) if b in paper else np.nan
+    pa, pb = _paper_column(a), _paper_column(b)
+    p = sign * (paper.loc[AVG, pa] - paper.loc[AVG, pb]) if pb in paper else np.nan
     word = "success" if higher else "error"
     stat = f"{a} − {b}, average {word}" if higher else f"{b} − {a}, average error"
     groups = method_trials(name, ctx)
+    eta = eta_of(a) or eta_of(b)
     if a not in groups or b not in groups:
-        return _insufficient(cid, text, name, stat, "> 0", p, f"no finished {a} or {b} runs", n=0)
+        c = _insufficient(cid, text, name, stat, "> 0", p, f"no finished {a} or {b} runs", n=0)
+        c.eta = eta
+        return c
     va, vb = groups[a], groups[b]
     d = sign * (va.mean() - vb.mean())
     rng = np.random.default_rng(seed)
@@ -243,15 +272,22 @@ def compare_claim(
     lo, hi = _quantiles(boots)
     n_min = min(va.size, vb.size)
     note = f"{a} {va.mean():.3f} (n={va.size}) vs {b} {vb.mean():.3f} (n={vb.size})"
-    return Claim(
-        cid, text, name, stat, "> 0", p, d, lo, hi, n_min, verdict_greater(lo, hi, 0.0, n_min), note
-    )
+    verdict = verdict_greater(lo, hi, 0.0, n_min)
+    return Claim(cid, text, name, stat, "> 0", p, d, lo, hi, n_min, verdict, note, eta)
 
 
 def oracle_claim(
-    cid: str, text: str, name: str, tolerance: float, ctx: ReportContext, *, seed: int = 0
+    cid: str,
+    text: str,
+    name: str,
+    tolerance: float,
+    ctx: ReportContext,
+    *,
+    seed: int = 0,
+    column: str = "rgsc",
 ) -> Claim:
-    """RGSC close to the oracle: success gap (oracle − RGSC) ≤ tol, or error ratio ≤ tol."""
+    """RGSC (``column``: ``rgsc`` or a variant) close to the oracle: success gap (oracle −
+    RGSC) ≤ tol, or error ratio ≤ tol."""
     exp = get_experiment(name)
     higher = HIGHER_IS_BETTER[exp.metric]
     paper = load_paper_table(name).frame
@@ -271,11 +307,11 @@ def oracle_claim(
             return np.where(best > 0, rgsc / best, np.inf)
 
     grid = grid_trials(exp.grid, ctx)
-    rg = method_trials(name, ctx).get("rgsc")
+    rg = method_trials(name, ctx).get(column)
     if not grid or rg is None:
-        return _insufficient(
-            cid, text, name, stat, threshold, p, "no finished grid or RGSC runs", n=0
-        )
+        c = _insufficient(cid, text, name, stat, threshold, p, "no finished grid or RGSC runs")
+        c.eta = eta_of(column)
+        return c
     ours = float(gap(np.array([[v.mean() for v in grid.values()]]), np.array([rg.mean()]))[0])
     rng = np.random.default_rng(seed)
     boots = gap(
@@ -307,6 +343,7 @@ def oracle_claim(
         n_min,
         verdict_at_most(lo, hi, tolerance, n_min),
         note,
+        eta_of(column),
     )
 
 
@@ -422,6 +459,8 @@ def compute_claims(ctx: ReportContext, compute: pd.DataFrame | None = None) -> l
                 note,
             )
         )
+    for c in out:
+        c.eta = eta_of("rgsc")
     return out
 
 
@@ -461,6 +500,7 @@ def uniformity_claim(ctx: ReportContext, *, seed: int = 0) -> Claim:
         v.size,
         verdict_greater(lo, hi, 0.05, v.size),
         f"{v.size} run(s); the paper shows the curricula as heatmaps only",
+        eta_of("rgsc"),
     )
 
 
@@ -589,6 +629,7 @@ def _check_claims(
         compare_claim(
             "4c", "pendulum: RGSC ≥ TD-error-guided curriculum", "table3", "rgsc", "td", ctx
         ),
+        *_eta1_claims(ctx),
         oracle_claim("5a", "pendulum: RGSC within 1% of the oracle's success", "table3", 0.01, ctx),
         oracle_claim(
             "5b", "cart-pole: RGSC within 4% of the oracle's success", "table4", 0.04, ctx
@@ -601,6 +642,29 @@ def _check_claims(
         ceiling_claim(ceiling_check(ctx) if ceiling is None else ceiling),
     ]
     return pd.DataFrame([c.__dict__ for c in claims], columns=COLUMNS).set_index("id")
+
+
+def _eta1_claims(ctx: ReportContext) -> list[Claim]:
+    """Claims 4a–c and 5a for RGSC as eq. 2 is printed (η = 1), where the profile runs it."""
+    if "rgsc_eta1" not in columns(get_experiment("table3"), get_profile(ctx.profile)):
+        return []
+    return [
+        compare_claim(
+            "4a′", "pendulum: RGSC with η = 1 ≥ joint", "table3", "rgsc_eta1", "joint", ctx
+        ),
+        compare_claim("4b′", "pendulum: RGSC with η = 1 ≥ PER", "table3", "rgsc_eta1", "per", ctx),
+        compare_claim(
+            "4c′", "pendulum: RGSC with η = 1 ≥ TD-error-guided", "table3", "rgsc_eta1", "td", ctx
+        ),
+        oracle_claim(
+            "5a′",
+            "pendulum: RGSC with η = 1 within 1% of the oracle's success",
+            "table3",
+            0.01,
+            ctx,
+            column="rgsc_eta1",
+        ),
+    ]
 
 
 VERDICT_COLOURS = {

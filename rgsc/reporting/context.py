@@ -12,10 +12,7 @@ from __future__ import annotations
 import datetime as _dt
 import html
 import json
-import os
-import platform
 from dataclasses import dataclass, field
-from functools import cache
 from pathlib import Path
 from typing import Any
 
@@ -23,32 +20,17 @@ import pandas as pd
 
 from rgsc.experiments.profiles import experiment_specs, get_profile
 from rgsc.experiments.store import RunStore, atomic_write_text
-from rgsc.paths import FIGURES, RESULTS
+from rgsc.machine import machine_info, machine_label
+from rgsc.paths import FIGURES, RESULTS, ROOT
 
 
-@cache
-def machine_info() -> dict[str, Any]:
-    """The machine running this process: host name, CPU model, core count, OS, Python."""
-    cpu = platform.processor() or platform.machine()
+def _portable(path: Path) -> str:
+    """``path`` relative to the repository when inside it, so outputs name no machine's
+    folders."""
     try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.lower().startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    return {
-        "node": platform.node(),
-        "cpu": cpu,
-        "cores": os.cpu_count() or 1,
-        "os": f"{platform.system()} {platform.release()}",
-        "python": platform.python_version(),
-    }
-
-
-def machine_label() -> str:
-    m = machine_info()
-    return f"{m['node']} ({m['cpu']}, {m['cores']} cores)"
+        return Path(path).resolve().relative_to(ROOT).as_posix()
+    except ValueError:
+        return str(path)
 
 
 @dataclass
@@ -93,7 +75,7 @@ class ReportContext:
             "profile": self.profile,
             "machine": machine_info(),
             "created": self.created,
-            "run_store": str(self.store.root),
+            "run_store": _portable(self.store.root),
             **extra,
         }
 
@@ -128,6 +110,16 @@ class ReportContext:
             specs = {s.hash for s in experiment_specs(name, self.profile)}
             rows.append({"experiment": name, "done": len(specs & done), "total": len(specs)})
         return pd.DataFrame(rows)
+
+    def sweep(self, specs: list) -> Any:
+        """Train what ``specs`` lack in this context's store (keeping each run's actor where
+        the profile says so), then :meth:`check_sweep` the result."""
+        from rgsc.experiments import run_sweep
+
+        save = get_profile(self.profile).save_weights
+        return self.check_sweep(
+            run_sweep(specs, store=self.store, progress=False, save_weights=save)
+        )
 
     def check_sweep(self, result: Any) -> Any:
         """Raise (naming every failed run) unless a :func:`run_sweep` result is ok."""

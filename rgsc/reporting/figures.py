@@ -22,7 +22,7 @@ import numpy as np
 import pandas as pd
 import seaborn as sns
 
-from rgsc.experiments.profiles import experiment_specs, get_experiment
+from rgsc.experiments.profiles import column_of, experiment_specs, get_experiment
 from rgsc.experiments.results import HIGHER_IS_BETTER, collect_curves
 from rgsc.experiments.runner import setting_label, settings_of
 from rgsc.reporting.context import ReportContext
@@ -90,7 +90,7 @@ def curriculum_frame(names: list[str] | str, ctx: ReportContext) -> pd.DataFrame
                         {
                             "experiment": name,
                             "run": spec.hash,
-                            "method": spec.method,
+                            "method": column_of(spec),
                             "trial": spec.seed,
                             "step": int(h["step"]),
                             "variable": "joint",
@@ -108,7 +108,7 @@ def curriculum_frame(names: list[str] | str, ctx: ReportContext) -> pd.DataFrame
                                 {
                                     "experiment": name,
                                     "run": spec.hash,
-                                    "method": spec.method,
+                                    "method": column_of(spec),
                                     "trial": spec.seed,
                                     "step": int(h["step"]),
                                     "variable": k,
@@ -305,7 +305,7 @@ def checkpoint_frame(name: str, ctx: ReportContext) -> pd.DataFrame:
     for spec in experiment_specs(name, ctx.profile):
         p = ctx.store.run_dir(spec) / "checkpoints.csv"
         if spec.hash in done and p.exists():
-            frames.append(pd.read_csv(p))
+            frames.append(pd.read_csv(p).assign(method=column_of(spec)))
     return pd.concat(frames, ignore_index=True) if frames else pd.DataFrame()
 
 

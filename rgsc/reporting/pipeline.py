@@ -187,12 +187,12 @@ def notebook_parameters(cfg: Config, dirs: Dirs | None = None) -> dict[str, Any]
 def _check_store_has_runs(profile: str, runs_dir: str) -> None:
     """Without training, a store with no finished run of ``profile`` would turn every table
     into empty cells and overwrite the saved ones: refuse, in one line, before any notebook."""
-    from rgsc.experiments.profiles import all_specs
+    from rgsc.experiments.profiles import all_specs, budget_specs
     from rgsc.experiments.store import RunStore
 
     store = RunStore(runs_dir) if runs_dir else RunStore()
     done = store.done_hashes()
-    if not any(s.hash in done for s in all_specs(profile)):
+    if not any(s.hash in done for s in all_specs(profile) + budget_specs(profile)):
         raise UsageError(
             f"no finished run of profile {profile!r} in the run store {store.root} "
             "(set RGSC_RUNS or --runs-dir, or train first)"

@@ -21,7 +21,13 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from rgsc.experiments.profiles import Experiment, experiment_specs, get_experiment, get_profile
+from rgsc.experiments.profiles import (
+    Experiment,
+    columns,
+    experiment_specs,
+    get_experiment,
+    get_profile,
+)
 from rgsc.experiments.results import (
     HIGHER_IS_BETTER,
     bootstrap_ci,
@@ -44,6 +50,7 @@ METHOD_NAMES = {
     "per": "PER",
     "td": "TD-error-guided",
     "rgsc": "RGSC (reward-guided)",
+    "rgsc_eta1": "RGSC, η = 1 (as written)",
     CEILING: "Ceiling",
 }
 #: Heading order of two-variable settings, as the paper writes them: (pole, cart).
@@ -407,7 +414,8 @@ def method_report(name: str, ctx: ReportContext) -> TableReport:
         raise ValueError(f"{name} is a {exp.kind} experiment, not a method comparison")
     df = collect(name, ctx.profile, ctx.store)
     rows = [*_labels(exp.test_settings), AVG]
-    cols = ["oracle", *exp.methods]
+    methods = columns(exp, get_profile(ctx.profile))
+    cols = ["oracle", *methods]
     ours = method_table(df, exp, df) if len(df) else pd.DataFrame(index=rows, columns=cols)
     ours = ours.reindex(index=rows, columns=cols).astype(float)
     ours.loc[AVG] = ours.drop(index=[AVG]).mean(axis=0)
@@ -428,7 +436,7 @@ def method_report(name: str, ctx: ReportContext) -> TableReport:
             trial_frames.append(sc)
             groups[f"oracle ({oracle})"] = sc["value"].to_numpy(dtype=float)
     if len(df):
-        for m in exp.methods:
+        for m in methods:
             sub = df[df["method"] == m]
             if len(sub):
                 sc = trial_scores(sub, exp.metric)

@@ -1,0 +1,320 @@
+"""The budget study read back: test curves against env steps, where they plateau, and cost.
+
+* :func:`budget_frame` — the study's checkpoint evaluations, tidy, with each checkpoint's
+  nominal env step (step-spaced checkpoints land a few steps past their mark).
+* :func:`plateau_table` — per env and probed setting: the level the test metric settles at in
+  the study's second half, and the first checkpoint from which it stays there.
+* :func:`suggested_budgets` — the budget the rule gives each env, beside the profile's.
+* :func:`cost_table` — measured seconds per training env step and per checkpoint, per env,
+  and what every experiment of the profile costs at its budgets.
+* :func:`budget_figure` — ``budgets.png``: every test setting's metric against env steps.
+
+The rule that turns the curves into a budget is written out in ``docs/decisions.md``.
+"""
+
+from __future__ import annotations
+
+import matplotlib.pyplot as plt
+import numpy as np
+import pandas as pd
+import seaborn as sns
+
+from rgsc.envs import ENVS
+from rgsc.experiments.profiles import (
+    EXPERIMENTS,
+    Probe,
+    budget_specs,
+    experiment_specs,
+    get_profile,
+)
+from rgsc.experiments.results import HIGHER_IS_BETTER
+from rgsc.experiments.runner import setting_label
+from rgsc.reporting.context import ReportContext
+from rgsc.reporting.tables import pretty_label
+
+#: The smoothing window (checkpoints) and tolerance of the plateau rule.
+WINDOW = 3
+TOLERANCE = 0.1
+#: A budget is this many times the slowest probed setting's plateau step: the probes are fixed
+#: settings, while joint sampling and the curricula spread the same budget over 5–12.
+MARGIN = 1.5
+
+
+def _probe_of(env_id: str, ctx: ReportContext) -> Probe:
+    return next(p for p in get_profile(ctx.profile).budget_study if p.env_id == env_id)
+
+
+def budget_frame(ctx: ReportContext) -> pd.DataFrame:
+    """Checkpoint rows of the study's finished runs: env, train, trial, test, metric, value,
+    ``env_step`` (as evaluated) and ``step`` (the checkpoint's nominal env step)."""
+    done = ctx.store.done_hashes()
+    frames = []
+    for spec in budget_specs(ctx.profile):
+        path = ctx.store.run_dir(spec) / "checkpoints.csv"
+        if spec.hash not in done or not path.exists():
+            continue
+        ck = pd.read_csv(path)
+        every = spec.eval.every_steps
+        # Steps-spaced checkpoints fire after the episode that crosses the mark.
+        ck["step"] = (ck["env_step"] // every) * every if every else ck["env_step"]
+        ck["env_id"] = spec.env_id
+        frames.append(ck)
+    cols = ["env_id", "train", "trial", "test", "metric", "value", "episode", "env_step", "step"]
+    if not frames:
+        return pd.DataFrame(columns=cols)
+    return pd.concat(frames, ignore_index=True)[cols]
+
+
+def _metric(env_id: str) -> str:
+    return next(e.metric for e in EXPERIMENTS.values() if e.env_id == env_id)
+
+
+def plateau_table(frame: pd.DataFrame) -> pd.DataFrame:
+    """Per (env, probed setting): the plateau level and the first step that reaches it.
+
+    The curve is the metric averaged over test settings and seeds at each checkpoint,
+    smoothed over :data:`WINDOW` checkpoints (trailing). Its plateau *level* is its mean over
+    the study's second half. The plateau *step* is the first checkpoint from which the
+    smoothed curve stays within :data:`TOLERANCE` of that level (above it for success, below
+    for error). ``learns`` is False where the curve never moves off its first checkpoint's
+    value by more than the tolerance: no budget the study tried helps such a setting.
+    """
+    rows = []
+    for (env_id, train), sub in frame.groupby(["env_id", "train"], sort=False):
+        metric = _metric(env_id)
+        sub = sub[sub["metric"] == metric]
+        curve = sub.groupby("step")["value"].mean().sort_index()
+        smooth = curve.rolling(WINDOW, min_periods=1).mean()
+        steps = curve.index.to_numpy()
+        half = steps > steps.max() / 2
+        level = float(curve[half].mean())
+        sign = 1.0 if HIGHER_IS_BETTER[metric] else -1.0
+        ok = sign * (smooth.to_numpy() - level) >= -TOLERANCE
+        # the first index from which every later point is ok
+        bad = np.nonzero(~ok)[0]
+        first = int(bad[-1] + 1) if len(bad) else 0
+        rows.append(
+            {
+                "env_id": env_id,
+                "train": train,
+                "metric": metric,
+                "seeds": int(sub["trial"].nunique()),
+                "checkpoints": len(curve),
+                "last_step": int(steps.max()),
+                "level": level,
+                "first_value": float(curve.iloc[0]),
+                "best_value": float(curve.max() if sign > 0 else curve.min()),
+                "plateau_step": int(steps[first]) if first < len(steps) else None,
+                "learns": bool(np.abs(curve.to_numpy() - curve.iloc[0]).max() > TOLERANCE),
+            }
+        )
+    return pd.DataFrame(rows)
+
+
+def suggested_budgets(plateau: pd.DataFrame, ctx: ReportContext) -> pd.DataFrame:
+    """Per env, the budget the rule gives: :data:`MARGIN` × the latest plateau step of the
+    probed settings that learn, rounded up to a whole checkpoint spacing and never more
+    than half the study's budget (the study trains to about twice the budget it checks).
+
+    ``unit`` says whether the profile counts that env in episodes or env steps; for
+    episodes the steps are divided by the probes' steps per episode.
+    """
+    rows = []
+    for probe in get_profile(ctx.profile).budget_study:
+        sub = plateau[(plateau["env_id"] == probe.env_id) & plateau["learns"]]
+        if sub.empty:  # nothing learns at any budget the study tried: no rule applies
+            rows.append({"env_id": probe.env_id, "unit": "", "plateau_step": None,
+                         "suggested": None, "learning_settings": 0})  # fmt: skip
+            continue
+        latest = float(sub["plateau_step"].max())
+        specs = [s for s in budget_specs(ctx.profile) if s.env_id == probe.env_id]
+        if probe.budget_steps:
+            unit, spacing, cap = "env steps", probe.every, probe.budget_steps // 2
+            need = MARGIN * latest
+        else:
+            per_episode = _steps_per_episode(specs, ctx)
+            unit, spacing, cap = "episodes", probe.every, probe.budget_episodes // 2
+            need = MARGIN * latest / per_episode
+        suggested = min(int(np.ceil(need / spacing) * spacing), cap)
+        rows.append({"env_id": probe.env_id, "unit": unit, "plateau_step": int(latest),
+                     "suggested": suggested, "learning_settings": len(sub)})  # fmt: skip
+    out = pd.DataFrame(rows)
+    prof = get_profile(ctx.profile)
+    out["profile"] = [prof.budget_steps.get(e, prof.budget_episodes[e]) for e in out["env_id"]]
+    return out
+
+
+def _steps_per_episode(specs, ctx: ReportContext) -> float:
+    """Measured over the probes' finished runs; else the env's episode length."""
+    done = ctx.store.done_hashes()
+    tms = [ctx.store.load_json(s, "timings.json") for s in specs if s.hash in done]
+    episodes = sum(t["episodes"] for t in tms)
+    if episodes == 0:
+        return float(ENVS[specs[0].env_id][1])
+    return sum(t["env_steps"] for t in tms) / episodes
+
+
+def cost_table(ctx: ReportContext) -> pd.DataFrame:
+    """Measured cost per env (from the study's ``timings.json``) and per experiment.
+
+    Per env: training seconds per env step, checkpoint seconds per checkpoint, and env steps
+    per training episode, from the study's finished runs. Per experiment of the profile: its
+    runs' training steps at the profile's budgets times that rate, plus their checkpoints
+    (``worker_h``), and ``wall_h`` on 2 workers. The bandit methods' pre/post rollouts are
+    not in it (a few percent of training in ``make bench``).
+    """
+    done = ctx.store.done_hashes()
+    per_env: dict[str, dict[str, float]] = {}
+    for spec in budget_specs(ctx.profile):
+        if spec.hash not in done:
+            continue
+        tm = ctx.store.load_json(spec, "timings.json")
+        n_ck = max(1, _n_checkpoints(spec, tm))
+        acc = per_env.setdefault(spec.env_id, {"train_s": 0, "steps": 0, "ck_s": 0, "ck": 0,
+                                               "episodes": 0, "runs": 0})  # fmt: skip
+        acc["train_s"] += tm["train_s"]
+        acc["steps"] += tm["env_steps"]
+        acc["episodes"] += tm["episodes"]
+        acc["ck_s"] += tm["checkpoint_eval_s"] + tm["final_eval_s"]
+        acc["ck"] += n_ck + 1
+        acc["runs"] += 1
+    rows = []
+    for env_id, a in per_env.items():
+        rows.append(
+            {
+                "what": env_id,
+                "runs": int(a["runs"]),
+                "s_per_step": a["train_s"] / a["steps"],
+                "s_per_checkpoint": a["ck_s"] / a["ck"],
+                "steps_per_episode": a["steps"] / a["episodes"],
+                "worker_h": (a["train_s"] + a["ck_s"]) / 3600,
+            }
+        )
+    prof = get_profile(ctx.profile)
+    total = 0.0
+    seen: set[str] = set()
+    for name, exp in EXPERIMENTS.items():
+        rate = per_env.get(exp.env_id)
+        specs = experiment_specs(name, prof)
+        if rate is None or not specs:
+            continue
+        secs = 0.0
+        for s in specs:
+            steps = s.budget_steps or s.budget_episodes * rate["steps"] / rate["episodes"]
+            every_steps = s.eval.every_steps or (
+                s.eval.every_episodes * rate["steps"] / rate["episodes"]
+            )
+            n_ck = int(steps // every_steps) + 1 if every_steps else 1
+            cost = steps * rate["train_s"] / rate["steps"] + n_ck * rate["ck_s"] / rate["ck"]
+            secs += cost
+            if s.hash not in seen:
+                seen.add(s.hash)
+                total += cost
+        rows.append({"what": name, "runs": len(specs), "worker_h": secs / 3600})
+    rows.append({"what": "profile (each run once)", "runs": len(seen), "worker_h": total / 3600})
+    out = pd.DataFrame(rows)
+    out["wall_h_2_workers"] = out["worker_h"] / 2
+    return out
+
+
+def _n_checkpoints(spec, timings: dict) -> int:
+    if spec.eval.every_steps:
+        return int(timings["env_steps"] // spec.eval.every_steps)
+    if spec.eval.every_episodes:
+        return int(timings["episodes"] // spec.eval.every_episodes)
+    return 0
+
+
+def budget_figure(ctx: ReportContext, frame: pd.DataFrame | None = None) -> plt.Figure:
+    """``budgets.png``: one panel per (env, probed setting), one row per test setting, the
+    metric (mean over seeds) at each checkpoint, against env steps."""
+    from rgsc.reporting.figures import _empty, save_figure
+
+    frame = budget_frame(ctx) if frame is None else frame
+    stem = "budgets"
+    title = f"Budget study ({ctx.profile}): test metric against training env steps"
+    if frame.empty:
+        return _empty(ctx, stem, title, "no finished budget-study runs in the store")
+    probes = [p for p in get_profile(ctx.profile).budget_study if p.env_id in set(frame["env_id"])]
+    ncol = max(len(p.settings) for p in probes)
+    fig, axes = plt.subplots(
+        len(probes), ncol, figsize=(6.2 * ncol, 2.6 * len(probes) + 0.8), squeeze=False
+    )
+    for row, probe in zip(axes, probes, strict=True):
+        metric = _metric(probe.env_id)
+        exp = EXPERIMENTS[probe.grid]
+        tests = [setting_label(s) for s in exp.test_settings]
+        for ax, setting in zip(row, probe.settings, strict=False):
+            train = setting_label(dict(setting))
+            sub = frame[
+                (frame["env_id"] == probe.env_id)
+                & (frame["train"] == train)
+                & (frame["metric"] == metric)
+            ]
+            if sub.empty:
+                ax.axis("off")
+                continue
+            mat = sub.pivot_table(index="test", columns="step", values="value", aggfunc="mean")
+            mat = mat.reindex([t for t in tests if t in mat.index])
+            mat.index = [pretty_label(t, probe.env_id) for t in mat.index]
+            mat.columns = [f"{c / 1000:g}k" for c in mat.columns]
+            better = HIGHER_IS_BETTER[metric]
+            sns.heatmap(
+                mat,
+                ax=ax,
+                cmap="viridis" if better else "viridis_r",
+                vmin=0.0,
+                vmax=1.0 if better else None,
+                cbar_kws={"label": f"{metric} (mean of {sub['trial'].nunique()} seeds)"},
+            )
+            ax.set_title(f"{probe.env_id}, trained on {pretty_label(train, probe.env_id)}",
+                         fontsize=10)  # fmt: skip
+            ax.set_xlabel("training env steps")
+            ax.set_ylabel("test setting")
+        for ax in row[len(probe.settings) :]:
+            ax.axis("off")
+    fig.suptitle(title)
+    fig.tight_layout()
+    save_figure(fig, ctx, stem)
+    return fig
+
+
+def budget_mean_figure(ctx: ReportContext, frame: pd.DataFrame | None = None) -> plt.Figure:
+    """``budgets_mean.png``: the metric averaged over test settings, per seed, against env
+    steps; one panel per env, one colour per probed setting."""
+    from rgsc.reporting.figures import _empty, save_figure
+
+    frame = budget_frame(ctx) if frame is None else frame
+    stem = "budgets_mean"
+    title = f"Budget study ({ctx.profile}): mean over test settings, each seed"
+    if frame.empty:
+        return _empty(ctx, stem, title, "no finished budget-study runs in the store")
+    envs = list(dict.fromkeys(frame["env_id"]))
+    fig, axes = plt.subplots(1, len(envs), figsize=(4.4 * len(envs), 3.6), squeeze=False)
+    for ax, env_id in zip(axes[0], envs, strict=True):
+        metric = _metric(env_id)
+        sub = frame[(frame["env_id"] == env_id) & (frame["metric"] == metric)]
+        per = sub.groupby(["train", "trial", "step"], as_index=False)["value"].mean()
+        order = [setting_label(dict(s)) for s in _probe_of(env_id, ctx).settings]
+        per["train setting"] = [pretty_label(t, env_id) for t in per["train"]]
+        per["seed"] = per["trial"].astype(str)
+        sns.lineplot(
+            data=per,
+            x="step",
+            y="value",
+            hue="train setting",
+            hue_order=[pretty_label(t, env_id) for t in order if t in set(per["train"])],
+            style="seed",
+            marker="o",
+            markersize=3,
+            ax=ax,
+        )
+        ax.set_title(env_id, fontsize=10)
+        ax.set_xlabel("training env steps")
+        better = "higher" if HIGHER_IS_BETTER[metric] else "lower"
+        ax.set_ylabel(f"{metric}, mean over test settings ({better} is better)")
+        ax.legend(fontsize=7)
+    fig.suptitle(title)
+    fig.tight_layout()
+    save_figure(fig, ctx, stem)
+    return fig

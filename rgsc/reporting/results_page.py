@@ -1,0 +1,281 @@
+"""RESULTS.md: the paper's tables, claims and heatmaps beside ours, as one Markdown page.
+
+Written by the summary notebook (``notebooks/09_summary.ipynb``) from the run store, never by
+hand. For the ``paper`` profile with the default output folders it is ``RESULTS.md`` at the
+repository root; otherwise ``<results>/RESULTS.md``. Everything on the page is a function of
+the run store and the code: the dates are the runs' own (``timings.json``), not the time of
+the rebuild, so rebuilding from the same records gives the same bytes.
+
+A table whose runs are not all finished shows "n of N runs", never numbers.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from rgsc.experiments.profiles import EXPERIMENTS, all_specs, budget_specs, get_profile
+from rgsc.experiments.results import HIGHER_IS_BETTER, status_table
+from rgsc.experiments.store import atomic_write_text
+from rgsc.paths import RESULTS, ROOT
+from rgsc.reporting.context import ReportContext
+from rgsc.reporting.paper import PAPER_TABLE_NAMES
+from rgsc.reporting.tables import METHOD_NAMES, TableReport, report
+
+#: Table groups in the order the paper sweep runs them.
+GROUPS = (
+    ("Gym pendulum", ("table1", "table3")),
+    ("Second-engine pendulum (pymunk, for the paper's Unity pendulum)", ("table6",)),
+    ("Ball-push", ("table2", "table5")),
+    ("Cart-pole", ("table7", "table4")),
+)
+HEATMAPS = (
+    ("fig1", "Figure 1: the first two RGSC curricula of Table 3"),
+    ("fig6", "Figure 6: more RGSC curricula"),
+    ("fig_eta1", "RGSC with η = 1, as eq. 2 is printed"),
+)
+
+
+def results_path(ctx: ReportContext) -> Path:
+    """Where the page goes: the root ``RESULTS.md`` for paper's default outputs."""
+    if ctx.profile == "paper" and ctx.results_dir == (RESULTS / "paper").resolve():
+        return ROOT / "RESULTS.md"
+    return ctx.results_dir / "RESULTS.md"
+
+
+# -- Markdown helpers ----------------------------------------------------------------------------
+def _cell(v: object, digits: int) -> str:
+    if isinstance(v, float | np.floating):
+        return "–" if not np.isfinite(v) else f"{v:.{digits}f}"
+    return str(v).replace("|", "\\|").replace("\n", " ")
+
+
+def markdown_table(frame: pd.DataFrame, *, digits: int = 2, index: bool = True) -> str:
+    """A pipe table of ``frame`` (floats to ``digits`` places, NaN as –)."""
+    df = frame.reset_index() if index else frame
+    head = "| " + " | ".join(_cell(c, digits) for c in df.columns) + " |"
+    rule = "|" + "|".join("---" for _ in df.columns) + "|"
+    rows = ["| " + " | ".join(_cell(v, digits) for v in r) + " |" for r in df.itertuples(False)]
+    return "\n".join([head, rule, *rows])
+
+
+def _rel(path: Path, page: Path) -> str:
+    return os.path.relpath(path, page.parent).replace(os.sep, "/")
+
+
+# -- sections ------------------------------------------------------------------------------------
+def _provenance(ctx: ReportContext) -> dict[str, object]:
+    """Runs done, their machines and dates, from the records' own ``timings.json``."""
+    done = ctx.store.done_hashes()
+    specs = all_specs(ctx.profile)
+    finished = [s for s in specs if s.hash in done]
+    stamps, machines = [], set()
+    for s in finished:
+        tm = ctx.store.load_json(s, "timings.json")
+        if tm.get("finished_utc"):
+            stamps.append(tm["finished_utc"])
+        if tm.get("machine"):
+            machines.add(tm["machine"])
+    return {
+        "done": len(finished),
+        "total": len(specs),
+        "first": min(stamps) if stamps else None,
+        "last": max(stamps) if stamps else None,
+        "machines": sorted(machines),
+    }
+
+
+def _table_section(rep: TableReport, page: Path) -> list[str]:
+    exp = rep.exp
+    out = [f"### {exp.title}", ""]
+    if rep.runs_done < rep.runs_total:
+        out += [f"**{rep.runs_done} of {rep.runs_total} runs** are finished: numbers appear "
+                "when all are.", ""]  # fmt: skip
+        return out
+    better = "higher" if HIGHER_IS_BETTER[exp.metric] else "lower"
+    out += [f"{exp.metric}, {better} is better. Ours ({rep.runs_total} runs):", ""]
+    ours = rep.display_frame(rep.ours)
+    ours.columns = [METHOD_NAMES.get(c, c) for c in ours.columns]
+    out += [markdown_table(ours), ""]
+    if rep.paper is not None:
+        paper = rep.display_frame(rep.paper)
+        paper.columns = [METHOD_NAMES.get(c, c) for c in paper.columns]
+        out += ["The paper's:", "", markdown_table(paper), ""]
+    if len(rep.intervals):
+        iv = rep.intervals.copy()
+        iv.index = [METHOD_NAMES.get(i, i) for i in iv.index]
+        iv.index.name = "row" if exp.kind == "grid" else "method"
+        iv = iv[["mean", "ci_low", "ci_high", "n_trials"]]
+        out += ["Average over test settings, mean and 95% bootstrap interval over trials:", ""]
+        out += [markdown_table(iv, digits=3), ""]
+    out += [f"- {n}" for n in rep.notes]
+    fig = rep.ctx.figures_dir / f"{rep.name}_checkpoints.png"
+    if fig.exists():
+        out += [f"- Test {exp.metric} at training checkpoints: [{fig.name}]({_rel(fig, page)})"]
+    return [*out, ""]
+
+
+def _claims_section(verdicts: pd.DataFrame) -> list[str]:
+    v = verdicts.reset_index()
+    cols = ["id", "claim", "eta", "verdict", "ours", "ci_low", "ci_high", "paper", "n_trials",
+            "note"]  # fmt: skip
+    v = v[[c for c in cols if c in v.columns]].rename(
+        columns={"eta": "η", "ci_low": "95% low", "ci_high": "95% high", "n_trials": "n"}
+    )
+    counts = verdicts["verdict"].value_counts()
+    tally = ", ".join(f"{n} {k}" for k, n in counts.items())
+    return [
+        "## Claims",
+        "",
+        f"{len(verdicts)} claims: {tally}. The statistic and threshold of each are in "
+        "`rgsc.reporting.claims` and `docs/decisions.md`; η is the Exp3.S step size of the "
+        "RGSC runs a verdict rests on. A verdict needs at least 2 trials per group; tables "
+        "whose runs are unfinished count as *insufficient data*.",
+        "",
+        markdown_table(v, digits=3, index=False),
+        "",
+    ]
+
+
+def _compute_section(ctx: ReportContext, compute: pd.DataFrame) -> list[str]:
+    status = status_table(ctx.profile, ctx.store)
+    status = status[["experiment", "done", "total", "hours"]].rename(
+        columns={"hours": "training hours (1 worker)"}
+    )
+    out = ["## Compute", "", "Hours each experiment's finished runs took (a run shared between "
+           "experiments counts in each):", ""]  # fmt: skip
+    out += [markdown_table(status, digits=2, index=False), ""]
+    cols = ["oracle_train_s", "rgsc_train_s", "rgsc_curriculum_eval_s", "ratio",
+            "ratio_ci_low", "ratio_ci_high", "n_trials"]  # fmt: skip
+    have = [c for c in cols if c in compute.columns]
+    if have:
+        out += ["One RGSC run against the oracle's whole grid (seconds per trial, training and, "
+                "for RGSC, its curriculum evaluations):", "",
+                markdown_table(compute[have], digits=2), ""]  # fmt: skip
+    cost = ctx.results_dir / "budget_cost.csv"
+    if cost.exists():
+        out += [f"The profile's estimated cost at its budgets, from the budget study's measured "
+                f"rates: [{cost.name}]({_rel(cost, results_path(ctx))}).", ""]  # fmt: skip
+    return out
+
+
+def _heatmap_section(ctx: ReportContext, page: Path) -> list[str]:
+    out = ["## Curriculum heatmaps", ""]
+    for name, title in HEATMAPS:
+        fig = ctx.figures_dir / f"{name}_curricula.png"
+        specs = [s.hash for s in _specs(name, ctx)]
+        done = len(set(specs) & ctx.store.done_hashes())
+        if not specs:
+            continue
+        if done < len(specs) or not fig.exists():
+            out += [f"- {title}: {done} of {len(specs)} runs", ""]
+            continue
+        out += [f"### {title}", "", f"![{title}]({_rel(fig, page)})", ""]
+    return out
+
+
+def _specs(name: str, ctx: ReportContext):
+    from rgsc.experiments.profiles import experiment_specs
+
+    return experiment_specs(name, ctx.profile)
+
+
+def _budget_section(ctx: ReportContext, page: Path) -> list[str]:
+    study = budget_specs(ctx.profile)
+    if not study:
+        return []
+    done = len({s.hash for s in study} & ctx.store.done_hashes())
+    out = ["## Budgets", "", f"Chosen from the budget study ({done} of {len(study)} runs; "
+           "reasoning in `docs/decisions.md`):", ""]  # fmt: skip
+    prof = get_profile(ctx.profile)
+    rows = []
+    for env_id in dict.fromkeys(e.env_id for e in EXPERIMENTS.values()):
+        if env_id in prof.budget_steps:
+            rows.append({"env": env_id, "budget": f"{prof.budget_steps[env_id]:,} env steps"})
+        else:
+            rows.append({"env": env_id, "budget": f"{prof.budget_episodes[env_id]} episodes"})
+    out += [markdown_table(pd.DataFrame(rows), index=False), ""]
+    fig = ctx.figures_dir / "budgets.png"
+    if fig.exists():
+        out += [f"![budget study]({_rel(fig, page)})", ""]
+    return out
+
+
+def _differences_section(ceiling: pd.DataFrame) -> list[str]:
+    """Why our numbers may differ from the paper's, with the evidence the store gives."""
+    above = ceiling[ceiling["status"].str.contains("above", na=False)] if len(ceiling) else ceiling
+    per_table = above.groupby("table").size() if len(above) else pd.Series(dtype=int)
+    cells = ", ".join(f"{t}: {n}" for t, n in per_table.items()) or "none"
+    return [
+        "## Where the paper may not reproduce, and why",
+        "",
+        f"- **Physics ceiling.** Paper cells better than any controller we know can do under "
+        f"the same protocol (reference controllers of `rgsc.controllers`): {len(above)} "
+        f"({cells}); each is listed in `ceiling_check.csv`. On the pendulum, mass only "
+        "scales the motor, and heavy masses cannot swing up within the success window from "
+        "start states near the bottom.",
+        "- **Budget.** The paper does not say how long it trains. Ours come from the budget "
+        "study below (curves to twice the budget), not from the paper.",
+        "- **Stand-in engines.** The paper's Unity pendulum and ball-push are replaced by "
+        "pymunk versions (`docs/decisions.md`); their absolute numbers are not the paper's "
+        "engine's.",
+        "- **η.** Eq. 2 as printed has no step size (η = 1); rgsc's default is η = 0.03. "
+        "Table 3 runs both, and each claim names the η it used.",
+        "",
+    ]
+
+
+def results_markdown(
+    ctx: ReportContext,
+    verdicts: pd.DataFrame,
+    compute: pd.DataFrame,
+    ceiling: pd.DataFrame,
+    page: Path | None = None,
+) -> str:
+    """The whole page as text (see the module docstring)."""
+    page = page or results_path(ctx)
+    prov = _provenance(ctx)
+    when = (
+        f"between {prov['first']} and {prov['last']} (UTC)" if prov["first"] else "(dates unknown)"
+    )
+    machines = "; ".join(prov["machines"]) or "unrecorded machines"
+    lines = [
+        f"# Results: the `{ctx.profile}` profile",
+        "",
+        "<!-- Generated by notebooks/09_summary.ipynb (rgsc.reporting.results_page) from the "
+        "run store. Do not edit: rebuild with `make figures PROFILE="
+        f"{ctx.profile}`. -->",
+        "",
+        f"**{prov['done']} of {prov['total']} runs** of the `{ctx.profile}` profile are "
+        f"finished, made on {machines} {when}.",
+        "",
+        "Commands: `make reproduce PROFILE="
+        f"{ctx.profile}` trains what is missing and rebuilds everything; `make figures "
+        f"PROFILE={ctx.profile}` rebuilds the tables, figures, HTML reports and this page from "
+        "the committed records without training. Per-table notebooks: `notebooks/`; HTML: "
+        f"`reports/{ctx.profile}/index.html`.",
+        "",
+    ]
+    lines += _claims_section(verdicts)
+    for title, names in GROUPS:
+        lines += [f"## Tables: {title}", ""]
+        for name in names:
+            if name in PAPER_TABLE_NAMES:
+                lines += _table_section(report(name, ctx), page)
+    lines += _differences_section(ceiling)
+    lines += _heatmap_section(ctx, page)
+    lines += _compute_section(ctx, compute)
+    lines += _budget_section(ctx, page)
+    return "\n".join(lines).rstrip() + "\n"
+
+
+def write_results(
+    ctx: ReportContext, verdicts: pd.DataFrame, compute: pd.DataFrame, ceiling: pd.DataFrame
+) -> Path:
+    """Write the page (atomically) where :func:`results_path` says; return the path."""
+    page = results_path(ctx)
+    atomic_write_text(page, results_markdown(ctx, verdicts, compute, ceiling, page))
+    return page

@@ -1,0 +1,101 @@
+"""The budget study's read-back: the plateau rule on curves of known shape, and the study's
+notebook functions on a tiny real study (smoke profile)."""
+
+from __future__ import annotations
+
+import pandas as pd
+import pytest
+
+from rgsc.experiments import run_sweep
+from rgsc.experiments.profiles import budget_specs
+from rgsc.reporting import ReportContext, budgets
+
+
+def _frame(env_id: str, train: str, metric: str, values: list[float], every: int = 100):
+    """Two seeds with the same curve: ``values`` at checkpoints every ``every`` steps."""
+    rows = []
+    for trial in (0, 1):
+        for i, v in enumerate(values):
+            for test in ("mass=1", "mass=2"):
+                rows.append(
+                    {"env_id": env_id, "train": train, "trial": trial, "test": test,
+                     "metric": metric, "value": v, "episode": i + 1,
+                     "env_step": (i + 1) * every, "step": (i + 1) * every}
+                )  # fmt: skip
+    return pd.DataFrame(rows)
+
+
+def test_plateau_is_where_the_smoothed_curve_stays_near_the_late_level():
+    rising = [0.0, 0.2, 0.5, 0.9, 1.0, 0.9, 1.0, 1.0, 0.9, 1.0]
+    flat = [0.0] * 10
+    frame = pd.concat(
+        [
+            _frame("rgsc/Pendulum-v0", "mass=2", "success", rising),
+            _frame("rgsc/Pendulum-v0", "mass=10", "success", flat),
+        ]
+    )
+    table = budgets.plateau_table(frame).set_index("train")
+    light = table.loc["mass=2"]
+    assert light["level"] == pytest.approx(0.96)  # mean of the second half (steps > 500)
+    # trailing 3-checkpoint mean: 0.53 at step 400, 0.80 at 500, 0.93 at 600 (≥ 0.86)
+    assert light["plateau_step"] == 600 and light["learns"]
+    heavy = table.loc["mass=10"]
+    assert not heavy["learns"] and heavy["level"] == 0.0
+
+
+def test_plateau_of_an_error_curve_counts_downwards():
+    falling = [0.6, 0.4, 0.3, 0.2, 0.2, 0.25, 0.2, 0.2]
+    table = budgets.plateau_table(_frame("rgsc/BallPush-v0", "mass=2", "error", falling))
+    row = table.iloc[0]
+    assert row["level"] == pytest.approx(0.2125) and row["learns"]
+    # smoothed: 0.6, 0.5, 0.433, 0.3, 0.233, ...: within 0.1 above the level from step 400
+    assert row["plateau_step"] == 400
+
+
+def test_suggested_budget_is_a_margin_over_the_slowest_learning_setting(tmp_path):
+    ctx = ReportContext.create(
+        "paper", runs_dir=str(tmp_path / "empty"), results_dir=str(tmp_path / "r"),
+        figures_dir=str(tmp_path / "f"),
+    )  # fmt: skip
+    plateau = pd.DataFrame(
+        [
+            {"env_id": "rgsc/Pendulum-v0", "plateau_step": 30_000, "learns": True},
+            {"env_id": "rgsc/Pendulum-v0", "plateau_step": 60_000, "learns": True},
+            {"env_id": "rgsc/PymunkPendulum-v0", "plateau_step": 90_000, "learns": True},
+            {"env_id": "rgsc/PymunkPendulum-v0", "plateau_step": 0, "learns": False},
+            {"env_id": "rgsc/BallPush-v0", "plateau_step": 0, "learns": False},
+            {"env_id": "rgsc/CartPoleContinuous-v0", "plateau_step": 21_000, "learns": True},
+        ]
+    )
+    s = budgets.suggested_budgets(plateau, ctx).set_index("env_id")["suggested"]
+    # 1.5 × 60k steps = 300 episodes of 300 steps; 1.5 × 90k = 450, capped at half of 800
+    assert s["rgsc/Pendulum-v0"] == 300 and s["rgsc/PymunkPendulum-v0"] == 400
+    assert pd.isna(s["rgsc/BallPush-v0"])  # nothing learns: no rule applies
+    assert s["rgsc/CartPoleContinuous-v0"] == 40_000  # 31.5k steps, up to whole 10k
+
+
+def test_the_study_runs_and_reads_back(tmp_path):
+    """The smoke study (tiny budgets) trains, and every read-back function takes its records:
+    step-spaced checkpoints get their nominal step, and the cost table prices every
+    experiment of the profile."""
+    ctx = ReportContext.create(
+        "smoke",
+        runs_dir=str(tmp_path / "runs"),
+        results_dir=str(tmp_path / "res"),
+        figures_dir=str(tmp_path / "fig"),
+    )
+    study = budget_specs("smoke")
+    assert run_sweep(study, store=ctx.store, progress=False, workers=2).ok
+    frame = budgets.budget_frame(ctx)
+    assert set(frame["env_id"]) == {s.env_id for s in study}
+    cart = frame[frame["env_id"] == "rgsc/CartPoleContinuous-v0"]
+    assert set(cart["step"]) == {100, 200} and (cart["env_step"] >= cart["step"]).all()
+    plateau = budgets.plateau_table(frame)
+    assert len(plateau) == 8 and set(plateau["seeds"]) == {2}
+    assert len(budgets.suggested_budgets(plateau, ctx)) == 4
+    cost = budgets.cost_table(ctx)
+    assert (cost["worker_h"] > 0).all()
+    assert cost["what"].iloc[-1] == "profile (each run once)"
+    budgets.budget_figure(ctx, frame)
+    budgets.budget_mean_figure(ctx, frame)
+    assert (tmp_path / "fig" / "budgets.png").stat().st_size > 0
