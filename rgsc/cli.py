@@ -229,10 +229,13 @@ def _cmd_run(args: argparse.Namespace) -> int:
 def _cmd_status(args: argparse.Namespace) -> int:
     from rgsc.experiments.profiles import get_profile
     from rgsc.experiments.results import status_table
+    from rgsc.experiments.store import RunStore
 
     with _input_check():
         get_profile(args.profile)
-    print(status_table(args.profile).to_string(index=False))
+    store = RunStore()
+    print(f"run store: {store.root}")
+    print(status_table(args.profile, store).to_string(index=False))
     return 0
 
 

@@ -317,6 +317,8 @@ def test_save_load_policy_round_trip(tmp_path):
     assert isinstance(loaded, Policy)
     obs = np.random.default_rng(1).normal(size=(100, 3)).astype(np.float32)
     np.testing.assert_array_equal(loaded(obs), agent.policy()(obs))
+    # A run folder holding the policy as policy/ (a record, `rgsc train --out`) loads too.
+    np.testing.assert_array_equal(load_policy(tmp_path)(obs), agent.policy()(obs))
     # Overwriting is atomic and leaves no temp files behind.
     agent.save_policy(path, env_id=ENV, physics={"mass": 3.0})
     assert sorted(p.name for p in path.iterdir()) == ["actor.pt", "policy.json"]

@@ -99,8 +99,9 @@ def test_profiles_cover_every_experiment_with_the_papers_shapes():
     for prof in PROFILES:
         for name, exp in EXPERIMENTS.items():
             specs = experiment_specs(name, prof)
-            # quick leaves out the η = 1 column (its committed records predate it)
-            assert specs or (prof, name) == ("quick", "fig_eta1"), (prof, name)
+            # quick leaves out the η = 1 column (its committed records predate it), and its
+            # two RGSC runs are Figure 1's (Figure 6 shows other runs)
+            assert specs or (prof, name) in {("quick", "fig_eta1"), ("quick", "fig6")}
             assert all(s.env_id == exp.env_id or exp.kind == "methods" for s in specs)
     paper = {n: experiment_specs(n, "paper") for n in EXPERIMENTS}
     assert len(paper["table1"]) == 5 * 8  # 5 train masses × 8 trials (Table 1 caption)
@@ -114,6 +115,9 @@ def test_profiles_cover_every_experiment_with_the_papers_shapes():
     assert {s.curriculum.eta for s in t3 if column_of(s) == "rgsc_eta1"} == {1.0}
     assert {s.curriculum.eta for s in t3 if column_of(s) == "rgsc"} == {None}
     assert [column_of(s) for s in paper["fig_eta1"]] == ["rgsc_eta1"] * 4
+    # Figure 6 shows RGSC runs Figure 1 does not
+    assert [s.seed for s in paper["fig1"]] == [0, 1]
+    assert [s.seed for s in paper["fig6"]] == [2, 3, 4, 5, 6, 7]
     assert len(all_specs("paper")) == 265 + 14
     assert all(dict(s.agent).get("prioritized") for s in t3 if s.method == "per")
     # Table 4's bandit: cart-pole's ε, β (Appendix B) and both variables.

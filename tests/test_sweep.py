@@ -9,7 +9,7 @@ import sys
 import pandas as pd
 import pytest
 
-from rgsc.experiments import EXPERIMENTS, RunSpec, RunStore, run_sweep
+from rgsc.experiments import EXPERIMENTS, RunSpec, RunStore, all_specs, budget_specs, run_sweep
 from rgsc.paths import ROOT
 
 # Small networks keep these tests quick; the code path is the same as the paper's.
@@ -103,11 +103,16 @@ def test_run_all_smoke_from_a_clean_store(tmp_path):
         cwd=ROOT, env=env, capture_output=True, text=True, timeout=120,
     )  # fmt: skip
     assert status.returncode == 0
-    lines = status.stdout.splitlines()[1:]
-    assert len(lines) == len(EXPERIMENTS)
-    for line in lines:
+    first, _header, *lines = status.stdout.splitlines()
+    assert first == f"run store: {tmp_path / 'runs'}"
+    # every experiment, the budget study, and a total counting each run once
+    assert [line.split()[0] for line in lines] == [*EXPERIMENTS, "budgets", "total"]
+    for line in lines[:-2]:
         _, done, total, *_ = line.split()
         assert done == total
+    _, done, total, *_ = lines[-1].split()
+    assert int(total) == len(all_specs("smoke")) + len(budget_specs("smoke"))
+    assert int(done) == len(all_specs("smoke"))  # `run all` leaves the study out
 
 
 def _register_marker(path: str) -> int:

@@ -191,8 +191,14 @@ def save_policy(
 
 
 def load_policy(path: str | os.PathLike, device: str | torch.device = "cpu") -> Policy:
-    """Load a policy folder written by :func:`save_policy` (needs only the actor network)."""
+    """Load a policy folder written by :func:`save_policy` (needs only the actor network).
+
+    ``path`` may also be a run folder that holds one as ``policy/``: a sweep record
+    (``data/runs/paper/<hash>``) or an ``rgsc train --out`` folder.
+    """
     folder = Path(path)
+    if not (folder / META_FILE).is_file() and (folder / "policy" / META_FILE).is_file():
+        folder = folder / "policy"
     meta_path = folder / META_FILE
     if not meta_path.is_file():
         raise FileNotFoundError(f"no {META_FILE} in {folder} (not a saved policy?)")

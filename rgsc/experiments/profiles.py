@@ -50,6 +50,8 @@ class Experiment:
     """For ``methods``: the grid experiment whose best row is the oracle."""
     source: str | None = None
     """For ``curricula``: the methods experiment whose RGSC runs are drawn."""
+    after: str | None = None
+    """For ``curricula``: a figure whose runs come first; this one shows the next ones."""
     eps_beta: float = 0.05
     """Exp3.S ε and β from the paper's Appendix B for this env."""
 
@@ -107,7 +109,8 @@ EXPERIMENTS: dict[str, Experiment] = {
                    _masses(PENDULUM_TEST), "success", methods=("rgsc",), source="table3"),
         Experiment("fig6", "Figure 6: more RGSC curricula (pendulum)",
                    "rgsc/Pendulum-v0", "curricula", _masses(PENDULUM_TRAIN),
-                   _masses(PENDULUM_TEST), "success", methods=("rgsc",), source="table3"),
+                   _masses(PENDULUM_TEST), "success", methods=("rgsc",), source="table3",
+                   after="fig1"),
         Experiment("fig_eta1", "RGSC curricula with η = 1, as eq. 2 is printed (pendulum)",
                    "rgsc/Pendulum-v0", "curricula", _masses(PENDULUM_TRAIN),
                    _masses(PENDULUM_TEST), "success", methods=("rgsc_eta1",),
@@ -145,7 +148,9 @@ class Profile:
     eval_episodes: dict[str, int]
     """Test episodes per test setting, per env id."""
     figure_runs: dict[str, int] = field(default_factory=lambda: {"fig1": 2, "fig6": 4})
-    """How many RGSC runs each curriculum figure shows (a figure left out shows none)."""
+    """How many RGSC runs each curriculum figure shows (a figure left out shows none). The
+    paper's Figure 1 shows two; Figure 6 ("additional" curricula) shows runs after those, and
+    how many is not in the paper's text (its image): ``paper`` shows six."""
     K: int = 3
     """Initial states per bandit step."""
     eval_every: int = 0
@@ -194,11 +199,11 @@ PROFILES: dict[str, Profile] = {
         "smoke",
         budget_episodes={k: 4 for k in _EVAL},
         trials={"table1": 1, "table2": 1, "table6": 1, "table7": 1,
-                "table3": {"joint": 1, "per": 1, "td": 1, "rgsc": 2, "rgsc_eta1": 1},
+                "table3": {"joint": 1, "per": 1, "td": 1, "rgsc": 3, "rgsc_eta1": 1},
                 "table4": {"joint": 1, "rgsc": 1}, "table5": {"joint": 1, "per": 1, "rgsc": 1}},
         eval_episodes={"rgsc/Pendulum-v0": 2, "rgsc/PymunkPendulum-v0": 2,
                        "rgsc/CartPoleContinuous-v0": 2, "rgsc/BallPush-v0": 5},
-        figure_runs={"fig1": 2, "fig6": 2, "fig_eta1": 1},
+        figure_runs={"fig1": 2, "fig6": 1, "fig_eta1": 1},
         K=2,
         budget_study=_study(episodes=4, every=2, steps=200, every_steps=100),
     ),
@@ -210,12 +215,15 @@ PROFILES: dict[str, Profile] = {
                 "table3": {"joint": 2, "per": 2, "td": 2, "rgsc": 2},
                 "table4": {"joint": 2, "rgsc": 2}, "table5": {"joint": 2, "per": 2, "rgsc": 2}},
         eval_episodes=_EVAL,
-        figure_runs={"fig1": 2, "fig6": 2},
+        # its 2 RGSC runs are Figure 1's; Figure 6 shows other runs, so none here
+        figure_runs={"fig1": 2},
         eval_every=20,
     ),
     "paper": Profile(
         "paper",
-        budget_episodes={"rgsc/Pendulum-v0": 400, "rgsc/PymunkPendulum-v0": 400,
+        # From the budget study (notebook 00, docs/decisions.md): 1.5 × the slowest probed
+        # setting's plateau.
+        budget_episodes={"rgsc/Pendulum-v0": 300, "rgsc/PymunkPendulum-v0": 400,
                          "rgsc/CartPoleContinuous-v0": 300, "rgsc/BallPush-v0": 400},
         trials={"table1": 8, "table2": 6, "table6": 6, "table7": 6,
                 "table3": {"joint": 14, "per": 14, "td": 13, "rgsc": 14, "rgsc_eta1": 14},
@@ -312,8 +320,12 @@ def experiment_specs(name: str, profile: str | Profile) -> list[RunSpec]:
             specs += method_specs(exp, prof, m)
         return specs
     # curricula figures draw the first few runs of their column of the source comparison
+    # (those after the figure named by ``after``: Figure 6 shows runs Figure 1 does not)
     src = get_experiment(exp.source)
-    return method_specs(src, prof, exp.methods[0])[: prof.figure_runs.get(exp.name, 0)]
+    start = prof.figure_runs.get(exp.after, 0) if exp.after else 0
+    return method_specs(src, prof, exp.methods[0])[
+        start : start + prof.figure_runs.get(exp.name, 0)
+    ]
 
 
 def budget_specs(profile: str | Profile) -> list[RunSpec]:

@@ -15,6 +15,7 @@ import pandas as pd
 from rgsc.experiments.profiles import (
     EXPERIMENTS,
     Experiment,
+    budget_specs,
     column_of,
     experiment_specs,
     get_experiment,
@@ -115,20 +116,34 @@ def bootstrap_ci(
 
 
 def status_table(profile: str, store: RunStore | None = None) -> pd.DataFrame:
-    """Done / total runs per experiment, and the training time spent on the done ones."""
+    """Done / total runs per experiment, and the training time spent on the done ones; then
+    the budget study, where the profile has one, and a total that counts each run once (a
+    grid shared with its comparison, or Table 3's runs drawn by the figures, are counted in
+    each experiment above)."""
     get_profile(profile)
     store = store or RunStore()
     done = store.done_hashes()
+    groups = [
+        (name, exp.title, experiment_specs(name, profile)) for name, exp in EXPERIMENTS.items()
+    ]
+    groups.append(("budgets", "Budget study (the runs the budgets were chosen from)",
+                   budget_specs(profile)))  # fmt: skip
+    unique: dict[str, RunSpec] = {}
     rows = []
-    for name, exp in EXPERIMENTS.items():
-        specs = experiment_specs(name, profile)
+    for name, title, specs in groups:
         if not specs:  # a column this profile leaves out (quick has no η = 1 runs)
             continue
-        finished = [s for s in specs if s.hash in done]
-        secs = sum(store.load_json(s, "timings.json")["total_s"] for s in finished)
-        rows.append({"experiment": name, "done": len(finished), "total": len(specs),
-                     "hours": round(secs / 3600, 3), "title": exp.title})  # fmt: skip
+        unique.update((s.hash, s) for s in specs)
+        rows.append(_status_row(name, title, specs, done, store))
+    rows.append(_status_row("total", "every run once", list(unique.values()), done, store))
     return pd.DataFrame(rows)
+
+
+def _status_row(name: str, title: str, specs: list[RunSpec], done: set[str], store: RunStore):
+    finished = [s for s in specs if s.hash in done]
+    secs = sum(store.load_json(s, "timings.json")["total_s"] for s in finished)
+    return {"experiment": name, "done": len(finished), "total": len(specs),
+            "hours": round(secs / 3600, 3), "title": title}  # fmt: skip
 
 
 def export(profile: str, out: str | Path, store: RunStore | None = None) -> list[Path]:

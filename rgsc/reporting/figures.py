@@ -131,18 +131,28 @@ def curriculum_frame(names: list[str] | str, ctx: ReportContext) -> pd.DataFrame
     return pd.DataFrame(rows, columns=cols)
 
 
-def _heat(ax, sub: pd.DataFrame, order: list[str], env_id: str, cbar: bool, vmax: float) -> None:
+def _span(probabilities: pd.Series, n: int) -> float:
+    """The largest distance from uniform (1/n) of any probability: the colour scale's half
+    width, shared by a figure's panels."""
+    return max(float((probabilities - 1.0 / n).abs().max()), 1e-3)
+
+
+def _heat(ax, sub: pd.DataFrame, order: list[str], env_id: str, cbar: bool, span: float) -> None:
+    """Probability per setting × bandit step, on a diverging scale centred on uniform (1/N):
+    red is favoured, blue neglected, white the joint sampler's probability."""
     mat = sub.pivot_table(index="setting", columns="step", values="probability", aggfunc="mean")
     mat = mat.reindex([o for o in order if o in mat.index])
     mat.index = [pretty_label(i, env_id) for i in mat.index]
+    uniform = 1.0 / len(mat)
     sns.heatmap(
         mat,
         ax=ax,
-        cmap="magma",
-        vmin=0.0,
-        vmax=vmax,
+        cmap="RdBu_r",
+        center=uniform,
+        vmin=max(0.0, uniform - span),
+        vmax=uniform + span,
         cbar=cbar,
-        cbar_kws={"label": "probability"} if cbar else None,
+        cbar_kws={"label": f"probability (white: uniform, 1/{len(mat)})"} if cbar else None,
         xticklabels="auto",
     )
     ax.set_xlabel("bandit step")
@@ -162,10 +172,10 @@ def curriculum_heatmaps(name: str, ctx: ReportContext) -> plt.Figure:
     nrow = int(np.ceil(n / ncol))
     fig, axes = plt.subplots(nrow, ncol, figsize=(4.6 * ncol, 2.9 * nrow), squeeze=False)
     order = [setting_label(s) for s in exp.train_settings]
-    vmax = float(df["probability"].max())
+    span = _span(df["probability"], len(order))
     for ax, run in zip(axes.ravel(), runs, strict=False):
         sub = df[df["run"] == run]
-        _heat(ax, sub, order, exp.env_id, cbar=True, vmax=vmax)
+        _heat(ax, sub, order, exp.env_id, cbar=True, span=span)
         ax.set_title(f"trial {int(sub['trial'].iloc[0])} (run {run[:8]})", fontsize=10)
         ax.set_ylabel("train mass")
     for ax in axes.ravel()[n:]:
@@ -199,14 +209,8 @@ def curriculum_means(
         exp = get_experiment(name)
         order = list(dict.fromkeys(sub.sort_values("setting")["setting"]))
         order.sort(key=lambda s: list(_values(s)))
-        _heat(
-            ax,
-            sub,
-            order,
-            exp.env_id if v == "joint" else "",
-            cbar=True,
-            vmax=float(sub.groupby(["setting", "step"])["probability"].mean().max()),
-        )
+        mean = sub.groupby(["setting", "step"])["probability"].mean()
+        _heat(ax, sub, order, exp.env_id if v == "joint" else "", True, _span(mean, len(order)))
         n = sub["run"].nunique()
         what = "setting" if v == "joint" else v.replace("_", " ")
         ax.set_title(
