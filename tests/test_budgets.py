@@ -61,15 +61,19 @@ def test_suggested_budget_is_a_margin_over_the_slowest_learning_setting(tmp_path
         [
             {"env_id": "rgsc/Pendulum-v0", "plateau_step": 30_000, "learns": True},
             {"env_id": "rgsc/Pendulum-v0", "plateau_step": 60_000, "learns": True},
-            {"env_id": "rgsc/PymunkPendulum-v0", "plateau_step": 90_000, "learns": True},
+            {"env_id": "rgsc/PymunkPendulum-v0", "plateau_step": 150_000, "learns": True},
             {"env_id": "rgsc/PymunkPendulum-v0", "plateau_step": 0, "learns": False},
             {"env_id": "rgsc/BallPush-v0", "plateau_step": 0, "learns": False},
             {"env_id": "rgsc/CartPoleContinuous-v0", "plateau_step": 21_000, "learns": True},
         ]
     )
-    s = budgets.suggested_budgets(plateau, ctx).set_index("env_id")["suggested"]
-    # 1.5 × 60k steps = 300 episodes of 300 steps; 1.5 × 90k = 450, capped at half of 800
-    assert s["rgsc/Pendulum-v0"] == 300 and s["rgsc/PymunkPendulum-v0"] == 400
+    table = budgets.suggested_budgets(plateau, ctx).set_index("env_id")
+    s = table["suggested"]
+    # 1.5 × 60k steps = 300 episodes of 300 steps (the 800-episode study checks twice that);
+    # 1.5 × 150k = 750, more than half the study
+    assert s["rgsc/Pendulum-v0"] == 300 and table.loc["rgsc/Pendulum-v0", "twice_checked"]
+    assert s["rgsc/PymunkPendulum-v0"] == 750
+    assert not table.loc["rgsc/PymunkPendulum-v0", "twice_checked"]
     assert pd.isna(s["rgsc/BallPush-v0"])  # nothing learns: no rule applies
     assert s["rgsc/CartPoleContinuous-v0"] == 40_000  # 31.5k steps, up to whole 10k
 
@@ -99,3 +103,20 @@ def test_the_study_runs_and_reads_back(tmp_path):
     budgets.budget_figure(ctx, frame)
     budgets.budget_mean_figure(ctx, frame)
     assert (tmp_path / "fig" / "budgets.png").stat().st_size > 0
+
+
+def test_the_paper_profile_uses_the_budgets_its_committed_study_gives(tmp_path):
+    """The paper budgets are read off the committed study records by the documented rule; a
+    change to either the rule or the profile shows here."""
+    from rgsc.paths import DATA
+
+    ctx = ReportContext.create(
+        "paper", runs_dir=str(DATA / "runs" / "paper"), results_dir=str(tmp_path / "r"),
+        figures_dir=str(tmp_path / "f"),
+    )  # fmt: skip
+    study = budget_specs("paper")
+    if not {s.hash for s in study} <= ctx.store.done_hashes():
+        pytest.skip("the committed budget study is incomplete")
+    table = budgets.suggested_budgets(budgets.plateau_table(budgets.budget_frame(ctx)), ctx)
+    assert table["suggested"].notna().all()  # every env has a setting that learns
+    assert (table["suggested"] == table["profile"]).all(), table.to_string()

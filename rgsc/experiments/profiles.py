@@ -221,17 +221,17 @@ PROFILES: dict[str, Profile] = {
     ),
     "paper": Profile(
         "paper",
-        # From the budget study (notebook 00, docs/decisions.md): 1.5 × the slowest probed
-        # setting's plateau.
-        budget_episodes={"rgsc/Pendulum-v0": 300, "rgsc/PymunkPendulum-v0": 400,
-                         "rgsc/CartPoleContinuous-v0": 300, "rgsc/BallPush-v0": 400},
+        # From the budget study (notebook 00, docs/decisions.md, "Budgets"): 1.5 × the latest
+        # plateau of a probed setting that learns. Cart-pole counts env steps (below).
+        budget_episodes={"rgsc/Pendulum-v0": 300, "rgsc/PymunkPendulum-v0": 750,
+                         "rgsc/CartPoleContinuous-v0": 300, "rgsc/BallPush-v0": 300},
         trials={"table1": 8, "table2": 6, "table6": 6, "table7": 6,
                 "table3": {"joint": 14, "per": 14, "td": 13, "rgsc": 14, "rgsc_eta1": 14},
                 "table4": {"joint": 6, "rgsc": 14}, "table5": {"joint": 6, "per": 6, "rgsc": 6}},
         eval_episodes=_EVAL,
         figure_runs={"fig1": 2, "fig6": 6, "fig_eta1": 4},
         eval_every=50,
-        budget_steps={"rgsc/CartPoleContinuous-v0": 60_000},
+        budget_steps={"rgsc/CartPoleContinuous-v0": 140_000},
         eval_every_steps={"rgsc/CartPoleContinuous-v0": 10_000},
         budget_study=_study(episodes=800, every=50, steps=120_000, every_steps=10_000),
         save_weights=True,

@@ -113,8 +113,9 @@ def plateau_table(frame: pd.DataFrame) -> pd.DataFrame:
 
 def suggested_budgets(plateau: pd.DataFrame, ctx: ReportContext) -> pd.DataFrame:
     """Per env, the budget the rule gives: :data:`MARGIN` × the latest plateau step of the
-    probed settings that learn, rounded up to a whole checkpoint spacing and never more
-    than half the study's budget (the study trains to about twice the budget it checks).
+    probed settings that learn, rounded up to a whole checkpoint spacing. ``twice_checked``
+    says whether the study trained to at least twice that budget; where it did not, the
+    curves are flat from the plateau step to the study's end, but not for twice as long.
 
     ``unit`` says whether the profile counts that env in episodes or env steps; for
     episodes the steps are divided by the probes' steps per episode.
@@ -124,20 +125,21 @@ def suggested_budgets(plateau: pd.DataFrame, ctx: ReportContext) -> pd.DataFrame
         sub = plateau[(plateau["env_id"] == probe.env_id) & plateau["learns"]]
         if sub.empty:  # nothing learns at any budget the study tried: no rule applies
             rows.append({"env_id": probe.env_id, "unit": "", "plateau_step": None,
-                         "suggested": None, "learning_settings": 0})  # fmt: skip
+                         "suggested": None, "learning_settings": 0,
+                         "twice_checked": False})  # fmt: skip
             continue
         latest = float(sub["plateau_step"].max())
         specs = [s for s in budget_specs(ctx.profile) if s.env_id == probe.env_id]
         if probe.budget_steps:
-            unit, spacing, cap = "env steps", probe.every, probe.budget_steps // 2
+            unit, study = "env steps", probe.budget_steps
             need = MARGIN * latest
         else:
-            per_episode = _steps_per_episode(specs, ctx)
-            unit, spacing, cap = "episodes", probe.every, probe.budget_episodes // 2
-            need = MARGIN * latest / per_episode
-        suggested = min(int(np.ceil(need / spacing) * spacing), cap)
+            unit, study = "episodes", probe.budget_episodes
+            need = MARGIN * latest / _steps_per_episode(specs, ctx)
+        suggested = int(np.ceil(need / probe.every) * probe.every)
         rows.append({"env_id": probe.env_id, "unit": unit, "plateau_step": int(latest),
-                     "suggested": suggested, "learning_settings": len(sub)})  # fmt: skip
+                     "suggested": suggested, "learning_settings": len(sub),
+                     "twice_checked": 2 * suggested <= study})  # fmt: skip
     out = pd.DataFrame(rows)
     prof = get_profile(ctx.profile)
     out["profile"] = [prof.budget_steps.get(e, prof.budget_episodes[e]) for e in out["env_id"]]
@@ -267,16 +269,25 @@ def budget_figure(ctx: ReportContext, frame: pd.DataFrame | None = None) -> plt.
                 vmax=1.0 if better else None,
                 cbar_kws={"label": f"{metric} (mean of {sub['trial'].nunique()} seeds)"},
             )
-            ax.set_title(f"{probe.env_id}, trained on {pretty_label(train, probe.env_id)}",
+            ax.set_title(f"{probe.env_id}, trained on {train}",
                          fontsize=10)  # fmt: skip
             ax.set_xlabel("training env steps")
             ax.set_ylabel("test setting")
         for ax in row[len(probe.settings) :]:
             ax.axis("off")
     fig.suptitle(title)
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0.02, 1, 1))  # room for the footer under the axis labels
     save_figure(fig, ctx, stem)
     return fig
+
+
+def _profile_budget_steps(env_id: str, ctx: ReportContext) -> float:
+    """The profile's budget for ``env_id`` in env steps (episodes × measured steps each)."""
+    prof = get_profile(ctx.profile)
+    if env_id in prof.budget_steps:
+        return float(prof.budget_steps[env_id])
+    specs = [s for s in budget_specs(ctx.profile) if s.env_id == env_id]
+    return prof.budget_episodes[env_id] * _steps_per_episode(specs, ctx)
 
 
 def budget_mean_figure(ctx: ReportContext, frame: pd.DataFrame | None = None) -> plt.Figure:
@@ -309,12 +320,14 @@ def budget_mean_figure(ctx: ReportContext, frame: pd.DataFrame | None = None) ->
             markersize=3,
             ax=ax,
         )
+        chosen = _profile_budget_steps(env_id, ctx)
+        ax.axvline(chosen, color="#555", ls=":", lw=1.2, label=f"{ctx.profile} budget")
         ax.set_title(env_id, fontsize=10)
         ax.set_xlabel("training env steps")
         better = "higher" if HIGHER_IS_BETTER[metric] else "lower"
-        ax.set_ylabel(f"{metric}, mean over test settings ({better} is better)")
+        ax.set_ylabel(f"{metric}, mean over tests ({better} is better)")
         ax.legend(fontsize=7)
     fig.suptitle(title)
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0.03, 1, 1))  # room for the footer under the axis labels
     save_figure(fig, ctx, stem)
     return fig
