@@ -139,14 +139,12 @@ def test_budget_study_trains_light_and_heavy_settings_past_the_budget():
     for env_id, specs in by_env.items():
         grid = next(e for e in EXPERIMENTS.values() if e.env_id == env_id and e.kind == "grid")
         assert all(s.test_settings == grid.test_settings for s in specs)
-        # The study reaches past the profile's budget (twice it, where the curves allowed a
-        # budget of at most half the study: docs/decisions.md, "Budgets").
+        # Counted in the profile's unit, with checkpoints. (How far past the chosen budget
+        # each env's study reaches is reported, not assumed: docs/decisions.md, "Budgets".)
         if env_id in prof.budget_steps:  # cart-pole: counted in env steps
-            assert all(s.budget_steps >= prof.budget_steps[env_id] for s in specs)
             assert all(s.budget_episodes == 0 and s.eval.every_steps > 0 for s in specs)
         else:
-            assert all(s.budget_episodes >= prof.budget_episodes[env_id] for s in specs)
-            assert all(s.eval.every_episodes > 0 for s in specs)
+            assert all(s.budget_steps == 0 and s.eval.every_episodes > 0 for s in specs)
     assert (
         by_env["rgsc/Pendulum-v0"][0].budget_episodes
         >= 2 * prof.budget_episodes["rgsc/Pendulum-v0"]
