@@ -288,4 +288,24 @@ def test_results_page_shows_unfinished_tables_as_run_counts(tmp_path):
     t1 = text.split("### Table 1")[1].split("###")[0]
     assert "| train \\ test mass |" in t1 and "The paper's:" in t1
     assert "## Claims" in text and "| 4a′ |" in text
+    # a claim on the unfinished table waits, without numbers; one on finished tables does not
+    row6b = next(line for line in text.splitlines() if line.startswith("| 6b |"))
+    cells = [c.strip() for c in row6b.strip("|").split("|")]
+    assert cells[3] == f"waiting (table5: {n5 - 1} of {n5} runs)"
+    assert cells[4:7] == ["–", "–", "–"]  # ours and its interval
+    row1a = next(line for line in text.splitlines() if line.startswith("| 1a |"))
+    assert "waiting" not in row1a
     assert results_page.results_markdown(c, verdicts, compute, ceiling, page) == text
+
+
+def test_compute_figure_of_a_store_with_no_finished_grid(tmp_path):
+    """A paper sweep under way: no grid and RGSC pair is finished, so the compute table has
+    no timing columns; the figure says so instead of failing."""
+    c = ReportContext.create(
+        "smoke", runs_dir=str(tmp_path / "empty"), results_dir=str(tmp_path / "res"),
+        figures_dir=str(tmp_path / "fig"),
+    )  # fmt: skip
+    compute = claims.compute_cost(c)
+    assert "oracle_train_s" not in compute
+    figures.compute_figure(compute, c)
+    assert (tmp_path / "fig" / "compute.png").stat().st_size > 0

@@ -629,8 +629,9 @@ def _check_claims(
         compare_claim(
             "4c", "pendulum: RGSC ≥ TD-error-guided curriculum", "table3", "rgsc", "td", ctx
         ),
-        *_eta1_claims(ctx),
+        *_eta1_claims(ctx, "4"),
         oracle_claim("5a", "pendulum: RGSC within 1% of the oracle's success", "table3", 0.01, ctx),
+        *_eta1_claims(ctx, "5"),
         oracle_claim(
             "5b", "cart-pole: RGSC within 4% of the oracle's success", "table4", 0.04, ctx
         ),
@@ -644,18 +645,29 @@ def _check_claims(
     return pd.DataFrame([c.__dict__ for c in claims], columns=COLUMNS).set_index("id")
 
 
-def _eta1_claims(ctx: ReportContext) -> list[Claim]:
-    """Claims 4a–c and 5a for RGSC as eq. 2 is printed (η = 1), where the profile runs it."""
+def _eta1_claims(ctx: ReportContext, family: str) -> list[Claim]:
+    """Claims 4a–c (``family="4"``) or 5a (``"5"``) for RGSC as eq. 2 is printed (η = 1),
+    where the profile runs it."""
     if "rgsc_eta1" not in columns(get_experiment("table3"), get_profile(ctx.profile)):
         return []
+    if family == "4":
+        return [
+            compare_claim(
+                "4a′", "pendulum: RGSC with η = 1 ≥ joint", "table3", "rgsc_eta1", "joint", ctx
+            ),
+            compare_claim(
+                "4b′", "pendulum: RGSC with η = 1 ≥ PER", "table3", "rgsc_eta1", "per", ctx
+            ),
+            compare_claim(
+                "4c′",
+                "pendulum: RGSC with η = 1 ≥ TD-error-guided",
+                "table3",
+                "rgsc_eta1",
+                "td",
+                ctx,
+            ),
+        ]
     return [
-        compare_claim(
-            "4a′", "pendulum: RGSC with η = 1 ≥ joint", "table3", "rgsc_eta1", "joint", ctx
-        ),
-        compare_claim("4b′", "pendulum: RGSC with η = 1 ≥ PER", "table3", "rgsc_eta1", "per", ctx),
-        compare_claim(
-            "4c′", "pendulum: RGSC with η = 1 ≥ TD-error-guided", "table3", "rgsc_eta1", "td", ctx
-        ),
         oracle_claim(
             "5a′",
             "pendulum: RGSC with η = 1 within 1% of the oracle's success",

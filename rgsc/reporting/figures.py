@@ -404,7 +404,8 @@ def table_figure(report: TableReport, ctx: ReportContext | None = None) -> plt.F
 
 def compute_figure(compute: pd.DataFrame, ctx: ReportContext, stem: str = "compute") -> plt.Figure:
     """Training seconds: RGSC (one policy) vs the oracle's grid (∏N policies), per task."""
-    if compute.empty or compute["oracle_train_s"].isna().all():
+    # A store without a finished grid and RGSC run (a sweep under way) has no timing columns.
+    if compute.empty or compute.get("oracle_train_s", pd.Series(dtype=float)).isna().all():
         return _empty(ctx, stem, "compute cost", "no finished runs in the store")
     data = compute.reset_index().melt(
         id_vars=["task"],

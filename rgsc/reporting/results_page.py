@@ -12,12 +12,19 @@ A table whose runs are not all finished shows "n of N runs", never numbers.
 from __future__ import annotations
 
 import os
+import re
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
-from rgsc.experiments.profiles import EXPERIMENTS, all_specs, budget_specs, get_profile
+from rgsc.experiments.profiles import (
+    EXPERIMENTS,
+    all_specs,
+    budget_specs,
+    experiment_specs,
+    get_profile,
+)
 from rgsc.experiments.results import HIGHER_IS_BETTER, status_table
 from rgsc.experiments.store import atomic_write_text
 from rgsc.paths import RESULTS, ROOT
@@ -118,6 +125,26 @@ def _table_section(rep: TableReport, page: Path) -> list[str]:
     return [*out, ""]
 
 
+def _withhold_unfinished(verdicts: pd.DataFrame, ctx: ReportContext) -> pd.DataFrame:
+    """Claims whose tables have unfinished runs get no numbers and no verdict: "n of N runs"
+    of those tables instead (a verdict on part of a table would change as runs land)."""
+    done = ctx.store.done_hashes()
+    out = verdicts.copy()
+    for cid, row in verdicts.iterrows():
+        names = sorted(set(re.findall(r"table\d", str(row["source"]))))
+        counts = []
+        for name in names:
+            hashes = {s.hash for s in experiment_specs(name, ctx.profile)}
+            if not hashes <= done:
+                counts.append(f"{name}: {len(hashes & done)} of {len(hashes)} runs")
+        if counts:
+            out.loc[cid, ["ours", "ci_low", "ci_high"]] = np.nan
+            out.loc[cid, "n_trials"] = 0
+            out.loc[cid, "verdict"] = "waiting (" + "; ".join(counts) + ")"
+            out.loc[cid, "note"] = ""
+    return out
+
+
 def _claims_section(verdicts: pd.DataFrame) -> list[str]:
     v = verdicts.reset_index()
     cols = ["id", "claim", "eta", "verdict", "ours", "ci_low", "ci_high", "paper", "n_trials",
@@ -125,15 +152,15 @@ def _claims_section(verdicts: pd.DataFrame) -> list[str]:
     v = v[[c for c in cols if c in v.columns]].rename(
         columns={"eta": "η", "ci_low": "95% low", "ci_high": "95% high", "n_trials": "n"}
     )
-    counts = verdicts["verdict"].value_counts()
-    tally = ", ".join(f"{n} {k}" for k, n in counts.items())
+    kinds = verdicts["verdict"].str.replace(r" \(.*", "", regex=True)
+    tally = ", ".join(f"{n} {k}" for k, n in kinds.value_counts().items())
     return [
         "## Claims",
         "",
         f"{len(verdicts)} claims: {tally}. The statistic and threshold of each are in "
         "`rgsc.reporting.claims` and `docs/decisions.md`; η is the Exp3.S step size of the "
-        "RGSC runs a verdict rests on. A verdict needs at least 2 trials per group; tables "
-        "whose runs are unfinished count as *insufficient data*.",
+        "RGSC runs a verdict rests on. A verdict needs at least 2 trials per group, and "
+        "every run of the tables it reads: until then it is *waiting*, with their run counts.",
         "",
         markdown_table(v, digits=3, index=False),
         "",
@@ -178,8 +205,6 @@ def _heatmap_section(ctx: ReportContext, page: Path) -> list[str]:
 
 
 def _specs(name: str, ctx: ReportContext):
-    from rgsc.experiments.profiles import experiment_specs
-
     return experiment_specs(name, ctx.profile)
 
 
@@ -259,7 +284,7 @@ def results_markdown(
         f"`reports/{ctx.profile}/index.html`.",
         "",
     ]
-    lines += _claims_section(verdicts)
+    lines += _claims_section(_withhold_unfinished(verdicts, ctx))
     for title, names in GROUPS:
         lines += [f"## Tables: {title}", ""]
         for name in names:
