@@ -19,7 +19,7 @@ RGSC_RUNS ?= runs/$(PROFILE)
 endif
 export RGSC_RUNS
 
-.PHONY: help install test test-slow lint format reproduce figures lab bench bench-quick clean
+.PHONY: help install test test-slow lint format reproduce figures figures-committed lab bench bench-quick clean
 
 help: ## Show this help
 	@grep -hE '^[a-zA-Z_-]+:.*?## ' $(MAKEFILE_LIST) | \
@@ -63,6 +63,11 @@ reproduce: $(STAMP) ## Train what PROFILE's store lacks (budget study, then ever
 
 figures: $(STAMP) ## Re-run the notebooks from the run store, without training (tables, figures, HTML, RESULTS.md)
 	$(PY) -m rgsc.reporting.pipeline --profile $(PROFILE) --no-train
+
+figures-committed: $(STAMP) ## Like figures, from the records committed at HEAD only (while a sweep writes more)
+	rm -rf build/committed && mkdir -p build/committed
+	git archive HEAD data/runs/$(PROFILE) | tar -x -C build/committed
+	RGSC_RUNS=build/committed/data/runs/$(PROFILE) $(PY) -m rgsc.reporting.pipeline --profile $(PROFILE) --no-train
 
 lab: $(STAMP) ## Open the notebooks in JupyterLab (kernel "rgsc")
 	$(VENV)/bin/jupyter lab notebooks

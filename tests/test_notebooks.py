@@ -340,5 +340,5 @@ def test_the_whole_smoke_pipeline(tmp_path):
     for nb in MANIFEST["notebooks"]:
         assert f"{nb['name']}.html" in index
     meta = json.loads((dirs.results / "table1.meta.json").read_text())
-    assert meta["profile"] == "smoke" and meta["machine"]["cores"] >= 1
+    assert meta["profile"] == "smoke" and meta["runs"]["done"] == meta["runs"]["total"]
     assert {p: p.read_text() for p in SOURCES} == sources  # sources untouched

@@ -4,6 +4,7 @@ on a fabricated store (plumbing only: the values are made up with a known struct
 from __future__ import annotations
 
 import dataclasses
+import json
 
 import numpy as np
 import pandas as pd
@@ -309,3 +310,28 @@ def test_compute_figure_of_a_store_with_no_finished_grid(tmp_path):
     assert "oracle_train_s" not in compute
     figures.compute_figure(compute, c)
     assert (tmp_path / "fig" / "compute.png").stat().st_size > 0
+
+
+def test_outputs_are_a_function_of_the_records(tmp_path):
+    """Two rebuilds from one store write the same bytes (tables, their meta, PNG and SVG):
+    outputs carry the runs' own dates and machines, never the rebuild's."""
+    import time
+
+    store = fabricate_store(tmp_path / "store", "smoke")
+    outs = []
+    for i in (1, 2):
+        c = ReportContext.create(
+            "smoke", runs_dir=str(tmp_path / "store"), results_dir=str(tmp_path / f"res{i}"),
+            figures_dir=str(tmp_path / f"fig{i}"),
+        )  # fmt: skip
+        tables.report("table1", c).save()
+        figures.curriculum_heatmaps("fig1", c)
+        outs.append(c)
+        time.sleep(1.1)  # a rebuild a second later must not differ
+    assert store.root.exists()
+    for a in sorted((tmp_path / "res1").iterdir()):
+        assert a.read_bytes() == (tmp_path / "res2" / a.name).read_bytes(), a.name
+    for a in sorted((tmp_path / "fig1").iterdir()):
+        assert a.read_bytes() == (tmp_path / "fig2" / a.name).read_bytes(), a.name
+    meta = json.loads((tmp_path / "res1" / "table1.meta.json").read_text())
+    assert meta["run_store"] == str(tmp_path / "store") and "created" not in meta

@@ -19,6 +19,7 @@ import warnings
 # progress=False, so the warning is noise in every notebook.
 warnings.filterwarnings("ignore", message="IProgress not found")
 
-from rgsc.reporting.context import ReportContext, machine_info, machine_label  # noqa: E402
+from rgsc.machine import machine_info, machine_label  # noqa: E402
+from rgsc.reporting.context import ReportContext  # noqa: E402
 
 __all__ = ["ReportContext", "machine_info", "machine_label"]

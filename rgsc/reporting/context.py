@@ -9,7 +9,6 @@ Empty strings mean the defaults: ``$RGSC_RUNS`` or ``runs/`` for the store,
 
 from __future__ import annotations
 
-import datetime as _dt
 import html
 import json
 from dataclasses import dataclass, field
@@ -18,10 +17,36 @@ from typing import Any
 
 import pandas as pd
 
-from rgsc.experiments.profiles import experiment_specs, get_profile
+from rgsc.experiments.profiles import all_specs, budget_specs, experiment_specs, get_profile
 from rgsc.experiments.store import RunStore, atomic_write_text
-from rgsc.machine import machine_info, machine_label
+from rgsc.machine import machine_label
 from rgsc.paths import FIGURES, RESULTS, ROOT
+
+
+def runs_made(profile: str, store: RunStore) -> dict[str, Any]:
+    """The finished runs of ``profile`` (experiments and budget study) in ``store``: their
+    number, the first and last ``finished_utc`` and the machines, from each ``timings.json``
+    (records made before those fields existed count, but give no date or machine)."""
+    done = store.done_hashes()
+    specs = {s.hash: s for s in [*all_specs(profile), *budget_specs(profile)]}
+    stamps, machines = [], set()
+    n = 0
+    for h, s in specs.items():
+        if h not in done:
+            continue
+        n += 1
+        tm = store.load_json(s, "timings.json")
+        if tm.get("finished_utc"):
+            stamps.append(tm["finished_utc"])
+        if tm.get("machine"):
+            machines.add(tm["machine"])
+    return {
+        "done": n,
+        "total": len(specs),
+        "first": min(stamps) if stamps else None,
+        "last": max(stamps) if stamps else None,
+        "machines": sorted(machines),
+    }
 
 
 def _portable(path: Path) -> str:
@@ -39,9 +64,10 @@ class ReportContext:
     store: RunStore
     results_dir: Path
     figures_dir: Path
-    created: str = field(
-        default_factory=lambda: _dt.datetime.now().astimezone().isoformat(timespec="seconds")
-    )
+    runs: dict[str, Any] = field(default_factory=dict)
+    """What the store's finished runs of the profile say of themselves (:func:`runs_made`):
+    how many, the first and last finish times, the machines. Outputs carry this, never the
+    time or machine of the rebuild, so a rebuild from the same records gives the same bytes."""
 
     @classmethod
     def create(
@@ -62,19 +88,26 @@ class ReportContext:
         fig = Path(figures_dir).expanduser() if figures_dir else FIGURES / profile
         res.mkdir(parents=True, exist_ok=True)
         fig.mkdir(parents=True, exist_ok=True)
-        return cls(profile, store, res.resolve(), fig.resolve())
+        return cls(profile, store, res.resolve(), fig.resolve(), runs_made(profile, store))
 
     # -- labels ------------------------------------------------------------------------------
     @property
+    def created(self) -> str:
+        """The newest finished run's time (UTC), or "" where the records do not say."""
+        return self.runs.get("last") or ""
+
+    @property
     def label(self) -> str:
-        """``profile smoke · made on <host> (<cpu>, N cores) · <time>``: on every output."""
-        return f"profile {self.profile} · made on {machine_label()} · {self.created}"
+        """``profile paper · runs made on <machine> · newest <time>``: on every output."""
+        machines = "; ".join(self.runs.get("machines", []))
+        if not machines:
+            return f"profile {self.profile} · machine and dates of the runs not recorded"
+        return f"profile {self.profile} · runs made on {machines} · newest {self.created}"
 
     def provenance(self, **extra: Any) -> dict[str, Any]:
         return {
             "profile": self.profile,
-            "machine": machine_info(),
-            "created": self.created,
+            "runs": self.runs,
             "run_store": _portable(self.store.root),
             **extra,
         }
@@ -88,8 +121,8 @@ class ReportContext:
     def _repr_html_(self) -> str:
         rows = {
             "profile": self.profile,
-            "machine": machine_label(),
-            "created": self.created,
+            "this machine": machine_label(),
+            "runs": self.label,
             "run store": str(self.store.root),
             "results": str(self.results_dir),
             "figures": str(self.figures_dir),

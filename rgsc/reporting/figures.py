@@ -35,10 +35,12 @@ def save_figure(fig: plt.Figure, ctx: ReportContext, stem: str) -> list[Path]:
     """Add the context's label as a footer and write ``<figures>/<stem>.{png,svg}``."""
     fig.text(0.995, 0.003, ctx.label, ha="right", va="bottom", fontsize=7, color="#666")
     paths = []
-    for fmt in FORMATS:
-        p = ctx.figures_dir / f"{stem}.{fmt}"
-        fig.savefig(p, dpi=130, bbox_inches="tight", metadata=_metadata(fmt, ctx, stem))
-        paths.append(p)
+    # A fixed salt for the SVG's element ids and no date: the same records give the same bytes.
+    with plt.rc_context({"svg.hashsalt": "rgsc"}):
+        for fmt in FORMATS:
+            p = ctx.figures_dir / f"{stem}.{fmt}"
+            fig.savefig(p, dpi=130, bbox_inches="tight", metadata=_metadata(fmt, ctx, stem))
+            paths.append(p)
     plt.close(fig)
     return paths
 
@@ -47,7 +49,7 @@ def _metadata(fmt: str, ctx: ReportContext, stem: str) -> dict[str, str]:
     desc = f"rgsc {stem}; {ctx.label}"
     if fmt == "png":
         return {"Title": stem, "Description": desc, "Software": "rgsc"}
-    return {"Title": stem, "Description": desc, "Creator": "rgsc"}
+    return {"Title": stem, "Description": desc, "Creator": "rgsc", "Date": None}
 
 
 def _empty(ctx: ReportContext, stem: str, title: str, message: str) -> plt.Figure:

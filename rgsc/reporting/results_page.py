@@ -75,23 +75,15 @@ def _rel(path: Path, page: Path) -> str:
 
 # -- sections ------------------------------------------------------------------------------------
 def _provenance(ctx: ReportContext) -> dict[str, object]:
-    """Runs done, their machines and dates, from the records' own ``timings.json``."""
+    """The experiments' runs done, and their machines and dates (the records' own)."""
     done = ctx.store.done_hashes()
     specs = all_specs(ctx.profile)
-    finished = [s for s in specs if s.hash in done]
-    stamps, machines = [], set()
-    for s in finished:
-        tm = ctx.store.load_json(s, "timings.json")
-        if tm.get("finished_utc"):
-            stamps.append(tm["finished_utc"])
-        if tm.get("machine"):
-            machines.add(tm["machine"])
     return {
-        "done": len(finished),
+        "done": sum(s.hash in done for s in specs),
         "total": len(specs),
-        "first": min(stamps) if stamps else None,
-        "last": max(stamps) if stamps else None,
-        "machines": sorted(machines),
+        "first": ctx.runs.get("first"),
+        "last": ctx.runs.get("last"),
+        "machines": ctx.runs.get("machines", []),
     }
 
 
