@@ -70,7 +70,8 @@ figures-committed: $(STAMP) ## Like figures, from the records committed at HEAD 
 	RGSC_RUNS=build/committed/data/runs/$(PROFILE) $(PY) -m rgsc.reporting.pipeline --profile $(PROFILE) --no-train
 
 lab: $(STAMP) ## Open the notebooks in JupyterLab (kernel "rgsc")
-	$(VENV)/bin/jupyter lab notebooks
+	@# Root (Docker, CI machines) needs --allow-root, which Jupyter refuses to assume.
+	$(VENV)/bin/jupyter lab notebooks $(if $(filter 0,$(shell id -u)),--allow-root)
 
 bench: $(STAMP) ## Benchmark against Stable-Baselines3 (installs the bench extra; ~15 min here)
 	$(PY) -m pip install -q -e ".[bench]" torch==2.13.0

@@ -334,4 +334,4 @@ def test_outputs_are_a_function_of_the_records(tmp_path):
     for a in sorted((tmp_path / "fig1").iterdir()):
         assert a.read_bytes() == (tmp_path / "fig2" / a.name).read_bytes(), a.name
     meta = json.loads((tmp_path / "res1" / "table1.meta.json").read_text())
-    assert meta["run_store"] == str(tmp_path / "store") and "created" not in meta
+    assert "run_store" not in meta and "created" not in meta and meta["runs"]["done"] > 0

@@ -20,7 +20,7 @@ import pandas as pd
 from rgsc.experiments.profiles import all_specs, budget_specs, experiment_specs, get_profile
 from rgsc.experiments.store import RunStore, atomic_write_text
 from rgsc.machine import machine_label
-from rgsc.paths import FIGURES, RESULTS, ROOT
+from rgsc.paths import FIGURES, RESULTS
 
 
 def runs_made(profile: str, store: RunStore) -> dict[str, Any]:
@@ -47,15 +47,6 @@ def runs_made(profile: str, store: RunStore) -> dict[str, Any]:
         "last": max(stamps) if stamps else None,
         "machines": sorted(machines),
     }
-
-
-def _portable(path: Path) -> str:
-    """``path`` relative to the repository when inside it, so outputs name no machine's
-    folders."""
-    try:
-        return Path(path).resolve().relative_to(ROOT).as_posix()
-    except ValueError:
-        return str(path)
 
 
 @dataclass
@@ -105,12 +96,9 @@ class ReportContext:
         return f"profile {self.profile} · runs made on {machines} · newest {self.created}"
 
     def provenance(self, **extra: Any) -> dict[str, Any]:
-        return {
-            "profile": self.profile,
-            "runs": self.runs,
-            "run_store": _portable(self.store.root),
-            **extra,
-        }
+        """What a saved table's ``.meta.json`` says of it: the profile and its runs (not the
+        store's path: the same records, from a clone or a snapshot, give the same file)."""
+        return {"profile": self.profile, "runs": self.runs, **extra}
 
     def __repr__(self) -> str:
         return (

@@ -15,6 +15,7 @@ Every figure carries the context's label (profile and machine) as a footer.
 
 from __future__ import annotations
 
+import textwrap
 from pathlib import Path
 
 import matplotlib.pyplot as plt
@@ -33,7 +34,9 @@ FORMATS = ("png", "svg")
 
 def save_figure(fig: plt.Figure, ctx: ReportContext, stem: str) -> list[Path]:
     """Add the context's label as a footer and write ``<figures>/<stem>.{png,svg}``."""
-    fig.text(0.995, 0.003, ctx.label, ha="right", va="bottom", fontsize=7, color="#666")
+    # Below the figure's own artists (axis labels included): the tight bounding box grows to
+    # hold it, so it never sits on an axis label.
+    fig.text(0.995, -0.01, ctx.label, ha="right", va="top", fontsize=7, color="#666")
     paths = []
     # A fixed salt for the SVG's element ids and no date: the same records give the same bytes.
     with plt.rc_context({"svg.hashsalt": "rgsc"}):
@@ -351,8 +354,9 @@ def checkpoint_curves(name: str, ctx: ReportContext) -> plt.Figure | None:
         markersize=3,
     )
     better = "higher" if HIGHER_IS_BETTER[exp.metric] else "lower"
-    ax.set_ylabel(f"{exp.metric} (mean over test settings; {better} is better)")
-    ax.set_title(f"{exp.title}: test {exp.metric} during training")
+    ax.set_ylabel(f"{exp.metric}, mean over tests ({better} is better)")
+    ax.set_title(textwrap.fill(f"{exp.title}: test {exp.metric} during training", 70))
+    fig.tight_layout()
     save_figure(fig, ctx, f"{name}_checkpoints")
     return fig
 
