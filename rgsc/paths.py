@@ -21,6 +21,21 @@ def runs_dir() -> Path:
     return Path(os.environ.get("RGSC_RUNS", ROOT / "runs")).expanduser()
 
 
+def committed_runs(profile: str) -> Path:
+    """Where a profile's records are committed: ``data/runs/<profile>`` (quick, paper)."""
+    return DATA / "runs" / profile
+
+
+def report_store(profile: str) -> Path:
+    """The store reports read by default: ``$RGSC_RUNS`` if set, else the profile's committed
+    records where they exist, else ``runs/``. So a notebook opened in JupyterLab, or
+    ``make figures``, shows what the repository holds."""
+    if os.environ.get("RGSC_RUNS"):
+        return runs_dir()
+    committed = committed_runs(profile)
+    return committed if committed.is_dir() else runs_dir()
+
+
 def extensions_dir() -> Path:
     """Compiled C++ extensions (:mod:`rgsc.agents.native`): ``$RGSC_EXT_DIR`` if set, else
     ``$XDG_CACHE_HOME/rgsc/extensions`` (``~/.cache/rgsc/extensions``)."""

@@ -58,7 +58,9 @@ def test_parameters_cell_agrees_with_the_pipeline(path):
         assert info["inferred_type_name"] == t.__name__, (path.name, name)
         assert isinstance(passed[name], t)
         assert isinstance(ast.literal_eval(info["default"]), t)
-    assert ast.literal_eval(inspected["profile"]["default"]) == "smoke"
+    # Opened in JupyterLab as it is: the committed results, and nothing trains.
+    assert ast.literal_eval(inspected["profile"]["default"]) == ""
+    assert ast.literal_eval(inspected["train"]["default"]) is False
     assert MANIFEST["parameters"] == {k: t.__name__ for k, t in pipeline.PARAMETERS.items()}
 
 

@@ -335,3 +335,19 @@ def test_outputs_are_a_function_of_the_records(tmp_path):
         assert a.read_bytes() == (tmp_path / "fig2" / a.name).read_bytes(), a.name
     meta = json.loads((tmp_path / "res1" / "table1.meta.json").read_text())
     assert "run_store" not in meta and "created" not in meta and meta["runs"]["done"] > 0
+
+
+def test_a_notebook_opened_as_it_is_reads_the_committed_records(tmp_path, monkeypatch):
+    """Empty profile and store: paper where its store holds every run of the notebook's
+    experiments, else quick, from the committed data/runs/<profile>."""
+    from rgsc.paths import DATA
+    from rgsc.reporting.context import default_profile
+
+    monkeypatch.delenv("RGSC_RUNS", raising=False)
+    kw = {"results_dir": str(tmp_path / "res"), "figures_dir": str(tmp_path / "fig")}
+    c = ReportContext.create("", experiments=["table1"], **kw)
+    assert (c.profile, c.store.root) == ("quick", (DATA / "runs" / "quick").resolve())
+    # a paper store holding all of Table 1 (fabricated) makes paper the default for it
+    monkeypatch.setenv("RGSC_RUNS", str(tmp_path / "paper"))
+    fabricate_store(tmp_path / "paper", "paper")
+    assert default_profile(["table1"]) == "paper" and default_profile([]) == "paper"

@@ -20,7 +20,20 @@ import pandas as pd
 from rgsc.experiments.profiles import all_specs, budget_specs, experiment_specs, get_profile
 from rgsc.experiments.store import RunStore, atomic_write_text
 from rgsc.machine import machine_label
-from rgsc.paths import FIGURES, RESULTS
+from rgsc.paths import FIGURES, RESULTS, report_store
+
+
+def default_profile(experiments: tuple[str, ...] | list[str] = ()) -> str:
+    """``paper`` if its store holds every run of ``experiments`` (with none named: any
+    finished paper run), else ``quick``: what a reader who opens a notebook should see."""
+    store = RunStore(report_store("paper"))
+    done = store.done_hashes()
+    if experiments:
+        specs = [s for name in experiments for s in experiment_specs(name, "paper")]
+        if specs and all(s.hash in done for s in specs):
+            return "paper"
+        return "quick"
+    return "paper" if done else "quick"
 
 
 def runs_made(profile: str, store: RunStore) -> dict[str, Any]:
@@ -63,18 +76,24 @@ class ReportContext:
     @classmethod
     def create(
         cls,
-        profile: str,
+        profile: str = "",
         runs_dir: str = "",
         results_dir: str = "",
         figures_dir: str = "",
+        experiments: tuple[str, ...] | list[str] = (),
     ) -> ReportContext:
         """Validate ``profile``; resolve the store and output folders (created if missing).
 
+        An empty ``profile`` is the best published one for ``experiments`` (a notebook's
+        own): ``paper`` where its committed records hold all their runs, else ``quick``
+        (:func:`default_profile`). An empty ``runs_dir`` is :func:`rgsc.paths.report_store`.
         The store is passed explicitly to everything that reads or trains (nothing here
         changes ``$RGSC_RUNS``).
         """
+        profile = profile or default_profile(experiments)
         get_profile(profile)
-        store = RunStore(Path(runs_dir).expanduser().resolve() if runs_dir else None)
+        root = Path(runs_dir).expanduser() if runs_dir else report_store(profile)
+        store = RunStore(root.resolve())
         res = Path(results_dir).expanduser() if results_dir else RESULTS / profile
         fig = Path(figures_dir).expanduser() if figures_dir else FIGURES / profile
         res.mkdir(parents=True, exist_ok=True)

@@ -31,7 +31,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, NoReturn
 
-from rgsc.paths import NOTEBOOKS, ROOT
+from rgsc.paths import NOTEBOOKS, ROOT, report_store
 
 EXIT_USAGE = 2
 MANIFEST = NOTEBOOKS / "manifest.json"
@@ -190,7 +190,7 @@ def _check_store_has_runs(profile: str, runs_dir: str) -> None:
     from rgsc.experiments.profiles import all_specs, budget_specs
     from rgsc.experiments.store import RunStore
 
-    store = RunStore(runs_dir) if runs_dir else RunStore()
+    store = RunStore(runs_dir or report_store(profile))
     done = store.done_hashes()
     if not any(s.hash in done for s in all_specs(profile) + budget_specs(profile)):
         raise UsageError(
@@ -258,7 +258,7 @@ def run_pipeline(
     started = time.perf_counter()
     log(
         f"pipeline: profile {cfg.profile}, train={cfg.train}, {len(selected)} notebook(s); "
-        f"store {params['runs_dir'] or os.environ.get('RGSC_RUNS', 'runs/ (default)')}"
+        f"store {params['runs_dir'] or report_store(cfg.profile)}"
     )
     try:
         for i, nb in enumerate(selected, 1):

@@ -207,13 +207,29 @@ def _budget_section(ctx: ReportContext, page: Path) -> list[str]:
     done = len({s.hash for s in study} & ctx.store.done_hashes())
     out = ["## Budgets", "", f"Chosen from the budget study ({done} of {len(study)} runs; "
            "reasoning in `docs/decisions.md`):", ""]  # fmt: skip
+    from rgsc.reporting import budgets
+
     prof = get_profile(ctx.profile)
+    frame = budgets.budget_frame(ctx)
+    rule = (
+        budgets.suggested_budgets(budgets.plateau_table(frame), ctx).set_index("env_id")
+        if len(frame)
+        else pd.DataFrame()
+    )
     rows = []
     for env_id in dict.fromkeys(e.env_id for e in EXPERIMENTS.values()):
         if env_id in prof.budget_steps:
-            rows.append({"env": env_id, "budget": f"{prof.budget_steps[env_id]:,} env steps"})
+            budget = f"{prof.budget_steps[env_id]:,} env steps"
         else:
-            rows.append({"env": env_id, "budget": f"{prof.budget_episodes[env_id]} episodes"})
+            budget = f"{prof.budget_episodes[env_id]} episodes"
+        row = {"env": env_id, "budget": budget}
+        if env_id in rule.index:
+            r = rule.loc[env_id]
+            row["latest plateau (env steps)"] = _cell(r["plateau_step"], 0)
+            probed = next(len(pr.settings) for pr in prof.budget_study if pr.env_id == env_id)
+            row["probed settings that learn"] = f"{int(r['learning_settings'])} of {probed}"
+            row["study reaches twice the budget"] = "yes" if r["twice_checked"] else "no"
+        rows.append(row)
     out += [markdown_table(pd.DataFrame(rows), index=False), ""]
     fig = ctx.figures_dir / "budgets.png"
     if fig.exists():
@@ -235,7 +251,8 @@ def _differences_section(ceiling: pd.DataFrame) -> list[str]:
         "scales the motor, and heavy masses cannot swing up within the success window from "
         "start states near the bottom.",
         "- **Budget.** The paper does not say how long it trains. Ours come from the budget "
-        "study below (curves to twice the budget), not from the paper.",
+        "study below, not from the paper; where the study does not reach twice a budget, "
+        "or a probed setting never learns, its table says so.",
         "- **Stand-in engines.** The paper's Unity pendulum and ball-push are replaced by "
         "pymunk versions (`docs/decisions.md`); their absolute numbers are not the paper's "
         "engine's.",
