@@ -363,16 +363,18 @@ def checkpoint_curves(name: str, ctx: ReportContext) -> plt.Figure | None:
 
 # -- tables as pictures --------------------------------------------------------------------
 def table_figure(report: TableReport, ctx: ReportContext | None = None) -> plt.Figure:
-    """Ours | paper | ours − paper as heatmaps (darker is worse), saved as ``<name>_table``."""
+    """Ours, the paper's and ours − paper as heatmaps stacked top to bottom (darker is worse),
+    saved as ``<name>_table``; stacked, each panel is as wide as one table, so its numbers
+    stay readable inline."""
     ctx = ctx or report.ctx
     higher = HIGHER_IS_BETTER[report.metric]
     frames = [("ours", report.ours)]
     if report.paper is not None:
         frames += [("paper", report.paper), ("ours − paper", report.diff)]
     vmax = report._shared_vmax()
-    width = max(4.0, 0.55 * report.ours.shape[1] + 2.0)
-    height = max(2.6, 0.4 * report.ours.shape[0] + 1.2)
-    fig, axes = plt.subplots(1, len(frames), figsize=(width * len(frames), height), squeeze=False)
+    width = max(5.0, 0.62 * report.ours.shape[1] + 2.4)
+    height = max(2.6, 0.42 * report.ours.shape[0] + 1.6)
+    fig, axes = plt.subplots(len(frames), 1, figsize=(width, height * len(frames)), squeeze=False)
     for ax, (title, frame) in zip(axes.ravel(), frames, strict=True):
         disp = report.display_frame(frame)
         is_diff = title.startswith("ours −")
@@ -400,10 +402,17 @@ def table_figure(report: TableReport, ctx: ReportContext | None = None) -> plt.F
         ax.set_title(title)
         ax.set_ylabel(disp.index.name)
         ax.set_xlabel("")
+        ax.tick_params(axis="y", labelrotation=0)
+        if max(len(str(c)) for c in disp.columns) > 4:  # method names, (pole,cart) pairs
+            ax.tick_params(axis="x", labelrotation=35)
+            for label in ax.get_xticklabels():
+                label.set_horizontalalignment("right")
         if AVG in frame.columns:
             ax.axvline(list(frame.columns).index(AVG), color="k", lw=1)
-    fig.suptitle(report.caption)
-    fig.tight_layout()
+    title = textwrap.fill(report.caption, int(width * 9))
+    fig.suptitle(title)
+    inches = 0.3 * (title.count("\n") + 1) + 0.2  # room for the title above the panels
+    fig.tight_layout(rect=(0, 0, 1, 1 - inches / fig.get_figheight()))
     save_figure(fig, ctx, f"{report.name}_table")
     return fig
 
