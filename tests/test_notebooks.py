@@ -344,3 +344,17 @@ def test_the_whole_smoke_pipeline(tmp_path):
     meta = json.loads((dirs.results / "table1.meta.json").read_text())
     assert meta["profile"] == "smoke" and meta["runs"]["done"] == meta["runs"]["total"]
     assert {p: p.read_text() for p in SOURCES} == sources  # sources untouched
+
+
+def test_the_pipeline_talks_to_its_kernels_without_tcp_noise(tmp_path):
+    """Kernels run over IPC: no "running over TCP without encryption" per notebook."""
+    out = {k: str(tmp_path / k) for k in ("res", "fig", "rep", "exe")}
+    r = subprocess.run(
+        [PY, "-m", "rgsc.reporting.pipeline", "--profile", "quick", "--no-train",
+         "--runs-dir", str(ROOT / "data" / "runs" / "quick"), "--results-dir", out["res"],
+         "--figures-dir", out["fig"], "--reports-dir", out["rep"], "--executed-dir", out["exe"],
+         "--only", "04"],
+        capture_output=True, text=True, cwd=ROOT, timeout=600,
+    )  # fmt: skip
+    assert r.returncode == 0, r.stderr[-3000:]
+    assert "without encryption" not in r.stderr and "KeyboardInterrupt" not in r.stderr

@@ -199,6 +199,20 @@ def _check_store_has_runs(profile: str, runs_dir: str) -> None:
         )
 
 
+def _local_kernel_manager() -> type:
+    """A kernel manager that talks to its kernel over Unix sockets (IPC) instead of TCP on
+    localhost: the kernel is on this machine anyway, and over TCP without CurveZMQ keys every
+    kernel prints "running over TCP without encryption"."""
+    from jupyter_client.manager import AsyncKernelManager
+
+    class LocalKernelManager(AsyncKernelManager):
+        def __init__(self, **kwargs: Any) -> None:
+            kwargs.setdefault("transport", "ipc")
+            super().__init__(**kwargs)
+
+    return LocalKernelManager
+
+
 def _selected(cfg: Config, manifest: dict[str, Any]) -> list[dict[str, Any]]:
     nbs = manifest["notebooks"]
     if not cfg.only:
@@ -278,6 +292,7 @@ def run_pipeline(
                     cwd=str(NOTEBOOKS),
                     progress_bar=False,
                     log_output=cfg.log_output,
+                    kernel_manager_class=_local_kernel_manager(),
                 )
             except Exception as e:  # noqa: BLE001 - reported below, with the cell
                 error = e
