@@ -17,7 +17,7 @@ dependencies:
       - "seaborn>=0.13"
       - "scipy>=1.11"
       - "tqdm>=4.66"
-      - "joblib>=1.3"
+      - "mistune>=3.0"
       - "papermill>=2.5"
       - "nbconvert>=7.10"
       - "ipykernel>=6.25"

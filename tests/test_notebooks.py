@@ -358,3 +358,23 @@ def test_the_pipeline_talks_to_its_kernels_without_tcp_noise(tmp_path):
     )  # fmt: skip
     assert r.returncode == 0, r.stderr[-3000:]
     assert "without encryption" not in r.stderr and "KeyboardInterrupt" not in r.stderr
+
+
+def test_the_index_is_a_landing_page(tmp_path):
+    """reports/<profile>/index.html opens on RESULTS.md (its links re-pointed from the
+    results folder), then the notebooks' reports."""
+    dirs = pipeline.resolve_dirs(
+        "smoke", MANIFEST, results=tmp_path / "res", figures=tmp_path / "fig",
+        reports=tmp_path / "rep", executed=tmp_path / "exe",
+    )  # fmt: skip
+    dirs.results.mkdir(parents=True)
+    (dirs.results / "RESULTS.md").write_text(
+        "# Results: the `smoke` profile\n\n| id | verdict |\n|---|---|\n| 1a | supported |\n\n"
+        "![Figure 1](../fig/fig1_curricula.png)\n[claims](claims.csv)\n"
+    )
+    steps = [pipeline.Step("09_summary", "Summary", ["claims"], status="ok")]
+    page = pipeline.write_index(steps, dirs, pipeline.Config("smoke"), 1.0).read_text()
+    assert page.index("Results: the") < page.index('id="notebooks"')
+    assert '<img src="../fig/fig1_curricula.png"' in page
+    assert 'href="../res/claims.csv"' in page and "<td>supported</td>" in page
+    assert "09_summary" in page and "overflow-x:auto" in page

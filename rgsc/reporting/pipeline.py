@@ -329,8 +329,11 @@ def _rel(path: Path, start: Path) -> str:
 
 
 def write_index(steps: list[Step], dirs: Dirs, cfg: Config, seconds: float) -> Path:
-    """``reports/<profile>/index.html``: every notebook's report, status, time and outputs."""
-    from rgsc.reporting.context import machine_label
+    """``reports/<profile>/index.html``: a landing page. First the profile's RESULTS.md
+    (tables beside the paper's, claim verdicts with their evidence, heatmaps), where the
+    summary notebook wrote one; then every notebook's report, status, time and outputs."""
+    from rgsc.machine import machine_label
+    from rgsc.reporting.results_page import as_html, page_path
 
     now = _dt.datetime.now().astimezone().isoformat(timespec="seconds")
     rows = []
@@ -357,13 +360,23 @@ def write_index(steps: list[Step], dirs: Dirs, cfg: Config, seconds: float) -> P
                 else ""
             )
         )
+    results = page_path(cfg.profile, dirs.results)
+    landing = (
+        as_html(results, dirs.reports)
+        if results.is_file()
+        else ("<p>No RESULTS.md yet: the summary notebook (09) writes it.</p>")
+    )
     page = f"""<!DOCTYPE html>
 <html><head><meta charset="utf-8"><title>rgsc reports — profile {html.escape(cfg.profile)}</title>
-<style>body{{font-family:sans-serif;margin:2em}} table{{border-collapse:collapse}}
+<style>body{{font-family:sans-serif;margin:2em;max-width:80em}} table{{border-collapse:collapse;
+display:block;overflow-x:auto;max-width:100%}}
 td,th{{padding:.3em .6em;border-bottom:1px solid #ddd;vertical-align:top;text-align:left}}
+img{{max-width:100%}} .results h1{{font-size:1.6em}}
 </style></head><body>
-<h1>rgsc: the paper's tables and figures, regenerated</h1>
-<p>profile <b>{html.escape(cfg.profile)}</b> · made on {html.escape(machine_label())} · {now} ·
+<p><a href="#notebooks">the notebooks' reports</a> · profile <b>{html.escape(cfg.profile)}</b></p>
+<div class="results">{landing}</div>
+<h1 id="notebooks">The notebooks' reports</h1>
+<p>profile <b>{html.escape(cfg.profile)}</b> · rebuilt on {html.escape(machine_label())} · {now} ·
 train={cfg.train} · {seconds:.1f} s</p>
 <p>results: {html.escape(str(dirs.results))}<br>figures: {html.escape(str(dirs.figures))}<br>
 executed notebooks: {html.escape(str(dirs.executed))}</p>

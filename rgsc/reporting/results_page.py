@@ -48,9 +48,29 @@ HEATMAPS = (
 
 def results_path(ctx: ReportContext) -> Path:
     """Where the page goes: the root ``RESULTS.md`` for paper's default outputs."""
-    if ctx.profile == "paper" and ctx.results_dir == (RESULTS / "paper").resolve():
+    return page_path(ctx.profile, ctx.results_dir)
+
+
+def page_path(profile: str, results_dir: Path) -> Path:
+    """:func:`results_path` from a profile and its results folder."""
+    if profile == "paper" and Path(results_dir).resolve() == (RESULTS / "paper").resolve():
         return ROOT / "RESULTS.md"
-    return ctx.results_dir / "RESULTS.md"
+    return Path(results_dir) / "RESULTS.md"
+
+
+def as_html(page: Path, at: Path) -> str:
+    """The page rendered as HTML for a file in the folder ``at``, its relative links and
+    images re-pointed from the page's folder to that one (the reports' landing page)."""
+    import mistune
+
+    def move(m: re.Match) -> str:
+        target = m.group(2)
+        if re.match(r"[a-z]+:|#|/", target):
+            return m.group(0)
+        return f"{m.group(1)}({_rel(page.parent / target, at / 'x')})"
+
+    text = re.sub(r"(!?\[[^\]]*\])\(([^)\s]+)\)", move, page.read_text(encoding="utf-8"))
+    return mistune.html(text)
 
 
 # -- Markdown helpers ----------------------------------------------------------------------------
