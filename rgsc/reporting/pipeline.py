@@ -25,6 +25,7 @@ import datetime as _dt
 import html
 import json
 import os
+import re
 import sys
 import time
 from dataclasses import dataclass, field
@@ -224,6 +225,9 @@ def _to_html(executed: Path, target: Path) -> Path:
     from nbconvert import HTMLExporter
 
     body, _ = HTMLExporter().from_filename(str(executed))
+    # Every report links back to the landing page beside it.
+    back = '<p style="margin:1em 2em"><a href="index.html">← all reports and RESULTS</a></p>'
+    body = re.sub(r"(<body[^>]*>)", lambda m: m.group(1) + back, body, count=1)
     target.parent.mkdir(parents=True, exist_ok=True)
     target.write_text(body, encoding="utf-8")
     return target
