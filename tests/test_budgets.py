@@ -120,3 +120,15 @@ def test_the_paper_profile_uses_the_budgets_its_committed_study_gives(tmp_path):
     table = budgets.suggested_budgets(budgets.plateau_table(budgets.budget_frame(ctx)), ctx)
     assert table["suggested"].notna().all()  # every env has a setting that learns
     assert (table["suggested"] == table["profile"]).all(), table.to_string()
+
+
+def test_a_profile_without_a_study_reads_back_empty(tmp_path):
+    """quick has no budget study: the read-back gives empty tables, not errors."""
+    ctx = ReportContext.create(
+        "quick", runs_dir=str(tmp_path / "empty"), results_dir=str(tmp_path / "r"),
+        figures_dir=str(tmp_path / "f"),
+    )  # fmt: skip
+    plateau = budgets.plateau_table(budgets.budget_frame(ctx))
+    assert plateau.empty and "plateau_step" in plateau
+    assert budgets.suggested_budgets(plateau, ctx).empty
+    assert budgets.cost_table(ctx).empty

@@ -35,6 +35,10 @@ from rgsc.reporting.tables import pretty_label
 #: The smoothing window (checkpoints) and tolerance of the plateau rule.
 WINDOW = 3
 TOLERANCE = 0.1
+PLATEAU_COLUMNS = ["env_id", "train", "metric", "seeds", "checkpoints", "last_step", "level",
+                   "first_value", "best_value", "plateau_step", "learns"]  # fmt: skip
+SUGGESTED_COLUMNS = ["env_id", "unit", "plateau_step", "suggested", "learning_settings",
+                     "twice_checked", "profile"]  # fmt: skip
 #: A budget is this many times the slowest probed setting's plateau step: the probes are fixed
 #: settings, while joint sampling and the curricula spread the same budget over 5–12.
 MARGIN = 1.5
@@ -108,7 +112,7 @@ def plateau_table(frame: pd.DataFrame) -> pd.DataFrame:
                 "learns": bool(np.abs(curve.to_numpy() - curve.iloc[0]).max() > TOLERANCE),
             }
         )
-    return pd.DataFrame(rows)
+    return pd.DataFrame(rows, columns=PLATEAU_COLUMNS)
 
 
 def suggested_budgets(plateau: pd.DataFrame, ctx: ReportContext) -> pd.DataFrame:
@@ -140,10 +144,10 @@ def suggested_budgets(plateau: pd.DataFrame, ctx: ReportContext) -> pd.DataFrame
         rows.append({"env_id": probe.env_id, "unit": unit, "plateau_step": int(latest),
                      "suggested": suggested, "learning_settings": len(sub),
                      "twice_checked": 2 * suggested <= study})  # fmt: skip
-    out = pd.DataFrame(rows)
     prof = get_profile(ctx.profile)
-    out["profile"] = [prof.budget_steps.get(e, prof.budget_episodes[e]) for e in out["env_id"]]
-    return out
+    for row in rows:
+        row["profile"] = prof.budget_steps.get(row["env_id"], prof.budget_episodes[row["env_id"]])
+    return pd.DataFrame(rows, columns=SUGGESTED_COLUMNS)
 
 
 def _steps_per_episode(specs, ctx: ReportContext) -> float:
@@ -180,6 +184,8 @@ def cost_table(ctx: ReportContext) -> pd.DataFrame:
         acc["ck_s"] += tm["checkpoint_eval_s"] + tm["final_eval_s"]
         acc["ck"] += n_ck + 1
         acc["runs"] += 1
+    if not per_env:  # no finished study runs: no measured rates to price anything with
+        return pd.DataFrame(columns=["what", "runs", "worker_h", "wall_h_2_workers"])
     rows = []
     for env_id, a in per_env.items():
         rows.append(
