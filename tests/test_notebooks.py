@@ -15,7 +15,7 @@ import pandas as pd
 import papermill as pm
 import pytest
 
-from rgsc.experiments import EXPERIMENTS, all_specs
+from rgsc.experiments import EXPERIMENTS, all_specs, budget_specs, experiment_specs
 from rgsc.paths import NOTEBOOKS, ROOT
 from rgsc.reporting import pipeline
 from tests.synthetic_store import fabricate_store
@@ -342,8 +342,12 @@ def test_the_whole_smoke_pipeline(tmp_path):
     index = (dirs.reports / "index.html").read_text()
     for nb in MANIFEST["notebooks"]:
         assert f"{nb['name']}.html" in index
-    meta = json.loads((dirs.results / "table1.meta.json").read_text())
+    # meta files describe the runs in the store when they were written: the summary trains
+    # every run first, Table 1's notebook only its own (after the budget study's)
+    meta = json.loads((dirs.results / "claims.meta.json").read_text())
     assert meta["profile"] == "smoke" and meta["runs"]["done"] == meta["runs"]["total"]
+    t1 = json.loads((dirs.results / "table1.meta.json").read_text())["runs"]["done"]
+    assert t1 >= len(budget_specs("smoke")) + len(experiment_specs("table1", "smoke"))
     assert {p: p.read_text() for p in SOURCES} == sources  # sources untouched
 
 

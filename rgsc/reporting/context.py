@@ -157,9 +157,9 @@ class ReportContext:
         from rgsc.experiments import run_sweep
 
         save = get_profile(self.profile).save_weights
-        return self.check_sweep(
-            run_sweep(specs, store=self.store, progress=False, save_weights=save)
-        )
+        result = run_sweep(specs, store=self.store, progress=False, save_weights=save)
+        self.runs = runs_made(self.profile, self.store)  # the outputs now describe these runs
+        return self.check_sweep(result)
 
     def check_sweep(self, result: Any) -> Any:
         """Raise (naming every failed run) unless a :func:`run_sweep` result is ok."""
