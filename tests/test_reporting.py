@@ -10,7 +10,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from rgsc.experiments import EXPERIMENTS
+from rgsc.experiments import EXPERIMENTS, experiment_specs
 from rgsc.experiments.profiles import PROFILES, VARIANTS
 from rgsc.experiments.runner import setting_label
 from rgsc.reporting import ReportContext, claims, figures, tables
@@ -338,16 +338,27 @@ def test_outputs_are_a_function_of_the_records(tmp_path):
 
 
 def test_a_notebook_opened_as_it_is_reads_the_committed_records(tmp_path, monkeypatch):
-    """Empty profile and store: paper where its store holds every run of the notebook's
-    experiments, else quick, from the committed data/runs/<profile>."""
-    from rgsc.paths import DATA
+    """Empty profile and store: paper where its committed store holds every run of the
+    notebook's experiments, else quick, from data/runs/<profile>. The data folder is a
+    stand-in, so the answer does not move as the real paper records are committed."""
+    import rgsc.paths
     from rgsc.reporting.context import default_profile
 
+    data = tmp_path / "data"
     monkeypatch.delenv("RGSC_RUNS", raising=False)
+    monkeypatch.setattr(rgsc.paths, "DATA", data)
+    (data / "runs" / "quick").mkdir(parents=True)
     kw = {"results_dir": str(tmp_path / "res"), "figures_dir": str(tmp_path / "fig")}
     c = ReportContext.create("", experiments=["table1"], **kw)
-    assert (c.profile, c.store.root) == ("quick", (DATA / "runs" / "quick").resolve())
-    # a paper store holding all of Table 1 (fabricated) makes paper the default for it
-    monkeypatch.setenv("RGSC_RUNS", str(tmp_path / "paper"))
-    fabricate_store(tmp_path / "paper", "paper")
+    assert (c.profile, c.store.root) == ("quick", (data / "runs" / "quick").resolve())
+    # a paper store holding all of Table 1 but one run (fabricated) leaves Table 1 on quick
+    store = fabricate_store(data / "runs" / "paper", "paper")
+    missing = experiment_specs("table1", "paper")[0]
+    done = store.run_dir(missing) / "DONE"
+    marker = done.read_bytes()
+    done.unlink()
+    assert default_profile(["table1"]) == "quick" and default_profile([]) == "paper"
+    done.write_bytes(marker)
     assert default_profile(["table1"]) == "paper" and default_profile([]) == "paper"
+    c = ReportContext.create("", experiments=["table1"], **kw)
+    assert (c.profile, c.store.root) == ("paper", (data / "runs" / "paper").resolve())
