@@ -128,3 +128,26 @@ def fabricate_store(root, profile: str, *, steps: int = 12) -> RunStore:
         )
         store.finish(spec)
     return store
+
+
+def fabricate_start_scores(params_json: str) -> pd.DataFrame:
+    """Stand-in for ``rgsc.reporting.random_ceiling._compute``: per-start scores in its format
+    for the parameters it is given, made up (one start in three fails, and is excluded)."""
+    import json
+
+    from rgsc.controllers.random_starts import START_COLUMNS
+
+    params = json.loads(params_json)
+    rows = []
+    for engine, masses in params["masses"].items():
+        for m in masses:
+            for j in range(params["n_starts"]):
+                fail = j % 3 == 1
+                bound = (170.0 if fail else 0.0) if engine == "gym" else np.nan
+                rows.append([engine, m, j, 0.0, 0.0, 180.0 if fail else 0.0, bound])
+    return pd.DataFrame(rows, columns=["engine", *START_COLUMNS])
+
+
+def fabricate_fixed_ceiling(env_id: str, masses: tuple[float, ...], n: int) -> tuple[list, list]:
+    """Stand-in for ``rgsc.reporting.random_ceiling._fixed``: (controller, bound) success."""
+    return [1.0] * len(masses), [1.0] * len(masses)

@@ -13,9 +13,13 @@ import pytest
 from rgsc.experiments import EXPERIMENTS, experiment_specs
 from rgsc.experiments.profiles import PROFILES, VARIANTS
 from rgsc.experiments.runner import setting_label
-from rgsc.reporting import ReportContext, claims, figures, tables
+from rgsc.reporting import ReportContext, claims, figures, random_ceiling, results_page, tables
 from rgsc.reporting.paper import PAPER_TABLE_NAMES, load_paper_table, paper_tables
-from tests.synthetic_store import fabricate_store
+from tests.synthetic_store import (
+    fabricate_fixed_ceiling,
+    fabricate_start_scores,
+    fabricate_store,
+)
 
 SYNTH = "synthetic-test"
 
@@ -29,6 +33,9 @@ def ctx(tmp_path_factory):
         k: (3 if isinstance(v, int) else dict.fromkeys(v, 3)) for k, v in smoke.trials.items()
     }
     mp.setitem(PROFILES, SYNTH, dataclasses.replace(smoke, name=SYNTH, trials=trials))
+    # the random-start ceiling's physics (minutes) is tested in test_random_starts.py
+    mp.setattr(random_ceiling, "_compute", fabricate_start_scores)
+    mp.setattr(random_ceiling, "_fixed", fabricate_fixed_ceiling)
     root = tmp_path_factory.mktemp("reporting")
     fabricate_store(root / "store", SYNTH)
     c = ReportContext.create(
@@ -84,7 +91,7 @@ def test_unknown_paper_table():
 # -- our tables ----------------------------------------------------------------------------
 def test_grid_report_shape_values_and_save(ctx):
     r = tables.grid_report("table1", ctx)
-    n_train = 5 + (1 if tables.CEILING in r.ours.index else 0)
+    n_train = 5 + sum(c in r.ours.index for c in tables.CEILING_ROWS)
     assert r.ours.shape == (n_train, 11)
     assert list(r.ours.columns)[-1] == "Avg" and r.runs_done == r.runs_total == 15
     # planted: a mass-m policy succeeds on test masses <= m + 1
@@ -173,7 +180,8 @@ def test_claims_on_an_empty_store(tmp_path):
     assert (c["verdict"].drop(index="9") == claims.INSUFFICIENT).all()
     r = tables.grid_report("table1", c0)
     assert (
-        r.runs_done == 0 and r.ours.drop(index=[tables.CEILING], errors="ignore").isna().all().all()
+        r.runs_done == 0
+        and r.ours.drop(index=list(tables.CEILING_ROWS), errors="ignore").isna().all().all()
     )
     assert "not finished" in " ".join(r.notes)
 
@@ -362,3 +370,59 @@ def test_a_notebook_opened_as_it_is_reads_the_committed_records(tmp_path, monkey
     assert default_profile(["table1"]) == "paper" and default_profile([]) == "paper"
     c = ReportContext.create("", experiments=["table1"], **kw)
     assert (c.profile, c.store.root) == ("paper", (data / "runs" / "paper").resolve())
+
+
+def test_table4_has_the_papers_two_heading_columns(ctx):
+    r = tables.method_report("table4", ctx)
+    disp = r.display_frame(r.ours)
+    assert list(disp.index.names) == ["test cart", "test pole"]
+    assert list(disp.index[:5]) == [
+        ("1", "0.1"),
+        ("1", "0.25"),
+        ("1", "0.5"),
+        ("1", "1"),
+        ("3", "0.1"),
+    ]
+    assert disp.index[-1] == ("Avg", "")
+    md = results_page.markdown_table(disp)
+    assert md.startswith("| test cart | test pole | Oracle |")
+    fig = figures.table_figure(r)
+    texts = {t.get_text() for t in fig.axes[0].texts}
+    assert {"1", "3", "5", "Avg", "test cart", "test pole"} <= texts
+    # Table 7 keeps the paper's "(pole,cart)" labels
+    t7 = tables.grid_report("table7", ctx)
+    assert t7.display_frame(t7.ours).index[0] == "(0.1,1)"
+
+
+def test_pendulum_tables_show_the_random_start_ceiling(ctx):
+    met, open_ = tables.CEILING_MET, tables.CEILING_OPEN
+    t1, t6 = tables.grid_report("table1", ctx), tables.grid_report("table6", ctx)
+    t3, t7 = tables.method_report("table3", ctx), tables.grid_report("table7", ctx)
+    # fabricated: one start in three fails (and gym's bound excludes it), draws of 2 starts
+    assert np.isclose(t1.ours.loc[met, "mass=1"], 4 / 9, atol=0.02)
+    assert np.isclose(t1.ours.loc[open_, "mass=1"], 4 / 9, atol=0.02)
+    assert met in t6.ours.index and open_ not in t6.ours.index  # pymunk: no bound
+    assert {met, open_} <= set(t3.ours.columns) and met not in t7.ours.index
+    assert "random-start ceiling" in t1.ceiling_status and "no bound" in t6.ceiling_status
+    assert any("random-start ceiling" in n for n in t1.notes)
+    assert t1.diff.shape == (5, 11) and t1.oracle == "mass=10"  # the new rows are no policies
+
+
+def test_environment_figures_rebuild_byte_for_byte(tmp_path):
+    from rgsc.reporting import env_figures
+
+    made = []
+    for d in ("a", "b"):
+        c = ReportContext.create(
+            "smoke", runs_dir=str(tmp_path / "s"), results_dir=str(tmp_path / d),
+            figures_dir=str(tmp_path / d),
+        )  # fmt: skip
+        env_figures.env_figure("fig4", c)
+        made.append({p.name: p.read_bytes() for p in (tmp_path / d).glob("fig4_*")})
+    assert set(made[0]) == {"fig4_cartpole.png", "fig4_cartpole.svg"} and made[0] == made[1]
+    assert [s for s in env_figures.light_and_heavy("table7")] == [
+        {"pole_mass": 0.1, "cart_mass": 1.0},
+        {"pole_mass": 1.0, "cart_mass": 5.0},
+    ]
+    with pytest.raises(ValueError, match="fig9"):
+        env_figures.env_figure("fig9", c)

@@ -555,8 +555,9 @@ def brute_force_steps(
             best = t_hit if best is None else min(best, t_hit)
 
 
-def eval_start_states(n_episodes: int = 6) -> np.ndarray:
-    """The protocol's test start states ``(n, 2)``: ``reset(seed)`` for ``eval_seeds(n)``."""
+def eval_start_states(n_episodes: int = 6, offset: int = 0) -> np.ndarray:
+    """Start states ``(n, 2)`` of ``reset(seed)`` for ``eval_seeds(n, offset)`` (offset 0: the
+    protocol's test starts)."""
     import gymnasium as gym
 
     import rgsc  # noqa: F401  (registers the envs)
@@ -564,7 +565,7 @@ def eval_start_states(n_episodes: int = 6) -> np.ndarray:
 
     env = gym.make(ENV_ID).unwrapped
     out = []
-    for seed in eval_seeds(n_episodes):
+    for seed in eval_seeds(n_episodes, offset):
         env.reset(seed=seed)
         out.append(np.array(env.state, dtype=np.float64))
     return np.stack(out)

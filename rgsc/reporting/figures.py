@@ -403,6 +403,8 @@ def table_figure(report: TableReport, ctx: ReportContext | None = None) -> plt.F
         ax.set_ylabel(disp.index.name)
         ax.set_xlabel("")
         ax.tick_params(axis="y", labelrotation=0)
+        if isinstance(disp.index, pd.MultiIndex):
+            _heading_columns(ax, disp.index)
         if max(len(str(c)) for c in disp.columns) > 4:  # method names, (pole,cart) pairs
             ax.tick_params(axis="x", labelrotation=35)
             for label in ax.get_xticklabels():
@@ -415,6 +417,40 @@ def table_figure(report: TableReport, ctx: ReportContext | None = None) -> plt.F
     fig.tight_layout(rect=(0, 0, 1, 1 - inches / fig.get_figheight()))
     save_figure(fig, ctx, f"{report.name}_table")
     return fig
+
+
+def _heading_columns(ax, index: pd.MultiIndex) -> None:
+    """Draw a two-level row index as two heading columns left of a heatmap, as the paper
+    prints Table 4: the last level as the tick labels, the first as a column further left,
+    written where its value changes, each column with its name on top."""
+    ax.set_yticklabels(list(index.get_level_values(-1)), rotation=0)
+    ax.set_ylabel("")
+    where = ("axes fraction", "data")
+    first = list(index.get_level_values(0))
+    for i, value in enumerate(first):
+        if i == 0 or value != first[i - 1]:
+            ax.annotate(
+                value,
+                (0, i + 0.5),
+                xycoords=where,
+                xytext=(-50, 0),
+                textcoords="offset points",
+                ha="right",
+                va="center",
+                fontsize=9,
+            )
+    for offset, name in ((-50, index.names[0]), (-4, index.names[-1])):
+        ax.annotate(
+            name,
+            (0, 0),
+            xycoords=where,
+            xytext=(offset, 2),
+            textcoords="offset points",
+            ha="right",
+            va="bottom",
+            fontsize=8,
+            color="#444",
+        )
 
 
 def compute_figure(compute: pd.DataFrame, ctx: ReportContext, stem: str = "compute") -> plt.Figure:

@@ -42,6 +42,11 @@ from rgsc.reporting.context import ReportContext
 from rgsc.reporting.paper import PAPER_TABLE_NAMES, load_paper_table
 
 CEILING = "ceiling"
+#: The pendulum ceiling over random draws of start states (:mod:`rgsc.reporting.random_ceiling`):
+#: the fraction of draws a controller meets, and of draws no controller is excluded from.
+CEILING_MET = "ceiling_random_met"
+CEILING_OPEN = "ceiling_random_open"
+CEILING_ROWS = (CEILING, CEILING_MET, CEILING_OPEN)
 AVG = "Avg"
 METHOD_NAMES = {
     "oracle": "Oracle",
@@ -52,9 +57,14 @@ METHOD_NAMES = {
     "rgsc": "RGSC (reward-guided)",
     "rgsc_eta1": "RGSC, η = 1 (as written)",
     CEILING: "Ceiling",
+    CEILING_MET: "Ceiling, random starts: met",
+    CEILING_OPEN: "Ceiling, random starts: not excluded",
 }
 #: Heading order of two-variable settings, as the paper writes them: (pole, cart).
 DISPLAY_KEYS = {"rgsc/CartPoleContinuous-v0": ("pole_mass", "cart_mass")}
+#: A comparison's test settings as heading columns, one per variable, in the paper's order
+#: (Table 4: cart mass, then pole mass); the grids keep the paper's "(pole,cart)" labels.
+METHOD_KEYS = {"rgsc/CartPoleContinuous-v0": ("cart_mass", "pole_mass")}
 
 
 # -- labels ------------------------------------------------------------------------------------
@@ -87,6 +97,21 @@ def key_heading(env_id: str, keys: list[str]) -> str:
     if len(keys) == 1:
         return keys[0]
     return "(" + ", ".join(k.removesuffix("_mass") for k in keys) + ")"
+
+
+def heading_columns(labels: pd.Index, keys: tuple[str, ...]) -> pd.MultiIndex:
+    """One heading column per variable (``test cart``, ``test pole``) from setting labels;
+    other labels (``Avg``) go in the first column, the others left blank."""
+    rows = []
+    for label in labels:
+        try:
+            s = parse_label(label)
+        except ValueError:
+            rows.append((label, *[""] * (len(keys) - 1)))
+            continue
+        rows.append(tuple(f"{s[k]:g}" for k in keys))
+    names = [f"test {k.removesuffix('_mass')}" for k in keys]
+    return pd.MultiIndex.from_tuples(rows, names=names)
 
 
 def _labels(settings: list[dict[str, float]]) -> list[str]:
@@ -132,6 +157,35 @@ def ceiling_values(exp: Experiment, profile: str) -> tuple[pd.Series | None, str
     s = pd.Series(values, dtype=float).reindex(_labels(exp.test_settings))
     s[AVG] = s.mean()
     return s, f"ceiling: rgsc.controllers reference controller, {n} episodes per test setting"
+
+
+def random_ceiling_values(exp: Experiment, ctx: ReportContext) -> tuple[dict[str, pd.Series], str]:
+    """The pendulums' random-start ceiling per test setting (and ``Avg``), by row name
+    (:data:`CEILING_MET`, and on gym, which has a bound, :data:`CEILING_OPEN`), and a status
+    line; nothing for other envs."""
+    from rgsc.reporting import random_ceiling as rc
+
+    engine = next((e for e, (env, _) in rc.ENGINES.items() if env == exp.env_id), None)
+    if engine is None:
+        return {}, ""
+    df = rc.random_start_ceiling(ctx, engine)
+    labels = [setting_label({"mass": m}) for m in df["mass"]]
+    wanted = {CEILING_MET: "p_met"} | ({CEILING_OPEN: "p_not_excluded"} if engine == "gym" else {})
+    out = {}
+    for row, col in wanted.items():
+        s = pd.Series(df[col].to_numpy(dtype=float), index=labels).reindex(
+            _labels(exp.test_settings)
+        )
+        s[AVG] = s.mean()
+        out[row] = s
+    r = df.iloc[0]
+    bound = "" if engine == "gym" else "; no bound for this engine, so nothing is excluded"
+    status = (
+        f"random-start ceiling: {int(r['n_starts'])} random starts per test mass, "
+        f"{int(r['n_draws'])} resampled draws of {int(r['n_episodes'])}; met = the reference "
+        f"controller meets the protocol, not excluded = the bound allows it{bound}"
+    )
+    return out, status
 
 
 # -- reports -----------------------------------------------------------------------------------
@@ -186,7 +240,7 @@ class TableReport:
             "ceiling": self.ceiling_status.split(":")[0],
         }
         if self.exp.kind == "grid":
-            avg = self.ours[AVG].drop(index=[CEILING], errors="ignore").dropna()
+            avg = self.ours[AVG].drop(index=list(CEILING_ROWS), errors="ignore").dropna()
             out["ours_best"] = self.oracle
             out["ours_best_avg"] = (
                 float(avg.max() if HIGHER_IS_BETTER[self.metric] else avg.min())
@@ -215,6 +269,8 @@ class TableReport:
         keys = key_heading(env, sorted(self.exp.test_settings[0]))
         if self.exp.kind == "grid":
             out.index.name = f"train \\ test {keys}"
+        elif env in METHOD_KEYS:
+            out.index = heading_columns(frame.index, METHOD_KEYS[env])
         else:
             out.index.name = f"test {keys}"
         return out
@@ -309,9 +365,13 @@ def _run_counts(name: str, ctx: ReportContext) -> tuple[int, int]:
 
 
 def _ceiling_notes(
-    paper: pd.DataFrame | None, ceiling: pd.Series | None, kind: str, metric: str
+    paper: pd.DataFrame | None,
+    ceiling: pd.Series | None,
+    kind: str,
+    metric: str,
+    name: str = "our measured ceiling",
 ) -> list[str]:
-    """Cells where the paper reports better than our measured ceiling."""
+    """Cells where the paper reports better than ``ceiling`` (called ``name``)."""
     if paper is None or ceiling is None:
         return []
     hits = []
@@ -326,10 +386,20 @@ def _ceiling_notes(
             if (p > ceil + 1e-9) if HIGHER_IS_BETTER[metric] else (p < ceil - 1e-9):
                 hits.append(f"{r}/{c}: paper {p:.2f} vs ceiling {ceil:.2f}")
     if not hits:
-        return ["the paper reports nothing better than our measured ceiling"]
+        return [f"the paper reports nothing better than {name}"]
     what = "success above" if HIGHER_IS_BETTER[metric] else "error below"
     shown = "; ".join(hits[:12]) + (f"; … ({len(hits) - 12} more)" if len(hits) > 12 else "")
-    return [f"the paper reports a {what} our measured ceiling in {len(hits)} cell(s): {shown}"]
+    return [f"the paper reports a {what} {name} in {len(hits)} cell(s): {shown}"]
+
+
+def _random_ceiling_notes(
+    paper: pd.DataFrame | None, randoms: dict[str, pd.Series], kind: str, metric: str
+) -> list[str]:
+    """Cells where the paper reports more than random starts leave possible (gym only)."""
+    if CEILING_OPEN not in randoms:
+        return []
+    name = "the random-start ceiling (the fraction of draws of start states not excluded)"
+    return _ceiling_notes(paper, randoms[CEILING_OPEN], kind, metric, name)
 
 
 def _tie_note(grid: pd.DataFrame, metric: str) -> list[str]:
@@ -364,12 +434,16 @@ def grid_report(name: str, ctx: ReportContext) -> TableReport:
     ceiling, status = ceiling_values(exp, ctx.profile)
     if ceiling is not None:
         ours.loc[CEILING] = ceiling.reindex(cols)
+    randoms, random_status = random_ceiling_values(exp, ctx)
+    for row, values in randoms.items():
+        ours.loc[row] = values.reindex(cols)
+    status = "; ".join(s for s in (status, random_status) if s)
     paper = _paper_frame(name)
     diff = None
     if paper is not None:
         order = [r for r in paper.index if r in ours.index]
         ours = ours.reindex([*order, *[r for r in ours.index if r not in order]])
-        diff = ours.drop(index=[CEILING], errors="ignore") - paper.reindex(columns=cols)
+        diff = ours.drop(index=list(CEILING_ROWS), errors="ignore") - paper.reindex(columns=cols)
         diff = diff.reindex(index=order, columns=cols)
     scores = trial_scores(df[df["method"] == "fixed"], exp.metric) if len(df) else None
     groups = {}
@@ -388,8 +462,9 @@ def grid_report(name: str, ctx: ReportContext) -> TableReport:
         if done == total
         else [f"{total - done} of {total} runs are not finished: missing cells are blank"]
     )
-    notes += _tie_note(ours.drop(index=[CEILING], errors="ignore"), exp.metric)
+    notes += _tie_note(ours.drop(index=list(CEILING_ROWS), errors="ignore"), exp.metric)
     notes += _ceiling_notes(paper, ceiling, "grid", exp.metric)
+    notes += _random_ceiling_notes(paper, randoms, "grid", exp.metric)
     return TableReport(
         name,
         exp,
@@ -451,6 +526,10 @@ def method_report(name: str, ctx: ReportContext) -> TableReport:
     ceiling, status = ceiling_values(exp, ctx.profile)
     if ceiling is not None:
         ours[CEILING] = ceiling.reindex(rows)
+    randoms, random_status = random_ceiling_values(exp, ctx)
+    for col, values in randoms.items():
+        ours[col] = values.reindex(rows)
+    status = "; ".join(s for s in (status, random_status) if s)
     paper = _paper_frame(name)
     diff = None
     if paper is not None:
@@ -468,6 +547,7 @@ def method_report(name: str, ctx: ReportContext) -> TableReport:
         notes.append(f"oracle = our grid's best row by average ({oracle}, from {exp.grid})")
         notes += _tie_note(grid, exp.metric)
     notes += _ceiling_notes(paper, ceiling, "methods", exp.metric)
+    notes += _random_ceiling_notes(paper, randoms, "methods", exp.metric)
     return TableReport(
         name,
         exp,
