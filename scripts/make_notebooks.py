@@ -90,6 +90,18 @@ def _table_outputs(name: str) -> tuple[list[str], list[str]]:
     return res + figs, optional
 
 
+#: Tables that show the pendulum ceiling under random starts (rgsc.reporting.random_ceiling).
+RANDOM_CEILING_TABLES = ("table1", "table3", "table6")
+
+
+RANDOM_CEILING_MD = (
+    " Beside it, the ceiling under random start states (`rgsc.reporting.random_ceiling`): "
+    "over random draws of as many starts as the protocol's, the fraction of draws the "
+    "reference controller meets (*met*) and, on gym, which has a bound, the fraction no "
+    "controller is excluded from (*not excluded*); the truth lies between."
+)
+
+
 def _meta(stems: list[str]) -> list[str]:
     return [f"{{results}}/{s}{ext}" for s in stems for ext in (".csv", ".meta.json")]
 
@@ -110,7 +122,8 @@ def table_notebook(name: str, kind: str, title: str, table_label: str) -> dict:
             f"{table_label} and the difference (ours − paper), shaded like the paper "
             "(darker is worse). The ceiling is the reference controller of "
             "`rgsc.controllers` on the same test protocol, when that module is "
-            f"available.\n\n{PARAMS_MD}",
+            f"available.{RANDOM_CEILING_MD if name in RANDOM_CEILING_TABLES else ''}"
+            f"\n\n{PARAMS_MD}",
         ),
         ("params", PARAMETERS_CELL),
         (
@@ -138,6 +151,8 @@ def table_notebook(name: str, kind: str, title: str, table_label: str) -> dict:
         ("code", f'figures.checkpoint_curves("{name}", ctx)'),
     ]
     outputs, optional = _table_outputs(name)
+    if name == RANDOM_CEILING_TABLES[0]:  # the first to need it writes it; the others reuse it
+        outputs += _meta(["random_starts", "random_start_ceiling"])
     return {
         "cells": cells,
         "makes": [name],
@@ -346,6 +361,47 @@ def budget_notebook() -> dict:
     }
 
 
+def environments_notebook() -> dict:
+    title = "Figures 2–5 — the four environments"
+    stems = ["fig2_pendulum", "fig3_pymunk_pendulum", "fig4_cartpole", "fig5_ball_push"]
+    cells = [
+        (
+            "md",
+            f"# {title}\n\n> *Figure 2: Sample renders from Gym Pendulum-v0 (Left) Random "
+            "Initialization, (Right) Successful Completion* — *Figure 3: … Unity Pendulum* — "
+            "*Figure 4: … Gym CartPole-v1* — *Figure 5: … Unity Ball-pushing*\n\nEach env drawn "
+            'by its own renderer (`render_mode="rgb_array"`) at the lightest and the heaviest '
+            "setting of its training grid: the start of the protocol's first test episode, and "
+            "its end under the env's reference controller (`rgsc.controllers`), whatever that "
+            "end is (`rgsc.reporting.env_figures`). Nothing here reads the run store.\n\n"
+            f"{PARAMS_MD}",
+        ),
+        ("params", PARAMETERS_CELL),
+        (
+            "code",
+            SETUP.format(imports="-", modules="env_figures", experiments=[]).replace(
+                "from rgsc.experiments import -\n", ""
+            ),
+        ),
+        ("md", "## Figure 2: gym pendulum"),
+        ("code", 'env_figures.env_figure("fig2", ctx)'),
+        ("md", "## Figure 3: pymunk pendulum (for the paper's Unity pendulum)"),
+        ("code", 'env_figures.env_figure("fig3", ctx)'),
+        ("md", "## Figure 4: cart-pole"),
+        ("code", 'env_figures.env_figure("fig4", ctx)'),
+        ("md", "## Figure 5: ball-push"),
+        ("code", 'env_figures.env_figure("fig5", ctx)'),
+    ]
+    return {
+        "cells": cells,
+        "makes": ["fig2", "fig3", "fig4", "fig5"],
+        "experiments": [],
+        "outputs": [f"{{figures}}/{s}.{fmt}" for s in stems for fmt in ("png", "svg")],
+        "optional_outputs": [],
+        "title": title,
+    }
+
+
 def definitions() -> list[tuple[str, dict]]:
     """(notebook name, definition), in run order: grids before the comparisons that use them."""
     return [
@@ -403,6 +459,7 @@ def definitions() -> list[tuple[str, dict]]:
         ),
         ("08_curricula_fig1_fig6", curricula_notebook()),
         ("09_summary", summary_notebook()),
+        ("11_environments_fig2_5", environments_notebook()),
     ]
 
 

@@ -17,7 +17,7 @@ import pytest
 
 from rgsc.experiments import EXPERIMENTS, all_specs, budget_specs, experiment_specs
 from rgsc.paths import NOTEBOOKS, ROOT
-from rgsc.reporting import pipeline
+from rgsc.reporting import pipeline, tables
 from tests.synthetic_store import fabricate_store
 
 SOURCES = sorted(NOTEBOOKS.glob("*.ipynb"))
@@ -29,8 +29,10 @@ def _nb(path: Path) -> nbformat.NotebookNode:
     return nbformat.read(path, as_version=4)
 
 
-def test_there_are_ten_numbered_notebooks():
-    assert [p.stem[:2] for p in SOURCES] == [f"{i:02d}" for i in range(10)]
+def test_notebooks_are_numbered():
+    numbers = [p.stem[:2] for p in SOURCES]
+    assert numbers[:10] == [f"{i:02d}" for i in range(10)] and "11" in numbers
+    assert numbers == sorted(set(numbers))  # one notebook a number
     assert [f"notebooks/{p.name}" for p in SOURCES] == [n["path"] for n in MANIFEST["notebooks"]]
 
 
@@ -296,15 +298,20 @@ def test_the_whole_smoke_pipeline(tmp_path):
             assert p.exists() and p.stat().st_size > 0, (nb, p)
     for name, (rows, cols) in GRID_SHAPES.items():
         t = pd.read_csv(dirs.results / f"{name}.csv", index_col=0)
-        has_ceiling = "ceiling" in t.index
-        assert t.shape == (rows + has_ceiling, cols), name
+        ceilings = [r for r in tables.CEILING_ROWS if r in t.index]
+        assert "ceiling" in ceilings and t.shape == (rows + len(ceilings), cols), name
+        assert (tables.CEILING_MET in ceilings) == (name in ("table1", "table6")), name
         assert t.columns[-1] == "Avg"
-        assert t.drop(index=["ceiling"], errors="ignore").notna().all().all(), name
+        assert t.drop(index=ceilings).notna().all().all(), name
+        assert t.loc[[r for r in ceilings if r != "ceiling"]].notna().all().all(), name
     for name, cols in METHOD_COLS.items():
         t = pd.read_csv(dirs.results / f"{name}.csv", index_col=0)
-        assert [c for c in t.columns if c != "ceiling"] == cols, name
+        assert [c for c in t.columns if c not in tables.CEILING_ROWS] == cols, name
+        assert (tables.CEILING_OPEN in t.columns) == (name == "table3"), name
         assert t.index[-1] == "Avg" and len(t) == len(EXPERIMENTS[name].test_settings) + 1
         assert t.drop(columns=["ceiling"], errors="ignore").notna().all().all(), name
+    rc = pd.read_csv(dirs.results / "random_start_ceiling.csv")
+    assert len(rc) == 20 and rc["n_undecided"].ge(0).all() and (rc["p_met"] <= rc["ci_high"]).all()
     claims = pd.read_csv(dirs.results / "claims.csv", index_col=0)
     assert {
         "1a",

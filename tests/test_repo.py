@@ -5,6 +5,7 @@ from __future__ import annotations
 import tomllib
 
 from rgsc.paths import ROOT
+from rgsc.reporting.env_figures import ENV_FIGURES
 
 
 def _pyproject() -> dict:
@@ -34,5 +35,6 @@ def test_layout():
     assert "make test" in (ROOT / ".ci/run").read_text()
     readme = (ROOT / "README.md").read_text()
     assert "make reproduce" in readme and "make test" in readme
-    for png in ["pendulum", "cartpole", "pymunk_pendulum", "ball_push"]:
-        assert (ROOT / "figures" / "envs" / f"{png}.png").stat().st_size > 1000
+    for stem, _, _ in ENV_FIGURES.values():  # Figures 2-5, as the quick pipeline makes them
+        assert f"figures/quick/{stem}.png" in readme, stem
+        assert (ROOT / "figures" / "quick" / f"{stem}.png").stat().st_size > 1000

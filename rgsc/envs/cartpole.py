@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
@@ -320,22 +319,6 @@ def render_cartpole(
     )
     img = img.resize((width, height), Image.Resampling.LANCZOS)
     return np.asarray(img, dtype=np.uint8).copy()
-
-
-def save_frame(path: str | Path, *, seed: int = 0, steps: int = 8, **physics: Any) -> Path:
-    """Render one frame (after ``steps`` steps pushing right) to a PNG at ``path``."""
-    from PIL import Image
-
-    env = ContinuousCartPoleEnv(render_mode="rgb_array", **physics)
-    env.reset(seed=seed)
-    for _ in range(steps):
-        _, _, terminated, _, _ = env.step(np.array([1.0], dtype=np.float32))
-        if terminated:
-            break
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    Image.fromarray(env.render()).save(path)
-    return path
 
 
 class CartPoleBatch(NativeBatch):

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
@@ -300,20 +299,6 @@ def render_pendulum(th: float, mass: float, torque: float | None, size: int = 50
     draw.text((12 * ss, 12 * ss), f"mass {mass:g} kg", fill=(0, 0, 0), font_size=14 * ss)
     img = img.resize((size, size), Image.Resampling.LANCZOS)
     return np.asarray(img, dtype=np.uint8).copy()
-
-
-def save_frame(path: str | Path, *, seed: int = 0, steps: int = 20, **physics: Any) -> Path:
-    """Render one frame (after ``steps`` steps of full positive torque) to a PNG at ``path``."""
-    from PIL import Image
-
-    env = PendulumEnv(render_mode="rgb_array", **physics)
-    env.reset(seed=seed)
-    for _ in range(steps):
-        env.step(np.array([MAX_TORQUE], dtype=np.float32))
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    Image.fromarray(env.render()).save(path)
-    return path
 
 
 class PendulumBatch(NativeBatch):

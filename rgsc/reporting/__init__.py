@@ -3,6 +3,8 @@
 * :mod:`rgsc.reporting.paper` — the paper's Tables 1–7 (``data/paper``).
 * :mod:`rgsc.reporting.tables` — our tables, the paper's and the difference, shaded like it.
 * :mod:`rgsc.reporting.figures` — curriculum heatmaps, learning curves, tables as heatmaps.
+* :mod:`rgsc.reporting.env_figures` — Figures 2–5: the environments, from their renderers.
+* :mod:`rgsc.reporting.random_ceiling` — the pendulum ceiling under random start states.
 * :mod:`rgsc.reporting.budgets` — the budget study: test curves against env steps, plateaus,
   and the measured cost of a profile.
 * :mod:`rgsc.reporting.claims` — the paper's claims, each with a verdict and an interval.
