@@ -171,8 +171,12 @@ def test_the_cache_is_reused_and_recomputed_on_new_parameters(tmp_path, monkeypa
     m = json.loads(meta.read_text())
     m["parameters"]["n_starts"] += 1
     meta.write_text(json.dumps(m))
-    rc.random_start_ceiling(ctx)
+    rc.start_scores(ctx)
     assert len(calls) == 2  # other parameters: recomputed
+    rc.random_start_ceiling(ctx)
+    assert len(calls) == 2  # the summary's own cache still holds
+    (tmp_path / "r" / "random_start_ceiling.meta.json").unlink()
+    assert rc.random_start_ceiling(ctx).equals(a) and len(calls) == 2  # from the scores' cache
     with pytest.raises(ValueError, match="unity"):
         rc.random_start_ceiling(ctx, "unity")
 

@@ -404,7 +404,6 @@ def test_pendulum_tables_show_the_random_start_ceiling(ctx):
     assert met in t6.ours.index and open_ not in t6.ours.index  # pymunk: no bound
     assert {met, open_} <= set(t3.ours.columns) and met not in t7.ours.index
     assert "random-start ceiling" in t1.ceiling_status and "no bound" in t6.ceiling_status
-    assert any("random-start ceiling" in n for n in t1.notes)
     assert t1.diff.shape == (5, 11) and t1.oracle == "mass=10"  # the new rows are no policies
 
 

@@ -9,9 +9,10 @@ ceiling; the summary's physics check reads the same frame.
 
 The per-start scores cost minutes (a rollout per start, the bound where the controller
 fails), so they are cached in the results folder as ``random_starts.csv``, with the
-parameters in its ``.meta.json``; a cache with other parameters is recomputed. Everything is
-seeded: the same code gives the same bytes. The summary is written as
-``random_start_ceiling.csv``.
+parameters in its ``.meta.json``; a cache with other parameters is recomputed. The summary,
+``random_start_ceiling.csv``, is cached the same way (each table notebook is a fresh kernel,
+and the fixed-start bound alone costs half a minute). Everything is seeded: the same code gives
+the same bytes; delete the files to recompute them after changing the physics code.
 """
 
 from __future__ import annotations
@@ -83,13 +84,22 @@ def _parameters(profile: str) -> dict:
     }
 
 
+def _cached(ctx: ReportContext, stem: str, params: dict) -> pd.DataFrame | None:
+    """``<stem>.csv`` when its ``.meta.json`` records these parameters, else None."""
+    path, meta = ctx.result_path(f"{stem}.csv"), ctx.result_path(f"{stem}.meta.json")
+    if path.exists() and meta.exists() and json.loads(meta.read_text()).get("parameters") == params:
+        return pd.read_csv(path)
+    return None
+
+
 def start_scores(ctx: ReportContext) -> pd.DataFrame:
     """Per (engine, mass, start): the scores of :func:`rgsc.controllers.random_starts.start_scores`,
     read from the cache when its parameters match, else computed and cached."""
     params = _parameters(ctx.profile)
-    path, meta = ctx.result_path(f"{STARTS_STEM}.csv"), ctx.result_path(f"{STARTS_STEM}.meta.json")
-    if path.exists() and meta.exists() and json.loads(meta.read_text()).get("parameters") == params:
-        return pd.read_csv(path)
+    cached = _cached(ctx, STARTS_STEM, params)
+    if cached is not None:
+        return cached
+    path = ctx.result_path(f"{STARTS_STEM}.csv")
     ctx.save_table(_compute(json.dumps(params)), STARTS_STEM, index=False, parameters=params)
     return pd.read_csv(path)  # what a later call reads back, to the last bit
 
@@ -124,7 +134,17 @@ def random_start_ceiling(ctx: ReportContext, engine: str | None = None) -> pd.Da
     """
     if engine is not None and engine not in ENGINES:
         raise ValueError(f"unknown pendulum engine {engine!r} (known: {', '.join(ENGINES)})")
-    scores = start_scores(ctx)
+    episodes = {e: get_profile(ctx.profile).eval_episodes[env] for e, (env, _) in ENGINES.items()}
+    params = _parameters(ctx.profile) | {"episodes": episodes, "n_draws": N_DRAWS, "n_boot": N_BOOT}
+    out = _cached(ctx, CEILING_STEM, params)
+    if out is None:
+        out = _summary(ctx, start_scores(ctx))
+        ctx.save_table(out, CEILING_STEM, index=False, parameters=params)
+        out = pd.read_csv(ctx.result_path(f"{CEILING_STEM}.csv"))  # as a later call reads it
+    return out if engine is None else out[out["engine"] == engine].reset_index(drop=True)
+
+
+def _summary(ctx: ReportContext, scores: pd.DataFrame) -> pd.DataFrame:
     frames = []
     for name, (env_id, _) in ENGINES.items():
         n = get_profile(ctx.profile).eval_episodes[env_id]
@@ -133,6 +153,4 @@ def random_start_ceiling(ctx: ReportContext, engine: str | None = None) -> pd.Da
         df, _ = _ceiling(env_id, masses, n, scores=sub, n_draws=N_DRAWS, n_boot=N_BOOT)
         df["fixed_ceiling"], df["fixed_bound"] = _fixed(env_id, tuple(masses), n)
         frames.append(df.assign(engine=name))
-    out = pd.concat(frames, ignore_index=True)[COLUMNS]
-    ctx.save_table(out, CEILING_STEM, index=False, parameters=_parameters(ctx.profile))
-    return out if engine is None else out[out["engine"] == engine].reset_index(drop=True)
+    return pd.concat(frames, ignore_index=True)[COLUMNS]

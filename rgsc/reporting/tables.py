@@ -365,13 +365,9 @@ def _run_counts(name: str, ctx: ReportContext) -> tuple[int, int]:
 
 
 def _ceiling_notes(
-    paper: pd.DataFrame | None,
-    ceiling: pd.Series | None,
-    kind: str,
-    metric: str,
-    name: str = "our measured ceiling",
+    paper: pd.DataFrame | None, ceiling: pd.Series | None, kind: str, metric: str
 ) -> list[str]:
-    """Cells where the paper reports better than ``ceiling`` (called ``name``)."""
+    """Cells where the paper reports better than our measured ceiling."""
     if paper is None or ceiling is None:
         return []
     hits = []
@@ -386,20 +382,10 @@ def _ceiling_notes(
             if (p > ceil + 1e-9) if HIGHER_IS_BETTER[metric] else (p < ceil - 1e-9):
                 hits.append(f"{r}/{c}: paper {p:.2f} vs ceiling {ceil:.2f}")
     if not hits:
-        return [f"the paper reports nothing better than {name}"]
+        return ["the paper reports nothing better than our measured ceiling"]
     what = "success above" if HIGHER_IS_BETTER[metric] else "error below"
     shown = "; ".join(hits[:12]) + (f"; … ({len(hits) - 12} more)" if len(hits) > 12 else "")
-    return [f"the paper reports a {what} {name} in {len(hits)} cell(s): {shown}"]
-
-
-def _random_ceiling_notes(
-    paper: pd.DataFrame | None, randoms: dict[str, pd.Series], kind: str, metric: str
-) -> list[str]:
-    """Cells where the paper reports more than random starts leave possible (gym only)."""
-    if CEILING_OPEN not in randoms:
-        return []
-    name = "the random-start ceiling (the fraction of draws of start states not excluded)"
-    return _ceiling_notes(paper, randoms[CEILING_OPEN], kind, metric, name)
+    return [f"the paper reports a {what} our measured ceiling in {len(hits)} cell(s): {shown}"]
 
 
 def _tie_note(grid: pd.DataFrame, metric: str) -> list[str]:
@@ -464,7 +450,6 @@ def grid_report(name: str, ctx: ReportContext) -> TableReport:
     )
     notes += _tie_note(ours.drop(index=list(CEILING_ROWS), errors="ignore"), exp.metric)
     notes += _ceiling_notes(paper, ceiling, "grid", exp.metric)
-    notes += _random_ceiling_notes(paper, randoms, "grid", exp.metric)
     return TableReport(
         name,
         exp,
@@ -547,7 +532,6 @@ def method_report(name: str, ctx: ReportContext) -> TableReport:
         notes.append(f"oracle = our grid's best row by average ({oracle}, from {exp.grid})")
         notes += _tie_note(grid, exp.metric)
     notes += _ceiling_notes(paper, ceiling, "methods", exp.metric)
-    notes += _random_ceiling_notes(paper, randoms, "methods", exp.metric)
     return TableReport(
         name,
         exp,
