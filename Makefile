@@ -19,7 +19,7 @@ RGSC_RUNS ?= runs/$(PROFILE)
 endif
 export RGSC_RUNS
 
-.PHONY: help install test test-slow lint format reproduce figures figures-committed lab bench bench-quick clean
+.PHONY: help install browser test test-slow lint format reproduce figures figures-committed lab bench bench-quick clean
 
 help: ## Show this help
 	@grep -hE '^[a-zA-Z_-]+:.*?## ' $(MAKEFILE_LIST) | \
@@ -41,6 +41,17 @@ $(STAMP): pyproject.toml
 
 install: $(STAMP) ## Create or refresh .venv from pyproject.toml (and build the C++ update)
 	@true
+
+# The browser test (tests/test_browser.py) drives a system Chromium through Selenium; it
+# skips, saying why, where neither is installed.
+SUDO := $(if $(filter 0,$(shell id -u)),,sudo)
+browser: ## Install headless Chromium and chromedriver (Debian or Ubuntu) for the browser test
+	@if command -v chromedriver >/dev/null && { command -v chromium || command -v chromium-browser; } >/dev/null; then \
+		echo "Chromium and chromedriver are installed"; \
+	elif command -v apt-get >/dev/null; then \
+		$(SUDO) apt-get update -q && \
+		$(SUDO) env DEBIAN_FRONTEND=noninteractive apt-get install -y -q chromium chromium-driver; \
+	else echo "no apt-get here: install Chromium and chromedriver yourself"; exit 1; fi
 
 lint: $(STAMP) ## Run ruff (lint + format check)
 	$(VENV)/bin/ruff check .

@@ -28,5 +28,6 @@ dependencies:
       - "hypothesis>=6.90"
       - "ruff>=0.5"
       - "pytest-timeout>=2.2"
+      - "selenium>=4.11"
       # extra: ray
       - "ray>=2.9"

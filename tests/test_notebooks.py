@@ -18,6 +18,7 @@ import pytest
 from rgsc.experiments import EXPERIMENTS, all_specs, budget_specs, experiment_specs
 from rgsc.paths import NOTEBOOKS, ROOT
 from rgsc.reporting import pipeline
+from tests.browser import browser, check_page, save_screenshots
 from tests.synthetic_store import fabricate_store
 
 SOURCES = sorted(NOTEBOOKS.glob("*.ipynb"))
@@ -253,44 +254,31 @@ METHOD_COLS = {
 }
 
 
-@pytest.mark.slow
-def test_the_whole_smoke_pipeline(tmp_path):
+@pytest.fixture(scope="module")
+def smoke_pipeline(tmp_path_factory) -> pipeline.Dirs:
+    """The whole smoke pipeline, trained from an empty store, once for the slow tests."""
+    tmp_path = tmp_path_factory.mktemp("smoke")
     env = dict(os.environ, RGSC_RUNS=str(tmp_path / "store"))
     sources = {p: p.read_text() for p in SOURCES}
     r = subprocess.run(
-        [
-            PY,
-            "-m",
-            "rgsc.reporting.pipeline",
-            "--profile",
-            "smoke",
-            "--runs-dir",
-            str(tmp_path / "store"),
-            "--results-dir",
-            str(tmp_path / "res"),
-            "--figures-dir",
-            str(tmp_path / "fig"),
-            "--reports-dir",
-            str(tmp_path / "rep"),
-            "--executed-dir",
-            str(tmp_path / "exe"),
-        ],
-        capture_output=True,
-        text=True,
-        env=env,
-        cwd=ROOT,
-        timeout=3600,
-    )
+        [PY, "-m", "rgsc.reporting.pipeline", "--profile", "smoke",
+         "--runs-dir", str(tmp_path / "store"), "--results-dir", str(tmp_path / "res"),
+         "--figures-dir", str(tmp_path / "fig"), "--reports-dir", str(tmp_path / "rep"),
+         "--executed-dir", str(tmp_path / "exe")],
+        capture_output=True, text=True, env=env, cwd=ROOT, timeout=3600,
+    )  # fmt: skip
     assert r.returncode == 0, r.stderr[-4000:]
     assert "[10/10] 09_summary" in r.stderr
-    dirs = pipeline.resolve_dirs(
-        "smoke",
-        MANIFEST,
-        results=tmp_path / "res",
-        figures=tmp_path / "fig",
-        reports=tmp_path / "rep",
-        executed=tmp_path / "exe",
-    )
+    assert {p: p.read_text() for p in SOURCES} == sources  # the notebook sources untouched
+    return pipeline.resolve_dirs(
+        "smoke", MANIFEST, results=tmp_path / "res", figures=tmp_path / "fig",
+        reports=tmp_path / "rep", executed=tmp_path / "exe",
+    )  # fmt: skip
+
+
+@pytest.mark.slow
+def test_the_whole_smoke_pipeline(smoke_pipeline):
+    dirs = smoke_pipeline
     for nb, paths in pipeline.expected_outputs(MANIFEST, dirs).items():
         for p in paths:
             assert p.exists() and p.stat().st_size > 0, (nb, p)
@@ -348,7 +336,18 @@ def test_the_whole_smoke_pipeline(tmp_path):
     assert meta["profile"] == "smoke" and meta["runs"]["done"] == meta["runs"]["total"]
     t1 = json.loads((dirs.results / "table1.meta.json").read_text())["runs"]["done"]
     assert t1 >= len(budget_specs("smoke")) + len(experiment_specs("table1", "smoke"))
-    assert {p: p.read_text() for p in SOURCES} == sources  # sources untouched
+
+
+@pytest.mark.slow
+def test_the_smoke_reports_read_in_a_browser(smoke_pipeline):
+    """The landing page and two notebook pages in headless Chromium: every image loaded, no
+    broken local link, nothing wider than the window outside a scroll box, not blank."""
+    pages = ("index.html", "01_table1_gym_pendulum.html", "05_table3_pendulum_methods.html")
+    with browser() as drv:
+        checks = [check_page(drv, smoke_pipeline.reports / p) for p in pages]
+    save_screenshots(checks)
+    assert [p for c in checks for p in c.problems] == []
+    assert checks[0].images >= 3  # RESULTS.md's heatmaps and table figures
 
 
 def test_the_pipeline_talks_to_its_kernels_without_tcp_noise(tmp_path):

@@ -1,0 +1,73 @@
+"""The HTML reports in a real browser (headless Chromium): the checker itself on made-up
+pages, then a report the pipeline writes. The whole smoke pipeline's reports are checked
+in ``test_notebooks.py`` (slow)."""
+
+from __future__ import annotations
+
+import base64
+import io
+
+import pytest
+
+from rgsc.reporting import pipeline
+from tests.browser import browser, check_page, save_screenshots
+from tests.synthetic_store import fabricate_store
+
+
+def _png(tmp_path, name="dot.png"):
+    from PIL import Image
+
+    buf = io.BytesIO()
+    Image.new("RGB", (40, 20), (200, 30, 30)).save(buf, format="PNG")
+    (tmp_path / name).write_bytes(buf.getvalue())
+    return name
+
+
+def test_the_checker_finds_broken_images_links_and_blank_pages(tmp_path):
+    good = _png(tmp_path)
+    (tmp_path / "ok.html").write_text(
+        f'<html><body><h1>Table 1</h1><img src="{good}"><a href="ok.html#top">self</a>'
+        '<a href="https://example.org">web</a><a href="#x">anchor</a></body></html>'
+    )
+    (tmp_path / "bad.html").write_text(
+        '<html><body><h1>Table 1</h1><img src="missing.png"><a href="nowhere.html">x</a>'
+        '<img src="data:image/png;base64,' + base64.b64encode(b"not a png").decode() + '">'
+        '<table style="width:4000px"><tr><td>wide</td></tr></table></body></html>'
+    )
+    (tmp_path / "blank.html").write_text("<html><body></body></html>")
+    with browser() as drv:
+        ok, bad, blank = (
+            check_page(drv, tmp_path / f) for f in ("ok.html", "bad.html", "blank.html")
+        )
+    assert ok.problems == [] and ok.images == 1 and ok.colours > 1
+    assert (
+        bad.broken_images == ["missing.png", bad.broken_images[1]] and len(bad.broken_images) == 2
+    )
+    assert bad.broken_links == ["nowhere.html"] and len(bad.overflowing) == 1
+    assert blank.problems == ["blank.html: blank page (one colour)"]
+
+
+def test_a_notebook_report_reads_in_a_browser(tmp_path):
+    """One notebook's report and the index, from a fabricated store: images load, local
+    links lead somewhere, wide tables scroll in their own box, and the page is not blank."""
+    fabricate_store(tmp_path / "store", "smoke")
+    cfg = pipeline.Config(
+        "smoke", train=False, runs_dir=str(tmp_path / "store"),
+        results_dir=str(tmp_path / "res"), figures_dir=str(tmp_path / "fig"),
+        reports_dir=str(tmp_path / "rep"), executed_dir=str(tmp_path / "exe"), only=["01"],
+    )  # fmt: skip
+    with browser() as drv:  # skips before the notebook runs where no browser exists
+        _, dirs = pipeline.run_pipeline(cfg, log=lambda m: None)
+        checks = [
+            check_page(drv, dirs.reports / p) for p in ("index.html", "01_table1_gym_pendulum.html")
+        ]
+    save_screenshots(checks)
+    assert [p for c in checks for p in c.problems] == []
+    assert checks[1].images >= 2  # the table figure and the learning curves
+
+
+@pytest.mark.parametrize("href", ["https://x.org/a.html", "#top", "mailto:a@b.c"])
+def test_web_links_and_anchors_are_not_local(tmp_path, href):
+    from tests.browser import _local_target
+
+    assert _local_target(href, tmp_path / "p.html") is None
