@@ -20,6 +20,7 @@ from rgsc.curriculum import (
     product_settings,
     train_with_curriculum,
 )
+from rgsc.curriculum.loop import setting_label
 from rgsc.rollout import rollout
 
 PENDULUM = "rgsc/Pendulum-v0"
@@ -344,7 +345,10 @@ def test_loop_rgsc_algorithm_1():
     assert not agent.td_calls
     json.dumps(res.history_dict())
     hist = res.history_frame()
-    assert list(hist.columns[-3:]) == ["p_0", "p_1", "p_2"] and len(hist) == 3
+    labels = [setting_label(s) for s in res.settings]
+    assert list(hist.columns) == ["step", "index", "raw_payoff", "scaled_payoff", *labels]
+    assert labels[0].startswith("mass=") and len(hist) == 3
+    np.testing.assert_allclose(hist[labels].sum(axis=1), 1.0)
 
 
 def test_loop_td_payoff():

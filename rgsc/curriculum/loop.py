@@ -111,6 +111,8 @@ class CurriculumResult:
     """Training env steps taken by this loop."""
     agent_global_step: int = 0
     """``agent.global_step`` at the end."""
+    settings: list[dict[str, float]] = field(default_factory=list)
+    """The settings the curriculum chose among, in index order (names the history's columns)."""
 
     @property
     def episodes(self) -> int:
@@ -151,7 +153,9 @@ class CurriculumResult:
         return pd.DataFrame(self.curve)
 
     def history_frame(self):
-        """The curriculum history as a DataFrame, one ``p_<i>`` column per setting."""
+        """The curriculum history as a DataFrame: ``step``, the drawn ``index``, the raw and
+        scaled payoffs, then π over the settings, one column per setting named by its label
+        (``mass=2``; ``p_<i>`` where :attr:`settings` is not known)."""
         import pandas as pd
 
         rows = []
@@ -162,7 +166,10 @@ class CurriculumResult:
                 "raw_payoff": r.raw_payoff,
                 "scaled_payoff": r.scaled_payoff,
             }
-            row.update({f"p_{i}": float(p) for i, p in enumerate(r.probabilities)})
+            names = [setting_label(s) for s in self.settings] or [
+                f"p_{i}" for i in range(len(r.probabilities))
+            ]
+            row.update({n: float(p) for n, p in zip(names, r.probabilities, strict=True)})
             rows.append(row)
         return pd.DataFrame(rows)
 
@@ -304,6 +311,7 @@ def train_with_curriculum(
     if env is None:
         env = gym.make(env_id, **curriculum.settings[0])
     result = CurriculumResult(method, env_id, budget, K, per_step, seed, steps_budget)
+    result.settings = [dict(s) for s in curriculum.settings]
     t_start = time.perf_counter()
     done = 0
     last_eval_mark = 0
