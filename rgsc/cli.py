@@ -129,10 +129,13 @@ def build_parser() -> argparse.ArgumentParser:
     )
     r.add_argument("--no-progress", action="store_true")
 
-    s = sub.add_parser("status", help="done / total runs per experiment")
+    store_help = "$RGSC_RUNS if set, else the profile's committed records (data/runs/<profile>)"
+    s = sub.add_parser("status", help=f"done / total runs per experiment; the store: {store_help}")
     s.add_argument("--profile", default="paper")
 
-    e = sub.add_parser("export", help="write tidy CSVs of the finished runs")
+    e = sub.add_parser(
+        "export", help=f"write tidy CSVs of the finished runs; the store: {store_help}"
+    )
     e.add_argument("--profile", default="paper")
     e.add_argument("--out", type=Path, required=True)
     return p
@@ -230,10 +233,11 @@ def _cmd_status(args: argparse.Namespace) -> int:
     from rgsc.experiments.profiles import get_profile
     from rgsc.experiments.results import status_table
     from rgsc.experiments.store import RunStore
+    from rgsc.paths import report_store
 
     with _input_check():
         get_profile(args.profile)
-    store = RunStore()
+    store = RunStore(report_store(args.profile))  # what the reports read: committed records too
     print(f"run store: {store.root}")
     print(status_table(args.profile, store).to_string(index=False))
     return 0
@@ -242,10 +246,12 @@ def _cmd_status(args: argparse.Namespace) -> int:
 def _cmd_export(args: argparse.Namespace) -> int:
     from rgsc.experiments.profiles import get_profile
     from rgsc.experiments.results import export
+    from rgsc.experiments.store import RunStore
+    from rgsc.paths import report_store
 
     with _input_check():
         get_profile(args.profile)
-    for path in export(args.profile, args.out):
+    for path in export(args.profile, args.out, RunStore(report_store(args.profile))):
         print(path)
     return 0
 

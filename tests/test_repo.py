@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 import tomllib
 
 from rgsc.paths import ROOT
@@ -36,3 +37,21 @@ def test_layout():
     assert "make reproduce" in readme and "make test" in readme
     for png in ["pendulum", "cartpole", "pymunk_pendulum", "ball_push"]:
         assert (ROOT / "figures" / "envs" / f"{png}.png").stat().st_size > 1000
+
+
+def _readme_block(after: str) -> str:
+    """The first ```python block of README.md after the heading ``after``."""
+    text = (ROOT / "README.md").read_text()
+    return re.search(r"```python\n(.*?)```", text[text.index(after) :], re.S).group(1)
+
+
+def test_the_readme_snippet_runs_as_written():
+    """README's "Using the pieces" snippet, at a budget of 2 episodes instead of its own."""
+    code = _readme_block("## Using the pieces")
+    small, n = re.subn(r"budget_episodes=\d+", "budget_episodes=2", code)
+    assert n == 1
+    scope: dict = {}
+    exec(compile(small, "README.md", "exec"), scope)
+    result = scope["result"]
+    assert result.episodes == 2 and result.method == "rgsc"
+    assert list(result.history_frame().columns[-5:]) == [f"mass={m}" for m in (2, 4, 6, 8, 10)]

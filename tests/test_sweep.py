@@ -115,6 +115,20 @@ def test_run_all_smoke_from_a_clean_store(tmp_path):
     assert int(done) == len(all_specs("smoke"))  # `run all` leaves the study out
 
 
+def test_status_reads_the_committed_records_where_no_store_is_named():
+    """Without $RGSC_RUNS, `rgsc status` reads what the reports read: data/runs/<profile>."""
+    env = {"PATH": "/usr/bin:/bin"}
+    out = subprocess.run(
+        [sys.executable, "-m", "rgsc", "status", "--profile", "quick"],
+        cwd=ROOT, env=env, capture_output=True, text=True, timeout=120,
+    )  # fmt: skip
+    assert out.returncode == 0, out.stderr
+    first, _header, *lines = out.stdout.splitlines()
+    assert first == f"run store: {ROOT / 'data' / 'runs' / 'quick'}"
+    _, done, total, *_ = lines[-1].split()
+    assert int(done) == len(all_specs("quick")) > 0  # the quick profile is committed whole
+
+
 def _register_marker(path: str) -> int:
     """A task that registers an atexit handler writing ``path`` (after the pool's own)."""
     import atexit
