@@ -342,7 +342,7 @@ def test_the_whole_smoke_pipeline(smoke_pipeline):
 def test_the_smoke_reports_read_in_a_browser(smoke_pipeline):
     """The landing page and two notebook pages in headless Chromium: every image loaded, no
     broken local link, nothing wider than the window outside a scroll box, not blank."""
-    pages = ("index.html", "01_table1_gym_pendulum.html", "05_table3_pendulum_methods.html")
+    pages = ("index.html", "01_table1_gym_pendulum.html", "09_summary.html")  # 09: wide tables
     with browser() as drv:
         checks = [check_page(drv, smoke_pipeline.reports / p) for p in pages]
     save_screenshots(checks)
