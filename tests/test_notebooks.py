@@ -364,6 +364,36 @@ def test_the_pipeline_talks_to_its_kernels_without_tcp_noise(tmp_path):
     assert "without encryption" not in r.stderr and "KeyboardInterrupt" not in r.stderr
 
 
+def test_a_finished_kernel_is_shut_down_without_an_interrupt(monkeypatch):
+    """jupyter_client interrupts (SIGINT) a kernel before shutting it down, which a kernel
+    between two iterations reports as "KeyboardInterrupt caught in kernel"; ours is not
+    interrupted at shutdown, but still can be while it runs."""
+    import asyncio
+    import signal
+
+    from jupyter_client.manager import AsyncKernelManager
+
+    sent = []
+    real = AsyncKernelManager._async_signal_kernel
+
+    async def spy(self, signum):
+        sent.append(signum)
+        await real(self, signum)
+
+    async def run(km):
+        await km.start_kernel()
+        try:
+            await km.interrupt_kernel()  # while it runs, an interrupt goes through
+            assert sent == [signal.SIGINT]
+        finally:
+            await km.shutdown_kernel()
+
+    monkeypatch.setattr(AsyncKernelManager, "_async_signal_kernel", spy)
+    km = pipeline._local_kernel_manager()(kernel_name="rgsc")
+    asyncio.run(run(km))
+    assert signal.SIGINT not in sent[1:] and not km.has_kernel
+
+
 def test_the_index_is_a_landing_page(tmp_path):
     """reports/<profile>/index.html opens on RESULTS.md (its links re-pointed from the
     results folder), then the notebooks' reports."""

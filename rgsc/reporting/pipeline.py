@@ -203,13 +203,24 @@ def _check_store_has_runs(profile: str, runs_dir: str) -> None:
 def _local_kernel_manager() -> type:
     """A kernel manager that talks to its kernel over Unix sockets (IPC) instead of TCP on
     localhost: the kernel is on this machine anyway, and over TCP without CurveZMQ keys every
-    kernel prints "running over TCP without encryption"."""
+    kernel prints "running over TCP without encryption". It also shuts a finished kernel
+    down without interrupting it first (see below)."""
     from jupyter_client.manager import AsyncKernelManager
 
     class LocalKernelManager(AsyncKernelManager):
         def __init__(self, **kwargs: Any) -> None:
             kwargs.setdefault("transport", "ipc")
             super().__init__(**kwargs)
+
+        async def _async_interrupt_kernel(self) -> None:
+            # jupyter_client's shutdown sends SIGINT before its shutdown request. Papermill
+            # shuts a kernel down only after its last cell, so the interrupt has nothing to
+            # stop, and a kernel it catches between two iterations logs "KeyboardInterrupt
+            # caught in kernel" although the notebook succeeded. A cell that runs too long is
+            # interrupted by nbclient's own timeout, not through here.
+            if self.shutting_down:
+                return
+            await super()._async_interrupt_kernel()
 
     return LocalKernelManager
 
