@@ -3,11 +3,14 @@ notebook functions on a tiny real study (smoke profile)."""
 
 from __future__ import annotations
 
+import dataclasses
+
 import pandas as pd
 import pytest
 
 from rgsc.experiments import run_sweep
-from rgsc.experiments.profiles import budget_specs
+from rgsc.experiments.profiles import PROFILES, budget_specs, probe_specs
+from rgsc.experiments.store import atomic_write_json
 from rgsc.reporting import ReportContext, budgets
 
 
@@ -114,12 +117,35 @@ def test_the_paper_profile_uses_the_budgets_its_committed_study_gives(tmp_path):
         "paper", runs_dir=str(DATA / "runs" / "paper"), results_dir=str(tmp_path / "r"),
         figures_dir=str(tmp_path / "f"),
     )  # fmt: skip
-    study = budget_specs("paper")
-    if not {s.hash for s in study} <= ctx.store.done_hashes():
+    prof = PROFILES["paper"]
+    active = [s for p in budgets.active_probes(ctx) for s in probe_specs(p, prof)]
+    if not {s.hash for s in active} <= ctx.store.done_hashes():
         pytest.skip("the committed budget study is incomplete")
     table = budgets.suggested_budgets(budgets.plateau_table(budgets.budget_frame(ctx)), ctx)
     assert table["suggested"].notna().all()  # every env has a setting that learns
     assert (table["suggested"] == table["profile"]).all(), table.to_string()
+
+
+def test_a_longer_probe_supersedes_a_shorter_one_once_all_its_runs_are_done(tmp_path, monkeypatch):
+    smoke = PROFILES["smoke"]
+    first = smoke.budget_study[0]
+    longer = dataclasses.replace(first, budget_episodes=2 * first.budget_episodes)
+    prof = dataclasses.replace(smoke, budget_study=(first, *smoke.budget_study[1:], longer))
+    monkeypatch.setitem(PROFILES, "smoke", prof)
+    ctx = ReportContext.create(
+        "smoke", runs_dir=str(tmp_path / "s"), results_dir=str(tmp_path / "r"),
+        figures_dir=str(tmp_path / "f"),
+    )  # fmt: skip
+    assert len(budget_specs("smoke")) == len(budget_specs(smoke)) + len(probe_specs(first, prof))
+    assert budgets.active_probes(ctx)[0] == first  # one probe per env, in the study's order
+    assert len(budgets.active_probes(ctx)) == len(smoke.budget_study)
+    runs = probe_specs(longer, prof)
+    for spec in runs:
+        assert budgets.active_probes(ctx)[0] == first  # not while a seed is missing
+        ctx.store.begin(spec)
+        atomic_write_json(ctx.store.run_dir(spec) / "timings.json", {"total_s": 1.0})
+        ctx.store.finish(spec)
+    assert budgets.active_probes(ctx)[0] == longer
 
 
 def test_a_profile_without_a_study_reads_back_empty(tmp_path):

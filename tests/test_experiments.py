@@ -130,7 +130,8 @@ def test_profiles_cover_every_experiment_with_the_papers_shapes():
 
 def test_budget_study_trains_light_and_heavy_settings_past_the_budget():
     study = budget_specs("paper")
-    assert len(study) == 4 * 2 * 2  # 4 envs × (light, heavy) × 2 seeds
+    # 4 envs × (light, heavy) × 2 seeds, and cart-pole's longer probe of the same settings
+    assert len(study) == 4 * 2 * 2 + 2 * 2
     by_env: dict[str, list[RunSpec]] = {}
     for s in study:
         by_env.setdefault(s.env_id, []).append(s)
@@ -149,6 +150,8 @@ def test_budget_study_trains_light_and_heavy_settings_past_the_budget():
         by_env["rgsc/Pendulum-v0"][0].budget_episodes
         >= 2 * prof.budget_episodes["rgsc/Pendulum-v0"]
     )
+    cartpole = "rgsc/CartPoleContinuous-v0"
+    assert max(s.budget_steps for s in by_env[cartpole]) >= 2 * prof.budget_steps[cartpole]
     # the study is not part of `rgsc run all`, and quick has none
     assert not {s.hash for s in study} & {s.hash for s in all_specs("paper")}
     assert budget_specs("quick") == []

@@ -121,7 +121,8 @@ EXPERIMENTS: dict[str, Experiment] = {
 
 @dataclass(frozen=True)
 class Probe:
-    """One env's part of a profile's budget study (see :func:`budget_specs`)."""
+    """One env's part of a profile's budget study (see :func:`budget_specs`). An env may
+    have several: a longer probe of the same settings supersedes a shorter one."""
 
     env_id: str
     grid: str
@@ -233,7 +234,14 @@ PROFILES: dict[str, Profile] = {
         eval_every=50,
         budget_steps={"rgsc/CartPoleContinuous-v0": 140_000},
         eval_every_steps={"rgsc/CartPoleContinuous-v0": 10_000},
-        budget_study=_study(episodes=800, every=50, steps=120_000, every_steps=10_000),
+        # Cart-pole had not plateaued by the study's 120k steps, so it is probed again to
+        # twice its chosen budget; a longer probe of the same setting and seed supersedes the
+        # shorter one once it is finished (rgsc.reporting.budgets).
+        budget_study=(
+            *_study(episodes=800, every=50, steps=120_000, every_steps=10_000),
+            Probe("rgsc/CartPoleContinuous-v0", "table7", _CARTPOLE_PROBES,
+                  budget_steps=280_000, every=10_000),
+        ),
         save_weights=True,
     ),
 }  # fmt: skip
@@ -329,30 +337,32 @@ def experiment_specs(name: str, profile: str | Profile) -> list[RunSpec]:
 
 
 def budget_specs(profile: str | Profile) -> list[RunSpec]:
-    """The runs of a profile's budget study: every probed setting × seed, env by env.
+    """The runs of a profile's budget study: every probed setting × seed, probe by probe.
 
     Each run trains a light or a heavy setting to about twice the budget in question, with
     the whole test grid of its env evaluated at regular checkpoints, so the curves show where
     learning has plateaued (``figures/<profile>/budgets.png``, ``docs/decisions.md``).
     """
     prof = get_profile(profile) if isinstance(profile, str) else profile
-    specs = []
-    for p in prof.budget_study:
-        if p.budget_steps:
-            budget = {"budget_episodes": 0, "budget_steps": p.budget_steps,
-                      "eval_every_steps": p.every}  # fmt: skip
-        else:
-            budget = {"budget_episodes": p.budget_episodes, "eval_every": p.every}
-        specs += [
-            RunSpec.make(
-                p.env_id, "fixed", {k: [v] for k, v in setting}, seed=seed,
-                test_settings=EXPERIMENTS[p.grid].test_settings,
-                n_episodes=prof.eval_episodes[p.env_id], **budget,
-            )
-            for setting in p.settings
-            for seed in p.seeds
-        ]  # fmt: skip
-    return specs
+    return [s for p in prof.budget_study for s in probe_specs(p, prof)]
+
+
+def probe_specs(p: Probe, prof: Profile) -> list[RunSpec]:
+    """The runs of one probe of ``prof``'s budget study."""
+    if p.budget_steps:
+        budget = {"budget_episodes": 0, "budget_steps": p.budget_steps,
+                  "eval_every_steps": p.every}  # fmt: skip
+    else:
+        budget = {"budget_episodes": p.budget_episodes, "eval_every": p.every}
+    return [
+        RunSpec.make(
+            p.env_id, "fixed", {k: [v] for k, v in setting}, seed=seed,
+            test_settings=EXPERIMENTS[p.grid].test_settings,
+            n_episodes=prof.eval_episodes[p.env_id], **budget,
+        )
+        for setting in p.settings
+        for seed in p.seeds
+    ]  # fmt: skip
 
 
 def all_specs(profile: str | Profile) -> list[RunSpec]:

@@ -26,6 +26,7 @@ from rgsc.experiments.profiles import (
     budget_specs,
     experiment_specs,
     get_profile,
+    probe_specs,
 )
 from rgsc.experiments.results import HIGHER_IS_BETTER
 from rgsc.experiments.runner import setting_label
@@ -44,16 +45,36 @@ SUGGESTED_COLUMNS = ["env_id", "unit", "plateau_step", "suggested", "learning_se
 MARGIN = 1.5
 
 
+def _length(p: Probe) -> int:
+    return p.budget_steps or p.budget_episodes
+
+
+def active_probes(ctx: ReportContext) -> list[Probe]:
+    """One probe per env, in the study's order: the longest whose runs are all finished, else
+    the env's first. A longer probe of the same settings supersedes a shorter one only once
+    it is complete, so a curve never mixes seeds trained to different lengths."""
+    prof = get_profile(ctx.profile)
+    done = ctx.store.done_hashes()
+    out: dict[str, Probe] = {}
+    for p in prof.budget_study:
+        complete = all(s.hash in done for s in probe_specs(p, prof))
+        if p.env_id not in out or (complete and _length(p) > _length(out[p.env_id])):
+            out[p.env_id] = p
+    return list(out.values())
+
+
 def _probe_of(env_id: str, ctx: ReportContext) -> Probe:
-    return next(p for p in get_profile(ctx.profile).budget_study if p.env_id == env_id)
+    return next(p for p in active_probes(ctx) if p.env_id == env_id)
 
 
 def budget_frame(ctx: ReportContext) -> pd.DataFrame:
-    """Checkpoint rows of the study's finished runs: env, train, trial, test, metric, value,
-    ``env_step`` (as evaluated) and ``step`` (the checkpoint's nominal env step)."""
+    """Checkpoint rows of the study's finished runs, of each env's active probe
+    (:func:`active_probes`): env, train, trial, test, metric, value, ``env_step`` (as
+    evaluated) and ``step`` (the checkpoint's nominal env step)."""
     done = ctx.store.done_hashes()
+    prof = get_profile(ctx.profile)
     frames = []
-    for spec in budget_specs(ctx.profile):
+    for spec in (s for p in active_probes(ctx) for s in probe_specs(p, prof)):
         path = ctx.store.run_dir(spec) / "checkpoints.csv"
         if spec.hash not in done or not path.exists():
             continue
@@ -125,7 +146,8 @@ def suggested_budgets(plateau: pd.DataFrame, ctx: ReportContext) -> pd.DataFrame
     episodes the steps are divided by the probes' steps per episode.
     """
     rows = []
-    for probe in get_profile(ctx.profile).budget_study:
+    prof = get_profile(ctx.profile)
+    for probe in active_probes(ctx):
         sub = plateau[(plateau["env_id"] == probe.env_id) & plateau["learns"]]
         if sub.empty:  # nothing learns at any budget the study tried: no rule applies
             rows.append({"env_id": probe.env_id, "unit": "", "plateau_step": None,
@@ -133,7 +155,7 @@ def suggested_budgets(plateau: pd.DataFrame, ctx: ReportContext) -> pd.DataFrame
                          "twice_checked": False})  # fmt: skip
             continue
         latest = float(sub["plateau_step"].max())
-        specs = [s for s in budget_specs(ctx.profile) if s.env_id == probe.env_id]
+        specs = probe_specs(probe, prof)
         if probe.budget_steps:
             unit, study = "env steps", probe.budget_steps
             need = MARGIN * latest
@@ -144,7 +166,6 @@ def suggested_budgets(plateau: pd.DataFrame, ctx: ReportContext) -> pd.DataFrame
         rows.append({"env_id": probe.env_id, "unit": unit, "plateau_step": int(latest),
                      "suggested": suggested, "learning_settings": len(sub),
                      "twice_checked": 2 * suggested <= study})  # fmt: skip
-    prof = get_profile(ctx.profile)
     for row in rows:
         row["profile"] = prof.budget_steps.get(row["env_id"], prof.budget_episodes[row["env_id"]])
     return pd.DataFrame(rows, columns=SUGGESTED_COLUMNS)
@@ -243,7 +264,7 @@ def budget_figure(ctx: ReportContext, frame: pd.DataFrame | None = None) -> plt.
     title = f"Budget study ({ctx.profile}): test metric against training env steps"
     if frame.empty:
         return _empty(ctx, stem, title, "no finished budget-study runs in the store")
-    probes = [p for p in get_profile(ctx.profile).budget_study if p.env_id in set(frame["env_id"])]
+    probes = [p for p in active_probes(ctx) if p.env_id in set(frame["env_id"])]
     ncol = max(len(p.settings) for p in probes)
     fig, axes = plt.subplots(
         len(probes), ncol, figsize=(6.2 * ncol, 2.6 * len(probes) + 0.8), squeeze=False
