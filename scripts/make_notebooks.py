@@ -222,9 +222,11 @@ def summary_notebook() -> dict:
             "md",
             f"# {title}\n\nEach claim of Sections 2 and 5 with a verdict and a 95% bootstrap "
             "interval over trials (see `rgsc.reporting.claims` for the statistics and the "
-            "verdict rule); the compute cost of RGSC against the oracle's grid of ∏N "
-            "policies from each run's `timings.json`; every cell where the paper reports "
-            "better than our measured ceiling; and how far each of our tables is from the "
+            "verdict rule); the same claims on the paper's own tables, which its data should "
+            "pass; the compute cost of RGSC against the oracle's grid of ∏N policies from "
+            "each run's `timings.json` and `curriculum.json`; a physics check listing every "
+            "cell where the paper reports better than our reference controllers (not a claim "
+            "of the paper); and how far each of our tables is from the "
             f"paper's.\n\n{PARAMS_MD}",
         ),
         ("params", PARAMETERS_CELL),
@@ -243,14 +245,26 @@ def summary_notebook() -> dict:
         ),
         ("md", "## Compute: RGSC against the oracle's grid"),
         ("code", "compute = claims.compute_cost(ctx)\ncompute"),
-        ("md", "## Paper cells better than our measured ceiling"),
+        (
+            "md",
+            "## Physics check: paper cells better than our reference controllers\n\n"
+            "Not a claim of the paper: where its printed numbers beat a controller that knows "
+            "the true physics, on the same protocol.",
+        ),
         ("code", "ceiling = claims.ceiling_check(ctx)\nceiling"),
         ("md", "## Claims"),
         (
             "code",
-            "verdicts = claims.check_claims(ctx, compute=compute, ceiling=ceiling)\n"
-            "claims.style_claims(verdicts)",
+            "verdicts = claims.check_claims(ctx, compute=compute)\nclaims.style_claims(verdicts)",
         ),
+        (
+            "md",
+            "## The claims on the paper's own tables\n\n"
+            "The paper's tables as trials at its trial counts (`rgsc.reporting.paper_trials`); "
+            "every claim it makes should come out supported under the default reading. The "
+            "`verdict …` columns read the trials otherwise.",
+        ),
+        ("code", "selftest = claims.paper_self_test()\nclaims.style_claims(selftest)"),
         ("md", "## Our tables against the paper's"),
         ("code", "overview = tables.overview(ctx)\noverview"),
         ("md", "## Save"),
@@ -260,7 +274,8 @@ def summary_notebook() -> dict:
             'ctx.save_table(compute, "compute")\n'
             'ctx.save_table(ceiling, "ceiling_check", index=False)\n'
             'ctx.save_table(overview, "overview")\n'
-            'ctx.save_table(verdicts, "claims")',
+            'ctx.save_table(verdicts, "claims")\n'
+            'ctx.save_table(selftest, "claims_selftest")',
         ),
         ("md", "## Figure"),
         ("code", "figures.compute_figure(compute, ctx)"),
@@ -271,7 +286,9 @@ def summary_notebook() -> dict:
         ),
         ("code", "results_page.write_results(ctx, verdicts, compute, ceiling)"),
     ]
-    outputs = _meta(["status", "compute", "ceiling_check", "overview", "claims"]) + [
+    outputs = _meta(
+        ["status", "compute", "ceiling_check", "overview", "claims", "claims_selftest"]
+    ) + [  # fmt: skip
         f"{{figures}}/compute.{fmt}" for fmt in ("png", "svg")
     ]
     return {

@@ -322,9 +322,11 @@ def test_the_whole_smoke_pipeline(tmp_path):
         "6a",
         "6b",
         "7a",
+        "7d",
         "8",
-        "9",
+        "8b",
     } <= set(claims.index)
+    assert "9" not in claims.index  # the physics check is a section of its own
     curricula = pd.read_csv(dirs.results / "curricula.csv")
     assert curricula["run"].nunique() >= 2
     assert set(pd.read_csv(dirs.results / "claims.csv")["eta"].dropna()) == {

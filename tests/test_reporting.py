@@ -137,10 +137,14 @@ def test_claims_find_the_planted_structure(ctx):
     assert v["4b"] == v["4c"] == claims.SUPPORTED  # RGSC beats PER and TD
     assert v["6b"] == claims.SUPPORTED  # ball-push: RGSC error 0.4 vs joint 0.65
     assert v["7a"] == v["7b"] == v["7c"] == claims.SUPPORTED  # one run vs the grid
+    assert v["7d"] == claims.SUPPORTED  # 1 s of curriculum evaluations per 10-11 s of training
     assert v["8"] == claims.SUPPORTED  # the fabricated curricula drift from uniform
+    assert "9" not in c.index  # the physics check is not a claim of the paper
+    # the paper column is the same statistic on the paper's own tables
+    selftest = claims.paper_self_test()
     assert c.loc["1a", "paper"] == pytest.approx(1.0)
-    assert c.loc["5c", "paper"] == pytest.approx(0.45 / 0.22)
-    assert "2.05" in c.loc["5c", "note"]  # the paper's own ratio exceeds its 2x
+    assert c.loc["5c", "paper"] == selftest.loc["5c", "ours"]
+    assert c.loc["4a′", "paper"] == selftest.loc["4a", "ours"]  # the paper has one RGSC
     for cid in c.index:
         lo, hi = c.loc[cid, "ci_low"], c.loc[cid, "ci_high"]
         if np.isfinite(lo):
@@ -169,8 +173,7 @@ def test_claims_on_an_empty_store(tmp_path):
         figures_dir=str(tmp_path / "f"),
     )
     c = claims.check_claims(c0)
-    # claim 9 compares the paper with the reference controllers: it needs no runs
-    assert (c["verdict"].drop(index="9") == claims.INSUFFICIENT).all()
+    assert (c["verdict"] == claims.INSUFFICIENT).all()
     r = tables.grid_report("table1", c0)
     assert (
         r.runs_done == 0 and r.ours.drop(index=[tables.CEILING], errors="ignore").isna().all().all()
@@ -279,7 +282,7 @@ def test_results_page_shows_unfinished_tables_as_run_counts(tmp_path):
         figures_dir=str(tmp_path / "fig"),
     )
     compute, ceiling = claims.compute_cost(c), claims.ceiling_check(c)
-    verdicts = claims.check_claims(c, compute=compute, ceiling=ceiling)
+    verdicts = claims.check_claims(c, compute=compute)
     page = results_page.write_results(c, verdicts, compute, ceiling)
     assert page == tmp_path / "res" / "RESULTS.md"
     text = page.read_text()
@@ -289,6 +292,11 @@ def test_results_page_shows_unfinished_tables_as_run_counts(tmp_path):
     t1 = text.split("### Table 1")[1].split("###")[0]
     assert "| train \\ test mass |" in t1 and "The paper's:" in t1
     assert "## Claims" in text and "| 4a′ |" in text
+    assert "## The claims on the paper's own tables" in text
+    physics = text.split("## Physics check")[1].split("\n## ")[0]
+    assert "| table | row | column | paper | ceiling | status |" in physics
+    claims_part = text.split("## Claims")[1].split("\n## ")[0]
+    assert not any(line.startswith("| 9 |") for line in claims_part.splitlines())
     # a claim on the unfinished table waits, without numbers; one on finished tables does not
     row6b = next(line for line in text.splitlines() if line.startswith("| 6b |"))
     cells = [c.strip() for c in row6b.strip("|").split("|")]

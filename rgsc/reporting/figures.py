@@ -424,14 +424,14 @@ def compute_figure(compute: pd.DataFrame, ctx: ReportContext, stem: str = "compu
         return _empty(ctx, stem, "compute cost", "no finished runs in the store")
     data = compute.reset_index().melt(
         id_vars=["task"],
-        value_vars=["oracle_train_s", "rgsc_train_s"],
+        value_vars=["oracle_train_s", "rgsc_s"],
         var_name="what",
         value_name="seconds",
     )
     data["what"] = data["what"].map(
         {
             "oracle_train_s": "oracle grid (∏N policies)",
-            "rgsc_train_s": "RGSC (1 policy + curriculum)",
+            "rgsc_s": "RGSC (1 policy + curriculum)",
         }
     )
     fig, ax = plt.subplots(figsize=(6.5, 3.4))

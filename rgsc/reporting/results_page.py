@@ -28,6 +28,7 @@ from rgsc.experiments.profiles import (
 from rgsc.experiments.results import HIGHER_IS_BETTER, status_table
 from rgsc.experiments.store import atomic_write_text
 from rgsc.paths import RESULTS, ROOT
+from rgsc.reporting.claims import paper_self_test
 from rgsc.reporting.context import ReportContext
 from rgsc.reporting.paper import PAPER_TABLE_NAMES
 from rgsc.reporting.tables import METHOD_NAMES, TableReport, report
@@ -170,13 +171,65 @@ def _claims_section(verdicts: pd.DataFrame) -> list[str]:
         "## Claims",
         "",
         f"{len(verdicts)} claims: {tally}. The statistic and threshold of each are in "
-        "`rgsc.reporting.claims` and `docs/decisions.md`; η is the Exp3.S step size of the "
-        "RGSC runs a verdict rests on. A verdict needs at least 2 trials per group, and "
-        "every run of the tables it reads: until then it is *waiting*, with their run counts.",
+        "`rgsc.reporting.claims` and `docs/decisions.md`; *paper* is the same statistic on "
+        "the paper's own tables (next section); η is the Exp3.S step size of the RGSC runs a "
+        "verdict rests on. A verdict needs at least 2 trials per group, and every run of the "
+        "tables it reads: until then it is *waiting*, with their run counts.",
         "",
         markdown_table(v, digits=3, index=False),
         "",
     ]
+
+
+def _self_test_section(selftest: pd.DataFrame) -> list[str]:
+    """The claims on the paper's own tables: each should be supported by the paper's data."""
+    cols = ["claim", "ours", "ci_low", "ci_high", "n_trials", "verdict",
+            *(c for c in selftest.columns if c.startswith("verdict "))]  # fmt: skip
+    v = selftest[cols].rename(
+        columns={
+            "ours": "paper's data",
+            "ci_low": "95% low",
+            "ci_high": "95% high",
+            "n_trials": "n",
+        }  # fmt: skip
+    )
+    ok = (selftest["verdict"] == "supported").sum()
+    return [
+        "## The claims on the paper's own tables",
+        "",
+        f"The same statistics on the paper's Tables 1–7, turned into trials at the paper's "
+        f"trial counts (`rgsc.reporting.paper_trials`: failures dealt evenly over trials, "
+        f"error trials with a 10% spread): {ok} of {len(selftest)} supported. The last "
+        "columns read the trials otherwise: *nested* gives one trial all of a row's "
+        "failures (trials as unlike as the printed cells allow), *error cv 0.25* a 25% "
+        "spread of the error trials. The claims on timings and curricula need records the "
+        "paper does not print.",
+        "",
+        markdown_table(v.reset_index(), digits=3, index=False),
+        "",
+    ]
+
+
+def _physics_section(ceiling: pd.DataFrame) -> list[str]:
+    """The paper's cells better than our reference controllers (not a claim of the paper)."""
+    out = ["## Physics check: the paper against our reference controllers", ""]
+    hits = ceiling[~ceiling["status"].str.startswith("ceiling not available")]
+    missing = ceiling[ceiling["status"].str.startswith("ceiling not available")]
+    per_table = hits.groupby("table").size()
+    counts = ", ".join(f"{t}: {n}" for t, n in per_table.items()) or "none"
+    out += [
+        f"Cells where the paper reports better than the reference controller of "
+        f"`rgsc.controllers` does on the same protocol (which knows the true physics): "
+        f"{len(hits)} ({counts}). On the pendulum, mass only scales the motor, and heavy "
+        "masses cannot swing up within the success window from start states near the "
+        'bottom (`docs/decisions.md`, "Reference controllers and the pendulum bound").',
+        "",
+    ]
+    if len(missing):
+        out += [f"- {r.table}: {r.status}" for r in missing.itertuples()] + [""]
+    if len(hits):
+        out += [markdown_table(hits, digits=2, index=False), ""]
+    return out
 
 
 def _compute_section(ctx: ReportContext, compute: pd.DataFrame) -> list[str]:
@@ -187,13 +240,16 @@ def _compute_section(ctx: ReportContext, compute: pd.DataFrame) -> list[str]:
     out = ["## Compute", "", "Hours each experiment's finished runs took (a run shared between "
            "experiments counts in each):", ""]  # fmt: skip
     out += [markdown_table(status, digits=2, index=False), ""]
-    cols = ["oracle_train_s", "rgsc_train_s", "rgsc_curriculum_eval_s", "ratio",
-            "ratio_ci_low", "ratio_ci_high", "n_trials"]  # fmt: skip
+    cols = ["oracle_train_s", "rgsc_s", "rgsc_curriculum_eval_s", "ratio", "ratio_ci_low",
+            "ratio_ci_high", "oracle_env_steps", "rgsc_env_steps", "rgsc_eval_env_steps",
+            "steps_ratio", "overhead_s", "n_trials"]  # fmt: skip
     have = [c for c in cols if c in compute.columns]
     if have:
-        out += ["One RGSC run against the oracle's whole grid (seconds per trial, training and, "
-                "for RGSC, its curriculum evaluations):", "",
-                markdown_table(compute[have], digits=2), ""]  # fmt: skip
+        out += ["One RGSC run against the oracle's whole grid, per trial: seconds and env "
+                "steps of training and, for RGSC, of its curriculum evaluations (pre- and "
+                "post-training, K episodes each per bandit step); `overhead_s` is RGSC's "
+                "evaluation seconds over its training seconds:", "",
+                markdown_table(compute[have], digits=3), ""]  # fmt: skip
     cost = ctx.results_dir / "budget_cost.csv"
     if cost.exists():
         out += [f"The profile's estimated cost at its budgets, from the budget study's measured "
@@ -257,19 +313,13 @@ def _budget_section(ctx: ReportContext, page: Path) -> list[str]:
     return out
 
 
-def _differences_section(ceiling: pd.DataFrame) -> list[str]:
-    """Why our numbers may differ from the paper's, with the evidence the store gives."""
-    above = ceiling[ceiling["status"].str.contains("above", na=False)] if len(ceiling) else ceiling
-    per_table = above.groupby("table").size() if len(above) else pd.Series(dtype=int)
-    cells = ", ".join(f"{t}: {n}" for t, n in per_table.items()) or "none"
+def _differences_section() -> list[str]:
+    """Why our numbers may differ from the paper's."""
     return [
         "## Where the paper may not reproduce, and why",
         "",
-        f"- **Physics ceiling.** Paper cells better than any controller we know can do under "
-        f"the same protocol (reference controllers of `rgsc.controllers`): {len(above)} "
-        f"({cells}); each is listed in `ceiling_check.csv`. On the pendulum, mass only "
-        "scales the motor, and heavy masses cannot swing up within the success window from "
-        "start states near the bottom.",
+        "- **Physics ceiling.** Some of the paper's cells are better than any controller we "
+        "know can do under the same protocol: see the physics check above.",
         "- **Budget.** The paper does not say how long it trains. Ours come from the budget "
         "study below, not from the paper; where the study does not reach twice a budget, "
         "or a probed setting never learns, its table says so.",
@@ -314,12 +364,14 @@ def results_markdown(
         "",
     ]
     lines += _claims_section(_withhold_unfinished(verdicts, ctx))
+    lines += _self_test_section(paper_self_test())
+    lines += _physics_section(ceiling)
     for title, names in GROUPS:
         lines += [f"## Tables: {title}", ""]
         for name in names:
             if name in PAPER_TABLE_NAMES:
                 lines += _table_section(report(name, ctx), page)
-    lines += _differences_section(ceiling)
+    lines += _differences_section()
     lines += _heatmap_section(ctx, page)
     lines += _compute_section(ctx, compute)
     lines += _budget_section(ctx, page)
