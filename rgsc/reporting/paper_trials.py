@@ -93,11 +93,11 @@ class PaperTrials:
 
     def grid(self, name: str) -> dict[str, pd.DataFrame]:
         """Per train setting: trials × test settings."""
-        return _grid(name, self.allocation, self.error_cv)
+        return _groups(name, self)
 
     def methods(self, name: str) -> dict[str, pd.DataFrame]:
         """Per comparison column (a variant reads its method's column): trials × tests."""
-        return _methods(name, self.allocation, self.error_cv)
+        return _groups(name, self)
 
 
 def _trials(cells: pd.Series, stated: int, metric: str, how: PaperTrials) -> pd.DataFrame:
@@ -107,24 +107,18 @@ def _trials(cells: pd.Series, stated: int, metric: str, how: PaperTrials) -> pd.
 
 
 @cache
-def _grid(name: str, allocation: str, cv: float) -> dict[str, pd.DataFrame]:
+def _groups(name: str, how: PaperTrials) -> dict[str, pd.DataFrame]:
+    """A grid's rows (train settings) or a comparison's columns, each as trials × tests
+    (cached: callers must not modify the frames)."""
     exp = get_experiment(name)
-    frame = load_paper_table(name).frame.drop(columns=AVG)
+    table = load_paper_table(name).frame
     stated = get_profile("paper").trials[name]
-    how = PaperTrials(allocation, cv)
-    return {train: _trials(frame.loc[train], stated, exp.metric, how) for train in frame.index}
-
-
-@cache
-def _methods(name: str, allocation: str, cv: float) -> dict[str, pd.DataFrame]:
-    exp = get_experiment(name)
-    frame = load_paper_table(name).frame.drop(index=AVG)
-    stated = get_profile("paper").trials[name]
-    how = PaperTrials(allocation, cv)
+    if exp.kind == "grid":
+        frame = table.drop(columns=AVG)
+        return {t: _trials(frame.loc[t], stated, exp.metric, how) for t in frame.index}
+    frame = table.drop(index=AVG)
     out = {}
     for column in exp.methods:
-        method = VARIANTS.get(column, (column, {}))[0]
-        cells = frame[method]
-        cells.index.name = "test"
+        cells = frame[VARIANTS.get(column, (column, {}))[0]].rename_axis("test")
         out[column] = _trials(cells, stated[column], exp.metric, how)
     return out
