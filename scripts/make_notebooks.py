@@ -115,7 +115,9 @@ def table_notebook(name: str, kind: str, title: str, table_label: str) -> dict:
         ("params", PARAMETERS_CELL),
         (
             "code",
-            SETUP.format(imports="experiment_specs", modules="figures, tables", experiments=[name]),
+            SETUP.format(
+                imports="experiment_specs", modules="claims, figures, tables", experiments=[name]
+            ),
         ),
         ("md", "## Runs\n\nWith `train`, the sweep trains what is missing from the store."),
         (
@@ -130,6 +132,13 @@ def table_notebook(name: str, kind: str, title: str, table_label: str) -> dict:
             "settings.",
         ),
         ("code", f'report = tables.{builder}("{name}", ctx)\nreport'),
+        (
+            "md",
+            "## The paper's claims on this table\n\nVerdicts by the rules of "
+            '`rgsc.reporting.claims` (`docs/decisions.md`, "Claims"); `paper` is the same '
+            "statistic on the paper's own table. The summary notebook has every claim.",
+        ),
+        ("code", f'claims.style_claims(claims.claims_for("{name}", ctx))'),
         ("md", "## Save (CSV under the results folder)"),
         ("code", "report.save()"),
         ("md", "## Figures (PNG and SVG under the figures folder)"),
@@ -167,7 +176,7 @@ def curricula_notebook() -> dict:
             "code",
             SETUP.format(
                 imports="experiment_specs",
-                modules="figures",
+                modules="claims, figures",
                 experiments=["fig1", "fig6", "fig_eta1"],
             ),
         ),
@@ -199,6 +208,12 @@ def curricula_notebook() -> dict:
         ("code", 'figures.curriculum_heatmaps("fig_eta1", ctx)'),
         ("md", "## Mean curricula over trials"),
         ("code", "figures.curriculum_means(ctx)"),
+        (
+            "md",
+            "## The paper's claims on the curricula\n\nVerdicts by the rules of "
+            '`rgsc.reporting.claims` (`docs/decisions.md`, "Claims").',
+        ),
+        ("code", 'claims.style_claims(claims.claims_for("fig1", ctx))'),
     ]
     outputs = _meta(["curricula"]) + [
         f"{{figures}}/{s}.{fmt}"

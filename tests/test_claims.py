@@ -210,3 +210,22 @@ def test_the_no_preference_bandit_stays_near_uniform():
     assert claims._mean_tv_uniform(null).max() < 0.2
     again = claims.null_curricula.__wrapped__(variables, params, 20, runs=20)
     assert np.array_equal(null, again)  # seeded
+
+
+def test_each_table_notebook_gets_the_claims_read_off_its_table(tmp_path):
+    """``claims_for`` gives a table's own claims, the rows ``check_claims`` has for it."""
+    from rgsc.reporting import ReportContext
+    from tests.synthetic_store import fabricate_store
+
+    fabricate_store(tmp_path / "store", "smoke")
+    ctx = ReportContext.create(
+        "smoke", runs_dir=str(tmp_path / "store"), results_dir=str(tmp_path / "r"),
+        figures_dir=str(tmp_path / "f"),
+    )  # fmt: skip
+    every = claims.check_claims(ctx)
+    for name, ids in {"table1": ["1a", "1c"], "table2": ["3", "3b"], "fig1": ["8", "8b"]}.items():
+        mine = claims.claims_for(name, ctx)
+        assert list(mine.index) == ids, name
+        pd.testing.assert_frame_equal(mine, every.loc[ids])
+    t3 = claims.claims_for("table3", ctx)
+    assert {"4a", "4d", "5a", "4a′", "5a′"} <= set(t3.index) and set(t3["source"]) == {"table3"}

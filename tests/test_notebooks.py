@@ -242,6 +242,7 @@ def test_one_notebook_on_a_fabricated_store(tmp_path):
     assert any(c.get("outputs") for c in executed.cells if c.cell_type == "code")
     html = (dirs.reports / "01_table1_gym_pendulum.html").read_text()
     assert "ours − paper" in html and "profile smoke" in html
+    assert "claims on this table" in html and "heavier train masses generalise" in html
     assert '<a href="index.html">← all reports' in html  # back to the landing page
 
 

@@ -891,26 +891,48 @@ def _frame(claims: list[Claim]) -> pd.DataFrame:
     return pd.DataFrame([c.__dict__ for c in claims], columns=COLUMNS).set_index("id")
 
 
+def _variants(ctx: ReportContext) -> tuple[str, ...]:
+    """Table 3's comparison columns beside ``rgsc`` in ``ctx``'s profile (RGSC with η = 1)."""
+    cols = columns(get_experiment("table3"), get_profile(ctx.profile))
+    return tuple(v for v in VARIANTS if v in cols)
+
+
+def _with_paper(frame: pd.DataFrame) -> pd.DataFrame:
+    """Fill ``paper`` with the same statistic on the paper's own tables (4a′ reads 4a)."""
+    paper = paper_self_test()["ours"]
+    base = frame.index.str.rstrip("′")
+    has = base.isin(paper.index)
+    frame.loc[has, "paper"] = paper.reindex(base[has]).to_numpy()
+    return frame
+
+
 def check_claims(ctx: ReportContext, *, compute: pd.DataFrame | None = None) -> pd.DataFrame:
     """Every claim on ``ctx``'s store, one row each (see the module docstring); ``paper`` is
     the same statistic on the paper's own tables (:func:`paper_self_test`)."""
     source = StoreTrials(ctx)
-    variants = tuple(
-        v for v in VARIANTS if v in columns(get_experiment("table3"), get_profile(ctx.profile))
-    )
     compute = compute_cost(ctx) if compute is None else compute
     claims = [
-        *table_claims(source, variants),
+        *table_claims(source, _variants(ctx)),
         *compute_claims(compute),
         uniformity_claim(ctx),
         adapted_curricula_claim(ctx, source),
     ]
-    frame = _frame(claims)
-    paper = paper_self_test()["ours"]
-    base = frame.index.str.rstrip("′")  # the paper has one RGSC: 4a′ reads 4a
-    has = base.isin(paper.index)
-    frame.loc[has, "paper"] = paper.reindex(base[has]).to_numpy()
-    return frame
+    return _with_paper(_frame(claims))
+
+
+#: The experiments whose notebook shows the curricula's claims (8, 8b).
+CURRICULUM_FIGURES = ("fig1", "fig6", "fig_eta1")
+
+
+def claims_for(name: str, ctx: ReportContext) -> pd.DataFrame:
+    """The claims read off experiment ``name`` (a table, or a curriculum figure), as
+    :func:`check_claims` gives them: the verdicts a table's own notebook shows."""
+    source = StoreTrials(ctx)
+    if name in CURRICULUM_FIGURES:
+        claims = [uniformity_claim(ctx), adapted_curricula_claim(ctx, source)]
+    else:
+        claims = [c for c in table_claims(source, _variants(ctx)) if c.source == name]
+    return _with_paper(_frame(claims))
 
 
 SELF_TEST_VARIANTS = {
