@@ -14,9 +14,8 @@ from rgsc.controllers.bound import (
     _ALPHA_GRID,
     _EMIN_GRID,
     A_GRAV,
-    _coef32,
     _e_shadow,
-    _step,
+    _simulate,
     bound_for_states,
     brute_force_steps,
     eval_start_states,
@@ -166,15 +165,16 @@ def test_pendulum_bound_rows():
 
 
 # --------------------------------------------------------------------------- energies
-def test_fast_step_is_the_env_step_bit_for_bit():
+def test_the_bound_simulates_the_env_step_bit_for_bit():
     rng = np.random.default_rng(1)
-    th = rng.uniform(-4, 4, 500)
-    thd = rng.uniform(-8, 8, 500)
-    m = rng.uniform(0.5, 10, 500)
-    u = rng.uniform(-2, 2, 500).astype(np.float32)
-    a, b, _ = pendulum_step(th, thd, u, m)
-    c, d = _step(th, thd, u, _coef32(m))
-    assert np.array_equal(a, c) and np.array_equal(b, d)
+    th0, thd0 = rng.uniform(-4, 4, 200), rng.uniform(-8, 8, 200)
+    m = rng.uniform(0.5, 10, 200)
+    U = rng.uniform(-2, 2, (200, 30))
+    TH, THD = _simulate(th0, thd0, m, U)
+    th, thd = th0, thd0
+    for t in range(U.shape[1]):
+        th, thd, _ = pendulum_step(th, thd, U[:, t], m)
+        assert np.array_equal(TH[:, t + 1], th) and np.array_equal(THD[:, t + 1], thd)
 
 
 def test_energies():

@@ -104,7 +104,16 @@ from typing import Any
 import numpy as np
 
 from rgsc.envs.base import check_positive
-from rgsc.envs.pendulum import DT, GRAVITY, LENGTH, MAX_SPEED, MAX_TORQUE, pendulum_step
+from rgsc.envs.pendulum import (
+    DT,
+    GRAVITY,
+    LENGTH,
+    MAX_SPEED,
+    MAX_TORQUE,
+    pendulum_dynamics,
+    pendulum_step,
+    torque_coef,
+)
 
 ENV_ID = "rgsc/Pendulum-v0"
 #: ``a = 3 g / (2 l)``: the gravity term of θ̈ (s⁻²); also the normalised upright energy.
@@ -213,21 +222,6 @@ def _level_norm(level: Any, masses: np.ndarray) -> np.ndarray:
 
 
 # ----------------------------------------------------------------------------- dynamics
-def _step(th, thd, u32, coef32):
-    """:func:`rgsc.envs.pendulum.pendulum_step` without the reward, bit for bit (tested).
-
-    ``u32`` is the float32 torque and ``coef32`` the float32 ``3 / (m l²)``, as in the env.
-    """
-    thd = np.minimum(
-        np.maximum(thd + (A_GRAV * np.sin(th) + coef32 * u32) * DT, -MAX_SPEED), MAX_SPEED
-    )
-    return th + thd * DT, thd
-
-
-def _coef32(mass: Any) -> np.ndarray:
-    return np.asarray(3.0 / (np.asarray(mass, dtype=np.float64) * LENGTH**2), dtype=np.float32)
-
-
 def _simulate(th0: np.ndarray, thd0: np.ndarray, mass: np.ndarray, U: np.ndarray):
     """States ``(n, T + 1)`` under torque sequences ``U`` ``(n, T)`` with the env's step."""
     n, T = U.shape
@@ -235,9 +229,9 @@ def _simulate(th0: np.ndarray, thd0: np.ndarray, mass: np.ndarray, U: np.ndarray
     THD = np.empty((n, T + 1))
     TH[:, 0], THD[:, 0] = th0, thd0
     U32 = U.astype(np.float32)
-    coef = _coef32(mass)
+    coef = torque_coef(mass)
     for t in range(T):
-        TH[:, t + 1], THD[:, t + 1] = _step(TH[:, t], THD[:, t], U32[:, t], coef)
+        TH[:, t + 1], THD[:, t + 1] = pendulum_dynamics(TH[:, t], THD[:, t], U32[:, t], coef)
     return TH, THD
 
 
@@ -394,15 +388,15 @@ def _greedy(th0, thd0, mass, prefixes: list[np.ndarray], steps: int, level: np.n
     pre = np.tile(np.repeat(pre, n_rules, axis=0), (n, 1))
     plen = np.tile(np.repeat(plen, n_rules), n)
     up, dn = np.float32(MAX_TORQUE), np.float32(-MAX_TORQUE)
-    coef = _coef32(m)
+    coef = torque_coef(m)
     for t in range(steps):
-        a1, b1 = _step(th, thd, up, coef)
-        a2, b2 = _step(th, thd, dn, coef)
+        a1, b1 = pendulum_dynamics(th, thd, up, coef)
+        a2, b2 = pendulum_dynamics(th, thd, dn, coef)
         u_look = np.where(_e_shadow(a1, b1) >= _e_shadow(a2, b2), MAX_TORQUE, -MAX_TORQUE)
         u_lead = np.where(thd + lead * DT * A_GRAV * np.sin(th) >= 0.0, MAX_TORQUE, -MAX_TORQUE)
         u = np.where(t < plen, pre[:, min(t, pre.shape[1] - 1)], np.where(look, u_look, u_lead))
         U[:, t] = u
-        th, thd = _step(th, thd, u.astype(np.float32), coef)
+        th, thd = pendulum_dynamics(th, thd, u.astype(np.float32), coef)
         E[:, t + 1] = _e_shadow(th, thd)
         first = np.where((first < 0) & (E[:, t + 1] >= lev), t + 1, first)
     return U.reshape(n, P, steps), E.reshape(n, P, steps + 1), first.reshape(n, P)

@@ -53,7 +53,7 @@ import scipy.linalg
 
 from rgsc.controllers.bound import A_GRAV, _e_shadow
 from rgsc.envs.base import check_positive
-from rgsc.envs.pendulum import DT, LENGTH, MAX_SPEED, MAX_TORQUE
+from rgsc.envs.pendulum import DT, LENGTH, MAX_SPEED, MAX_TORQUE, pendulum_dynamics
 
 ENGINES = {"rgsc/Pendulum-v0": "gym", "rgsc/PymunkPendulum-v0": "pymunk"}
 
@@ -129,9 +129,8 @@ class PendulumController:
     # -- model -----------------------------------------------------------------------------
     def model_step(self, th: np.ndarray, thd: np.ndarray, u: np.ndarray):
         """One env step of the internal model of the engine's integrator."""
-        if self.engine == "gym":  # velocity first, then position (Pendulum-v1)
-            thd = _clip_speed(thd + DT * (A_GRAV * np.sin(th) + self.b * u))
-            return th + DT * thd, thd
+        if self.engine == "gym":  # the env's own step, in float64 (velocity, then position)
+            return pendulum_dynamics(th, thd, u, self.b)
         # Chipmunk moves bodies first, then updates velocities; plus the identified
         # correction for its pivot joint (see PYMUNK_CORRECTION).
         corr = _pymunk_correction(th, thd, u, self.mass)

@@ -48,12 +48,27 @@ def pendulum_step(th: Any, thdot: Any, u: Any, mass: Any) -> tuple[Any, Any, Any
     where a rounding difference of 1e-8 would otherwise grow to 1e-2 over an episode.
     """
     u = np.asarray(u, dtype=np.float32)[()]  # a scalar stays a NumPy scalar, as in Gymnasium
-    torque_coef = np.asarray(3.0 / (mass * LENGTH**2), dtype=np.float32)
+    coef = torque_coef(mass)
     cost = angle_normalize(th) ** 2 + 0.1 * thdot**2 + np.float32(0.001) * (u**2)
-    accel = 3 * GRAVITY / (2 * LENGTH) * np.sin(th) + torque_coef * u
-    new_thdot = np.clip(thdot + accel * DT, -MAX_SPEED, MAX_SPEED)
-    new_th = th + new_thdot * DT
+    new_th, new_thdot = pendulum_dynamics(th, thdot, u, coef)
     return new_th, new_thdot, -cost
+
+
+def torque_coef(mass: Any) -> Any:
+    """``3 / (m l²)``, the torque's gain in θ̈, in float32 as :func:`pendulum_step` uses it."""
+    return np.asarray(3.0 / (mass * LENGTH**2), dtype=np.float32)
+
+
+def pendulum_dynamics(th: Any, thdot: Any, u: Any, coef: Any) -> tuple[Any, Any]:
+    """The state update of :func:`pendulum_step`, without the reward: ``(new_th, new_thdot)``.
+
+    ``θ̇' = clip(θ̇ + dt (a sin θ + coef · u), ±MAX_SPEED)``, then ``θ' = θ + dt θ̇'``, with
+    ``a = 3g/(2l)``. The env passes its float32 torque and :func:`torque_coef`; a model that
+    works in float64 (the reference controller's) passes float64 ones. Elementwise.
+    """
+    accel = 3 * GRAVITY / (2 * LENGTH) * np.sin(th) + coef * u
+    new_thdot = np.clip(thdot + accel * DT, -MAX_SPEED, MAX_SPEED)
+    return th + new_thdot * DT, new_thdot
 
 
 def _validate_batch_physics(
