@@ -29,12 +29,28 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
+from rgsc.envs import ENVS
 from rgsc.rollout import Policy, rollout
 
 #: Evaluation episode j starts from ``reset(seed=EVAL_SEED + j)``. Training seeds are < EVAL_SEED.
 EVAL_SEED = 1_000_000_000
 
 PENDULUM_ENVS = {"gym": "rgsc/Pendulum-v0", "pymunk": "rgsc/PymunkPendulum-v0"}
+
+# The protocols' constants: every other module (the controllers' bound, the profiles, the
+# benchmarks) takes them from here.
+#: Test episodes per test setting (pendulums and cart-pole), from ``eval_seeds(N_EPISODES)``.
+N_EPISODES = 6
+#: Ball-push's pre-defined (start, goal) tests per test mass.
+N_BALLPUSH_TESTS = 50
+#: Steps of a pendulum test episode (both engines: the registered episode length).
+PENDULUM_EPISODE_STEPS = ENVS[PENDULUM_ENVS["gym"]][1]
+#: The pendulum criterion: the max |deviation| over the last ``WINDOW`` steps of an episode,
+#: averaged over the test episodes, must be below ``THRESHOLD_DEG``.
+WINDOW = 100
+THRESHOLD_DEG = 15.0
+#: Steps a cart-pole test episode must last (the registered episode length).
+CARTPOLE_STEPS = ENVS["rgsc/CartPoleContinuous-v0"][1]
 
 
 def eval_seeds(n: int, offset: int = 0) -> list[int]:
@@ -84,9 +100,9 @@ def pendulum_success(
     test_masses: Sequence[float],
     engine: str = "gym",
     *,
-    n_episodes: int = 6,
-    threshold_deg: float = 15.0,
-    window: int = 100,
+    n_episodes: int = N_EPISODES,
+    threshold_deg: float = THRESHOLD_DEG,
+    window: int = WINDOW,
 ) -> PendulumEval:
     """Table 1's protocol for one trained policy (one trial)."""
     if engine not in PENDULUM_ENVS:
@@ -117,9 +133,9 @@ def cartpole_success(
     policy: Policy,
     test_settings: Sequence[Mapping[str, float]],
     *,
-    n_episodes: int = 6,
+    n_episodes: int = N_EPISODES,
     min_fraction: float = 1.0,
-    steps: int = 500,
+    steps: int = CARTPOLE_STEPS,
 ) -> CartPoleEval:
     """CartPole protocol for one trial: survive all ``steps`` in ≥ ``min_fraction`` of episodes."""
     if not 0.0 < min_fraction <= 1.0:
@@ -148,7 +164,7 @@ def ball_distance(obs: np.ndarray) -> np.ndarray:
 
 
 def ballpush_error(
-    policy: Policy, test_masses: Sequence[float], *, n_tests: int = 50
+    policy: Policy, test_masses: Sequence[float], *, n_tests: int = N_BALLPUSH_TESTS
 ) -> BallPushEval:
     """Table 2's protocol for one trial: mean final distance over ``n_tests`` fixed tests."""
     masses = [float(m) for m in test_masses]
@@ -168,7 +184,8 @@ def evaluate(
     """Run ``env_id``'s protocol and return tidy rows: {test setting, metric, value}.
 
     ``n_episodes`` is the number of test episodes per test setting (the ball-push protocol's
-    ``n_tests``); None keeps each protocol's default (6, or 50 for ball-push).
+    ``n_tests``); None keeps each protocol's default (:data:`N_EPISODES`, or
+    :data:`N_BALLPUSH_TESTS` for ball-push).
     Metrics: ``success`` (0/1) and ``mean_max_dev_deg`` for pendulums, ``success`` and
     ``survived_fraction`` for cart-pole, ``error`` for ball-push; ``mean_return`` for all.
     """

@@ -20,7 +20,7 @@ from rgsc.curriculum import (
     product_settings,
     train_with_curriculum,
 )
-from rgsc.curriculum.loop import setting_label
+from rgsc.names import setting_label
 from rgsc.rollout import rollout
 
 PENDULUM = "rgsc/Pendulum-v0"

@@ -12,7 +12,7 @@ import pytest
 
 from rgsc.experiments import EXPERIMENTS, experiment_specs
 from rgsc.experiments.profiles import PROFILES, VARIANTS
-from rgsc.experiments.runner import setting_label
+from rgsc.names import setting_label
 from rgsc.reporting import ReportContext, claims, figures, tables
 from rgsc.reporting.paper import PAPER_TABLE_NAMES, load_paper_table, paper_tables
 from tests.synthetic_store import fabricate_store

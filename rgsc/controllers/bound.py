@@ -114,15 +114,12 @@ from rgsc.envs.pendulum import (
     pendulum_step,
     torque_coef,
 )
+from rgsc.evaluation import N_EPISODES, PENDULUM_EPISODE_STEPS, THRESHOLD_DEG, WINDOW, eval_seeds
 
 ENV_ID = "rgsc/Pendulum-v0"
 #: ``a = 3 g / (2 l)``: the gravity term of θ̈ (s⁻²); also the normalised upright energy.
 A_GRAV = 1.5 * GRAVITY / LENGTH
 
-#: Protocol constants (``rgsc.evaluation.pendulum_success``).
-EPISODE_STEPS = 300
-WINDOW = 100
-THRESHOLD_DEG = 15.0
 
 _GAMMAS = np.array([1.0, 0.5, 0.25, 0.125, 1 / 16, 1 / 32, 1 / 64, 1 / 128])
 
@@ -549,12 +546,11 @@ def brute_force_steps(
             best = t_hit if best is None else min(best, t_hit)
 
 
-def eval_start_states(n_episodes: int = 6) -> np.ndarray:
+def eval_start_states(n_episodes: int = N_EPISODES) -> np.ndarray:
     """The protocol's test start states ``(n, 2)``: ``reset(seed)`` for ``eval_seeds(n)``."""
     import gymnasium as gym
 
     import rgsc  # noqa: F401  (registers the envs)
-    from rgsc.evaluation import eval_seeds
 
     env = gym.make(ENV_ID).unwrapped
     out = []
@@ -605,7 +601,7 @@ def bound_for_states(
     *,
     threshold_deg: float = THRESHOLD_DEG,
     window: int = WINDOW,
-    episode_steps: int = EPISODE_STEPS,
+    episode_steps: int = PENDULUM_EPISODE_STEPS,
     energy_margin: float = 0.05,
     max_steps: int = 2000,
 ) -> PendulumBound:
@@ -638,7 +634,7 @@ def bound_for_states(
 
 def pendulum_bound(
     test_masses: Iterable[float] = tuple(float(m) for m in range(1, 11)),
-    n_episodes: int = 6,
+    n_episodes: int = N_EPISODES,
     **kwargs: Any,
 ) -> list[PendulumBound]:
     """:func:`bound_for_states` on the protocol's start states, for each test mass."""

@@ -61,15 +61,12 @@ from rgsc.curriculum.samplers import (
     JointCurriculum,
     product_settings,
 )
+from rgsc.evaluation import EVAL_SEED
+from rgsc.names import BANDIT_METHODS, METHODS, setting_label
 from rgsc.rollout import rollout
 
-METHODS = ("fixed", "joint", "per", "td", "rgsc")
-BANDIT_METHODS = ("td", "rgsc")
 #: Training seeds are drawn from [0, TRAIN_SEED_HIGH); evaluation seeds start there.
-try:
-    from rgsc.evaluation import EVAL_SEED as TRAIN_SEED_HIGH
-except ImportError:  # pragma: no cover - evaluation module missing
-    TRAIN_SEED_HIGH = 1_000_000_000
+TRAIN_SEED_HIGH = EVAL_SEED
 #: Spawn key that separates the loop's generator from a curriculum seeded with the same seed.
 _LOOP_STREAM = 0x100F
 
@@ -172,11 +169,6 @@ class CurriculumResult:
             row.update({n: float(p) for n, p in zip(names, r.probabilities, strict=True)})
             rows.append(row)
         return pd.DataFrame(rows)
-
-
-def setting_label(setting: dict[str, float]) -> str:
-    """``"name=value,..."`` with the names sorted, e.g. ``"cart_mass=1,pole_mass=0.1"``."""
-    return ",".join(f"{k}={v:g}" for k, v in sorted(setting.items()))
 
 
 def _jsonable(x: Any) -> Any:

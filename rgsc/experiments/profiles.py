@@ -20,6 +20,7 @@ from dataclasses import dataclass, field
 from itertools import product
 from typing import Any
 
+from rgsc.evaluation import N_BALLPUSH_TESTS, N_EPISODES
 from rgsc.experiments.spec import RunSpec
 
 PENDULUM_TRAIN = [2.0, 4.0, 6.0, 8.0, 10.0]
@@ -166,11 +167,12 @@ class Profile:
     """Keep each run's final actor in its record, to re-evaluate without retraining."""
 
 
+#: The paper's test episodes per test setting (its protocols'; ``smoke`` uses fewer).
 _EVAL = {
-    "rgsc/Pendulum-v0": 6,
-    "rgsc/PymunkPendulum-v0": 6,
-    "rgsc/CartPoleContinuous-v0": 6,
-    "rgsc/BallPush-v0": 50,
+    "rgsc/Pendulum-v0": N_EPISODES,
+    "rgsc/PymunkPendulum-v0": N_EPISODES,
+    "rgsc/CartPoleContinuous-v0": N_EPISODES,
+    "rgsc/BallPush-v0": N_BALLPUSH_TESTS,
 }
 
 

@@ -21,9 +21,9 @@ from rgsc.experiments.profiles import (
     get_experiment,
     get_profile,
 )
-from rgsc.experiments.runner import setting_label
 from rgsc.experiments.spec import RunSpec
 from rgsc.experiments.store import RunStore, atomic_write_text
+from rgsc.names import setting_label
 
 HIGHER_IS_BETTER = {"success": True, "error": False}
 

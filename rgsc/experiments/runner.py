@@ -18,10 +18,10 @@ import numpy as np
 import pandas as pd
 
 from rgsc.curriculum import make_curriculum, product_settings, train_with_curriculum
-from rgsc.curriculum.loop import setting_label
 from rgsc.experiments.spec import RunSpec
 from rgsc.experiments.store import RunStore, StoreError, atomic_write_json, atomic_write_text
 from rgsc.machine import machine_label
+from rgsc.names import setting_label
 
 
 class NonFiniteError(RuntimeError):

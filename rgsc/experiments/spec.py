@@ -21,8 +21,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from rgsc.envs import ENVS, physics_keys
-
-METHODS = ("fixed", "joint", "per", "td", "rgsc")
+from rgsc.names import METHODS, setting_label
 
 
 def _check_values(name: str, values: Any) -> list[float]:
@@ -223,7 +222,7 @@ class RunSpec:
     def train_label(self) -> str:
         """Short label of the training settings: ``mass=4``, ``cart_mass=1,pole_mass=0.1``."""
         if self.method == "fixed":
-            return ",".join(f"{k}={_fmt(v[0])}" for k, v in self.variables)
+            return setting_label({k: v[0] for k, v in self.variables})
         return self.method
 
     def to_json_dict(self) -> dict[str, Any]:
@@ -258,10 +257,6 @@ class RunSpec:
             )
         except (KeyError, TypeError) as e:
             raise ValueError(f"broken run spec: missing or bad field {e}") from None
-
-
-def _fmt(v: float) -> str:
-    return f"{v:g}"
 
 
 def _tuplify(v: Any) -> Any:

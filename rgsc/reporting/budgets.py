@@ -28,7 +28,7 @@ from rgsc.experiments.profiles import (
     get_profile,
 )
 from rgsc.experiments.results import HIGHER_IS_BETTER
-from rgsc.experiments.runner import setting_label
+from rgsc.names import setting_label
 from rgsc.reporting.context import ReportContext
 from rgsc.reporting.tables import pretty_label
 

@@ -25,7 +25,8 @@ import seaborn as sns
 
 from rgsc.experiments.profiles import column_of, experiment_specs, get_experiment
 from rgsc.experiments.results import HIGHER_IS_BETTER, collect_curves
-from rgsc.experiments.runner import setting_label, settings_of
+from rgsc.experiments.runner import settings_of
+from rgsc.names import setting_label
 from rgsc.reporting.context import ReportContext
 from rgsc.reporting.tables import AVG, METHOD_NAMES, TableReport, pretty_label
 

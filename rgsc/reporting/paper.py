@@ -13,7 +13,7 @@ paper prints it:
   is ``Avg``.
 
 :func:`load_paper_table` relabels rows and columns with rgsc's setting labels
-(``mass=4``, ``cart_mass=1,pole_mass=0.1``, as :func:`rgsc.experiments.runner.setting_label`
+(``mass=4``, ``cart_mass=1,pole_mass=0.1``, as :func:`rgsc.names.setting_label`
 writes them), so a paper table lines up with ours by label. The numbers are the paper's,
 never recomputed: its ``Avg`` cells are kept as printed.
 """
@@ -26,7 +26,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from rgsc.experiments.runner import setting_label
+from rgsc.names import setting_label
 from rgsc.paths import PAPER_TABLES
 
 PAPER_TABLE_NAMES = tuple(f"table{i}" for i in range(1, 8))

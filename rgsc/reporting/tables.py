@@ -37,7 +37,7 @@ from rgsc.experiments.results import (
     oracle_label,
     trial_scores,
 )
-from rgsc.experiments.runner import setting_label
+from rgsc.names import setting_label
 from rgsc.reporting.context import ReportContext
 from rgsc.reporting.paper import PAPER_TABLE_NAMES, load_paper_table
 
