@@ -70,15 +70,15 @@ test-slow: $(STAMP) ## Run only the long checks (marker `slow`)
 reproduce: $(STAMP) ## Train what PROFILE's store lacks (budget study, then every experiment), then every notebook, HTML report and RESULTS.md
 	$(PY) -m rgsc run budgets --profile $(PROFILE)
 	$(PY) -m rgsc run all --profile $(PROFILE)
-	$(PY) -m rgsc.reporting.pipeline --profile $(PROFILE)
+	$(PY) -m rgsc report --profile $(PROFILE)
 
 figures: $(STAMP) ## Re-run the notebooks from the run store, without training (tables, figures, HTML, RESULTS.md)
-	$(PY) -m rgsc.reporting.pipeline --profile $(PROFILE) --no-train
+	$(PY) -m rgsc report --profile $(PROFILE) --no-train
 
 figures-committed: $(STAMP) ## Like figures, from the records committed at HEAD only (while a sweep writes more)
 	rm -rf build/committed && mkdir -p build/committed
 	git archive HEAD data/runs/$(PROFILE) | tar -x -C build/committed
-	RGSC_RUNS=build/committed/data/runs/$(PROFILE) $(PY) -m rgsc.reporting.pipeline --profile $(PROFILE) --no-train
+	RGSC_RUNS=build/committed/data/runs/$(PROFILE) $(PY) -m rgsc report --profile $(PROFILE) --no-train
 
 lab: $(STAMP) ## Open the notebooks in JupyterLab (kernel "rgsc")
 	@# Root (Docker, CI machines) needs --allow-root, which Jupyter refuses to assume.

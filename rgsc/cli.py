@@ -6,18 +6,21 @@
     rgsc run budgets --profile paper         # the budget study (docs/decisions.md)
     rgsc status --profile quick              # done / total per experiment, time spent
     rgsc export --profile quick --out DIR    # tidy CSVs
+    rgsc report --profile quick --no-train   # every notebook, HTML report and RESULTS.md
 
-Bad input (an unknown experiment, profile, env, method or physics key, a negative or
-non-numeric value, a budget of 0, a bad ``RGSC_EXECUTOR`` / ``RGSC_STACK``) is reported in
-one line on stderr with exit code 2, before anything in the store is touched. Input is
-validated before any work starts; an error raised during the work itself is not bad input
-and keeps its traceback.
+Exit codes: 2 means bad input and nothing else (an unknown experiment, profile, notebook,
+env, method or physics key, a negative or non-numeric value, a budget of 0, a bad
+``RGSC_EXECUTOR`` / ``RGSC_STACK``, an output path that is a file, a missing kernel), reported
+in one line on stderr before any work starts or anything in the store is touched. An error
+during the work itself (a failing notebook, a full disk, a bug) is exit code 1, also one
+line: ``rgsc: error: ...``. A sweep's failed runs are listed with their tracebacks.
 """
 
 from __future__ import annotations
 
 import argparse
 import contextlib
+import importlib.util
 import os
 import sys
 import warnings
@@ -138,13 +141,56 @@ def build_parser() -> argparse.ArgumentParser:
     )
     e.add_argument("--profile", default="paper")
     e.add_argument("--out", type=Path, required=True)
+
+    rp = sub.add_parser(
+        "report", help="run the report notebooks: tables, figures, HTML reports, RESULTS.md"
+    )
+    _add_report_arguments(rp)
     return p
+
+
+def _add_report_arguments(p: argparse.ArgumentParser) -> None:
+    """``rgsc report``'s options: :class:`rgsc.reporting.pipeline.Config`'s fields."""
+    p.add_argument("--profile", required=True, help="smoke, quick or paper")
+    p.add_argument(
+        "--no-train",
+        dest="train",
+        action="store_false",
+        help="report from the store only (train=False in every notebook)",
+    )
+    p.add_argument(
+        "--runs-dir", default="", help="run store (default $RGSC_RUNS, else data/runs/<profile>)"
+    )
+    p.add_argument(
+        "--results-dir", default="", help="default data/results/<profile>/ (smoke: build/smoke/)"
+    )
+    p.add_argument(
+        "--figures-dir", default="", help="default figures/<profile>/ (smoke: build/smoke/)"
+    )
+    p.add_argument("--reports-dir", default="", help="default reports/<profile>/")
+    p.add_argument("--executed-dir", default="", help="default build/notebooks/<profile>/")
+    p.add_argument("--kernel", default="", help="Jupyter kernel (default: the manifest's, rgsc)")
+    p.add_argument(
+        "--only",
+        nargs="*",
+        default=[],
+        metavar="NOTEBOOK",
+        help="run only these notebooks (names or prefixes such as 01 05)",
+    )
+    p.add_argument("--log-output", action="store_true", help="stream the notebooks' output")
+
+
+def _check_folder(path: Path, option: str) -> None:
+    """An output folder given on the command line: absent, or a folder (not a file)."""
+    if path.exists() and not path.is_dir():
+        raise UsageError(f"{option} {str(path)!r} is a file, not a folder")
 
 
 def _cmd_train(args: argparse.Namespace) -> int:
     import rgsc  # noqa: F401  (registers envs)
     from rgsc.envs import physics_keys
 
+    _check_folder(args.out, "--out")
     with _input_check():
         keys = physics_keys(args.env)
         physics = _parse_physics(args.physics)
@@ -198,6 +244,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
         executor = args.executor or os.environ.get("RGSC_EXECUTOR", "local")
         if executor not in EXECUTORS:
             raise UsageError(f"unknown executor {executor!r} (known: {', '.join(EXECUTORS)})")
+        if executor == "ray" and importlib.util.find_spec("ray") is None:
+            raise UsageError("executor 'ray' needs ray: pip install 'rgsc[ray]'")
         check_stack(os.environ.get("RGSC_STACK", "1") if args.stack is None else args.stack)
         if args.experiment == "all":
             specs = all_specs(args.profile)
@@ -251,8 +299,35 @@ def _cmd_export(args: argparse.Namespace) -> int:
 
     with _input_check():
         get_profile(args.profile)
+    _check_folder(args.out, "--out")
     for path in export(args.profile, args.out, RunStore(report_store(args.profile))):
         print(path)
+    return 0
+
+
+def _cmd_report(args: argparse.Namespace) -> int:
+    from rgsc.reporting import pipeline
+
+    names = ("runs_dir", "results_dir", "figures_dir", "reports_dir", "executed_dir")
+    for name in names:
+        if getattr(args, name):
+            _check_folder(Path(getattr(args, name)), "--" + name.replace("_", "-"))
+    cfg = pipeline.Config(
+        args.profile,
+        args.train,
+        *(getattr(args, n) for n in names),
+        kernel=args.kernel,
+        only=list(args.only),
+        log_output=args.log_output,
+    )
+    manifest = pipeline.load_manifest()
+    with _input_check():
+        pipeline.validate(cfg, manifest)
+    try:
+        pipeline.run_pipeline(cfg, manifest=manifest)
+    except pipeline.NotebookFailed as e:  # the notebook, its cell and the error, in one line
+        print(f"rgsc: error: {e}", file=sys.stderr)
+        return 1
     return 0
 
 
@@ -266,7 +341,7 @@ def main(argv: list[str] | None = None) -> int:
         with _input_check():
             args = build_parser().parse_args(argv)
         handler = {"train": _cmd_train, "run": _cmd_run, "status": _cmd_status,
-                   "export": _cmd_export}[args.command]  # fmt: skip
+                   "export": _cmd_export, "report": _cmd_report}[args.command]  # fmt: skip
         return handler(args)
     except StoreErrorType as e:
         print(f"rgsc: error: {e}", file=sys.stderr)
@@ -280,6 +355,11 @@ def main(argv: list[str] | None = None) -> int:
         return 130
     except OSError as e:  # includes StoreError's causes: a read-only or full disk
         print(f"rgsc: error: {e}", file=sys.stderr)
+        return 1
+    except Exception as e:  # noqa: BLE001 - an error in the work itself: exit 1, not 2
+        text = str(e).strip()
+        first = f": {text.splitlines()[0]}" if text else ""
+        print(f"rgsc: error: {type(e).__name__}{first}", file=sys.stderr)
         return 1
 
 

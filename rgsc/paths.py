@@ -13,7 +13,11 @@ RESULTS = DATA / "results"
 FIGURES = ROOT / "figures"
 REPORTS = ROOT / "reports"
 NOTEBOOKS = ROOT / "notebooks"
+BUILD = ROOT / "build"
 BENCH_RESULTS = ROOT / "benchmarks" / "results"
+#: The profiles whose tables and figures the repository keeps. Any other profile's (``smoke``'s:
+#: a test of the pipeline, retrained from scratch each time) are build outputs.
+PUBLISHED_PROFILES = ("quick", "paper")
 
 
 def runs_dir() -> Path:
@@ -34,6 +38,26 @@ def report_store(profile: str) -> Path:
         return runs_dir()
     committed = committed_runs(profile)
     return committed if committed.is_dir() else runs_dir()
+
+
+def output_dirs(profile: str) -> dict[str, Path]:
+    """Where a profile's reports go unless told otherwise: ``results`` (CSV), ``figures`` (PNG
+    and SVG), ``reports`` (HTML) and ``executed`` (the executed notebooks).
+
+    A published profile's results and figures are ``data/results/<profile>/`` and
+    ``figures/<profile>/``, committed; another's go under ``build/<profile>/``, with the
+    executed notebooks (``build/notebooks/<profile>/``) and the HTML (``reports/<profile>/``).
+    """
+    if profile in PUBLISHED_PROFILES:
+        results, figures = RESULTS / profile, FIGURES / profile
+    else:
+        results, figures = BUILD / profile / "results", BUILD / profile / "figures"
+    return {
+        "results": results,
+        "figures": figures,
+        "reports": REPORTS / profile,
+        "executed": BUILD / "notebooks" / profile,
+    }
 
 
 def extensions_dir() -> Path:

@@ -224,6 +224,8 @@ def test_atomic_write_leaves_no_temp_files(tmp_path):
         (["train", "--env", "rgsc/Pendulum-v0", "--steps", "0", "--out", "x"], "0"),
         (["status", "--profile", "nope"], "nope"),
         (["export", "--profile", "nope", "--out", "x"], "nope"),
+        (["report", "--profile", "nope"], "nope"),
+        (["report"], "--profile"),
         (["run", "table1", "--profile", "smoke", "--stack", "0"], "0"),
         (["frobnicate"], "frobnicate"),
     ],
@@ -252,15 +254,38 @@ def test_cli_bad_environment_variable_is_a_usage_error(var, value, tmp_path, mon
     assert not (tmp_path / "store").exists()
 
 
-def test_cli_error_during_the_work_is_not_reported_as_bad_input(tmp_path, monkeypatch):
-    """Only input validation maps ValueError to exit 2; a ValueError from the work is a bug
-    and keeps its traceback."""
-    import rgsc.experiments.executors as ex
+@pytest.mark.parametrize("command", ["train", "export"])
+def test_cli_output_folder_that_is_a_file_is_bad_input(command, tmp_path, monkeypatch, capsys):
+    monkeypatch.setenv("RGSC_RUNS", str(tmp_path / "store"))
+    (tmp_path / "taken").write_text("a file")
+    argv = {"train": ["train", "--env", "rgsc/Pendulum-v0", "--steps", "10"],
+            "export": ["export", "--profile", "smoke"]}[command]  # fmt: skip
+    assert main([*argv, "--out", str(tmp_path / "taken")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "--out" in err and "is a file" in err
+    assert (tmp_path / "taken").read_text() == "a file"
+
+
+@pytest.mark.parametrize(
+    ("module", "name", "argv"),
+    [
+        ("rgsc.experiments.executors", "run_sweep", ["run", "table1", "--profile", "smoke"]),
+        ("rgsc.training", "train_single",
+         ["train", "--env", "rgsc/Pendulum-v0", "--steps", "10", "--out", "x"]),
+    ],
+)  # fmt: skip
+def test_cli_error_during_the_work_is_exit_1_in_one_line(
+    module, name, argv, tmp_path, monkeypatch, capsys
+):
+    """Only input validation gives exit 2; an error from the work is exit 1, with its type and
+    message in one line."""
+    import importlib
 
     def broken(*args, **kwargs):
-        raise ValueError("deep inside the sweep")
+        raise ValueError("deep inside the work\nsecond line")
 
     monkeypatch.setenv("RGSC_RUNS", str(tmp_path / "store"))
-    monkeypatch.setattr(ex, "run_sweep", broken)
-    with pytest.raises(ValueError, match="deep inside"):
-        main(["run", "table1", "--profile", "smoke"])
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setattr(importlib.import_module(module), name, broken)
+    assert main(argv) == 1
+    assert capsys.readouterr().err == "rgsc: error: ValueError: deep inside the work\n"

@@ -15,9 +15,10 @@ import pandas as pd
 import papermill as pm
 import pytest
 
+from rgsc.cli import main
 from rgsc.experiments import EXPERIMENTS, all_specs, budget_specs, experiment_specs
 from rgsc.paths import NOTEBOOKS, ROOT
-from rgsc.reporting import pipeline
+from rgsc.reporting import ReportContext, pipeline
 from tests.browser import browser, check_page, save_screenshots
 from tests.synthetic_store import fabricate_store
 
@@ -106,7 +107,7 @@ def test_manifest_covers_every_table_and_figure_in_order():
             assert order.index(MANIFEST["artifacts"][exp.grid]) < order.index(nb), art
         if exp is not None and exp.kind == "curricula":
             assert order.index(MANIFEST["artifacts"][exp.source]) < order.index(nb), art
-    dirs = pipeline.resolve_dirs("smoke", MANIFEST)
+    dirs = pipeline.resolve_dirs("smoke")
     outs = pipeline.expected_outputs(MANIFEST, dirs)
     for nb in MANIFEST["notebooks"]:
         assert dirs.reports / f"{nb['name']}.html" in outs[nb["name"]]
@@ -118,11 +119,23 @@ def test_manifest_covers_every_table_and_figure_in_order():
 
 
 def test_default_dirs_are_per_profile():
-    d = pipeline.resolve_dirs("quick", MANIFEST)
+    d = pipeline.resolve_dirs("quick")
     assert d.results == ROOT / "data" / "results" / "quick"
     assert d.figures == ROOT / "figures" / "quick"
     assert d.reports == ROOT / "reports" / "quick"
     assert d.executed == ROOT / "build" / "notebooks" / "quick"
+
+
+def test_smoke_outputs_are_build_outputs():
+    """``make reproduce PROFILE=smoke`` writes nothing git would see: all of it under build/
+    (and reports/), both ignored."""
+    d = pipeline.resolve_dirs("smoke")
+    assert d.results == ROOT / "build" / "smoke" / "results"
+    assert d.figures == ROOT / "build" / "smoke" / "figures"
+    ctx = ReportContext.create("smoke", runs_dir=str(ROOT / "data" / "runs" / "quick"))
+    assert (ctx.results_dir, ctx.figures_dir) == (d.results, d.figures)
+    for out in (d.results / "t.csv", d.figures / "f.png", d.reports / "i.html", d.executed / "n"):
+        assert subprocess.run(["git", "check-ignore", "-q", str(out)], cwd=ROOT).returncode == 0
 
 
 @pytest.mark.parametrize(
@@ -135,9 +148,33 @@ def test_default_dirs_are_per_profile():
     ],
 )
 def test_bad_arguments_are_one_line_and_exit_2(argv, needle, capsys):
-    assert pipeline.main(argv) == 2
+    assert main(["report", *argv]) == 2
     err = capsys.readouterr().err
-    assert needle in err and err.count("\n") == 1
+    assert needle in err and err.count("\n") == 1 and err.startswith("rgsc: error:")
+
+
+def test_the_former_pipeline_command_is_rgsc_report():
+    r = subprocess.run([PY, "-m", "rgsc.reporting.pipeline", "--profile", "nope"],
+                       capture_output=True, text=True, cwd=ROOT)  # fmt: skip
+    assert r.returncode == 2 and r.stderr.startswith("rgsc: error:") and "nope" in r.stderr
+
+
+def test_a_failing_notebook_is_exit_1_in_one_line(tmp_path, monkeypatch, capsys):
+    def fail(cfg, **kw):
+        raise pipeline.NotebookFailed("notebook 01_x failed in cell 3: ValueError: planted")
+
+    fabricate_store(tmp_path / "store", "smoke")  # --no-train needs finished runs
+    monkeypatch.setattr(pipeline, "run_pipeline", fail)
+    store = str(tmp_path / "store")
+    code = main(["report", "--profile", "smoke", "--no-train", "--runs-dir", store])
+    err = capsys.readouterr().err
+    assert code == 1 and err == "rgsc: error: notebook 01_x failed in cell 3: ValueError: planted\n"
+
+
+def test_an_output_folder_that_is_a_file_is_bad_input(tmp_path, capsys):
+    (tmp_path / "f").write_text("")
+    code = main(["report", "--profile", "smoke", "--figures-dir", str(tmp_path / "f")])
+    assert code == 2 and "--figures-dir" in capsys.readouterr().err
 
 
 def test_a_failing_notebook_is_named_with_its_cell(tmp_path):
@@ -209,7 +246,7 @@ def test_no_train_on_an_empty_store_refuses_before_any_notebook(tmp_path, capsys
     (res / "table1.csv").write_text("kept")
     argv = ["--profile", "smoke", "--no-train", "--runs-dir", str(tmp_path / "empty"),
             "--results-dir", str(res)]  # fmt: skip
-    assert pipeline.main(argv) == 2
+    assert main(["report", *argv]) == 2
     err = capsys.readouterr().err
     assert "no finished run" in err and str(tmp_path / "empty") in err
     assert (res / "table1.csv").read_text() == "kept"
@@ -261,7 +298,7 @@ def smoke_pipeline(tmp_path_factory) -> pipeline.Dirs:
     env = dict(os.environ, RGSC_RUNS=str(tmp_path / "store"))
     sources = {p: p.read_text() for p in SOURCES}
     r = subprocess.run(
-        [PY, "-m", "rgsc.reporting.pipeline", "--profile", "smoke",
+        [PY, "-m", "rgsc", "report", "--profile", "smoke",
          "--runs-dir", str(tmp_path / "store"), "--results-dir", str(tmp_path / "res"),
          "--figures-dir", str(tmp_path / "fig"), "--reports-dir", str(tmp_path / "rep"),
          "--executed-dir", str(tmp_path / "exe")],
@@ -271,7 +308,7 @@ def smoke_pipeline(tmp_path_factory) -> pipeline.Dirs:
     assert "[10/10] 09_summary" in r.stderr
     assert {p: p.read_text() for p in SOURCES} == sources  # the notebook sources untouched
     return pipeline.resolve_dirs(
-        "smoke", MANIFEST, results=tmp_path / "res", figures=tmp_path / "fig",
+        "smoke", results=tmp_path / "res", figures=tmp_path / "fig",
         reports=tmp_path / "rep", executed=tmp_path / "exe",
     )  # fmt: skip
 
@@ -354,7 +391,7 @@ def test_the_pipeline_talks_to_its_kernels_without_tcp_noise(tmp_path):
     """Kernels run over IPC: no "running over TCP without encryption" per notebook."""
     out = {k: str(tmp_path / k) for k in ("res", "fig", "rep", "exe")}
     r = subprocess.run(
-        [PY, "-m", "rgsc.reporting.pipeline", "--profile", "quick", "--no-train",
+        [PY, "-m", "rgsc", "report", "--profile", "quick", "--no-train",
          "--runs-dir", str(ROOT / "data" / "runs" / "quick"), "--results-dir", out["res"],
          "--figures-dir", out["fig"], "--reports-dir", out["rep"], "--executed-dir", out["exe"],
          "--only", "04"],
@@ -368,7 +405,7 @@ def test_the_index_is_a_landing_page(tmp_path):
     """reports/<profile>/index.html opens on RESULTS.md (its links re-pointed from the
     results folder), then the notebooks' reports."""
     dirs = pipeline.resolve_dirs(
-        "smoke", MANIFEST, results=tmp_path / "res", figures=tmp_path / "fig",
+        "smoke", results=tmp_path / "res", figures=tmp_path / "fig",
         reports=tmp_path / "rep", executed=tmp_path / "exe",
     )  # fmt: skip
     dirs.results.mkdir(parents=True)

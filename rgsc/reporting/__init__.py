@@ -7,7 +7,7 @@
   and the measured cost of a profile.
 * :mod:`rgsc.reporting.claims` — the paper's claims, each with a verdict and an interval.
 * :mod:`rgsc.reporting.pipeline` — runs the notebooks in ``notebooks/`` (papermill) and
-  turns them into HTML reports (``python -m rgsc.reporting.pipeline --profile P``).
+  turns them into HTML reports (``rgsc report --profile P``).
 
 The notebooks start from :class:`ReportContext` (profile, run store, output folders, and the
 profile + machine label every output carries).

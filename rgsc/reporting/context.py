@@ -3,8 +3,9 @@ label (profile + machine) that every table and figure carries.
 
     ctx = ReportContext.create("smoke", runs_dir="", results_dir="", figures_dir="")
 
-Empty strings mean the defaults: ``$RGSC_RUNS`` or ``runs/`` for the store,
-``data/results/<profile>/`` and ``figures/<profile>/`` for outputs.
+Empty strings mean the defaults: :func:`rgsc.paths.report_store` for the store,
+:func:`rgsc.paths.output_dirs` for outputs (``data/results/<profile>/`` and
+``figures/<profile>/``; ``smoke``'s under ``build/smoke/``).
 """
 
 from __future__ import annotations
@@ -20,7 +21,7 @@ import pandas as pd
 from rgsc.experiments.profiles import all_specs, budget_specs, experiment_specs, get_profile
 from rgsc.experiments.store import RunStore, atomic_write_text
 from rgsc.machine import machine_label
-from rgsc.paths import FIGURES, RESULTS, report_store
+from rgsc.paths import output_dirs, report_store
 
 
 def default_profile(experiments: tuple[str, ...] | list[str] = ()) -> str:
@@ -94,8 +95,9 @@ class ReportContext:
         get_profile(profile)
         root = Path(runs_dir).expanduser() if runs_dir else report_store(profile)
         store = RunStore(root.resolve())
-        res = Path(results_dir).expanduser() if results_dir else RESULTS / profile
-        fig = Path(figures_dir).expanduser() if figures_dir else FIGURES / profile
+        default = output_dirs(profile)
+        res = Path(results_dir).expanduser() if results_dir else default["results"]
+        fig = Path(figures_dir).expanduser() if figures_dir else default["figures"]
         res.mkdir(parents=True, exist_ok=True)
         fig.mkdir(parents=True, exist_ok=True)
         return cls(profile, store, res.resolve(), fig.resolve(), runs_made(profile, store))

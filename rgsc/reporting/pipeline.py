@@ -1,7 +1,7 @@
 """Run every report notebook in order (papermill), then turn each into HTML (nbconvert).
 
-    python -m rgsc.reporting.pipeline --profile smoke            # train what is missing, report
-    python -m rgsc.reporting.pipeline --profile paper --no-train # report from the store only
+    rgsc report --profile smoke              # train what is missing, then report
+    rgsc report --profile paper --no-train   # report from the store only
 
 Order and outputs come from ``notebooks/manifest.json`` (written by
 ``scripts/make_notebooks.py``). For each notebook:
@@ -12,15 +12,15 @@ Order and outputs come from ``notebooks/manifest.json`` (written by
 2. every output the manifest declares for it must exist afterwards;
 3. nbconvert writes ``reports/<profile>/<name>.html``.
 
-Finally ``reports/<profile>/index.html`` links every report and output. Bad arguments (an
-unknown profile or notebook, a missing kernel) are one line on stderr and exit code 2,
-before anything runs. A failing notebook stops the pipeline with exit code 1, naming the
-notebook, the cell and the error; its executed copy and HTML are still written.
+Finally ``reports/<profile>/index.html`` links every report and output. :func:`validate`
+rejects a bad configuration (an unknown profile or notebook, a missing kernel) with a
+one-line ``ValueError`` before anything runs (``rgsc report``: exit code 2). A failing
+notebook stops the pipeline with :class:`NotebookFailed`, naming the notebook, the cell and
+the error (exit code 1); its executed copy and HTML are still written.
 """
 
 from __future__ import annotations
 
-import argparse
 import datetime as _dt
 import html
 import json
@@ -30,11 +30,10 @@ import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, NoReturn
+from typing import Any
 
-from rgsc.paths import NOTEBOOKS, ROOT, report_store
+from rgsc.paths import NOTEBOOKS, ROOT, output_dirs, report_store
 
-EXIT_USAGE = 2
 MANIFEST = NOTEBOOKS / "manifest.json"
 #: The parameters every notebook takes, with their types (checked against each notebook).
 PARAMETERS: dict[str, type] = {
@@ -44,10 +43,6 @@ PARAMETERS: dict[str, type] = {
     "figures_dir": str,
     "train": bool,
 }
-
-
-class UsageError(Exception):
-    """Bad pipeline input: one line, exit code 2."""
 
 
 class NotebookFailed(RuntimeError):
@@ -78,19 +73,17 @@ class Dirs:
 
 def resolve_dirs(
     profile: str,
-    manifest: dict[str, Any] | None = None,
     *,
     results: str | Path | None = None,
     figures: str | Path | None = None,
     reports: str | Path | None = None,
     executed: str | Path | None = None,
 ) -> Dirs:
-    """The output folders: the given ones, else the manifest's defaults under the repo root."""
-    d = (manifest or load_manifest())["dirs"]
+    """The output folders: the given ones, else the profile's (:func:`rgsc.paths.output_dirs`)."""
+    d = output_dirs(profile)
 
     def pick(given, key):
-        p = Path(given).expanduser() if given else ROOT / d[key].format(profile=profile)
-        return p.resolve()
+        return (Path(given).expanduser() if given else d[key]).resolve()
 
     return Dirs(
         pick(results, "results"),
@@ -139,33 +132,30 @@ class Config:
 
 
 def validate(cfg: Config, manifest: dict[str, Any]) -> None:
-    """Raise :class:`UsageError` (one line) for anything that would fail later."""
+    """Raise ``ValueError`` (one line) for anything in ``cfg`` that would fail later."""
     from rgsc.experiments.profiles import get_profile
 
-    try:
-        get_profile(cfg.profile)
-    except ValueError as e:
-        raise UsageError(str(e)) from None
+    get_profile(cfg.profile)
     names = [nb["name"] for nb in manifest["notebooks"]]
     for o in cfg.only:
         if o not in names and not any(n.startswith(o) for n in names):
-            raise UsageError(f"unknown notebook {o!r} (known: {', '.join(names)})")
+            raise ValueError(f"unknown notebook {o!r} (known: {', '.join(names)})")
     params = notebook_parameters(cfg)
     for k, t in PARAMETERS.items():
         if not isinstance(params[k], t):
-            raise UsageError(f"parameter {k} must be {t.__name__}, got {params[k]!r}")
+            raise ValueError(f"parameter {k} must be {t.__name__}, got {params[k]!r}")
     kernel = cfg.kernel or manifest.get("kernel", "rgsc")
     from jupyter_client.kernelspec import KernelSpecManager, NoSuchKernel
 
     try:
         KernelSpecManager().get_kernel_spec(kernel)
     except NoSuchKernel:
-        raise UsageError(
+        raise ValueError(
             f"no Jupyter kernel named {kernel!r}: run `make install` (it installs the kernel)"
         ) from None
     for nb in manifest["notebooks"]:
         if not (ROOT / nb["path"]).is_file():
-            raise UsageError(f"notebook {nb['path']} is missing (scripts/make_notebooks.py)")
+            raise ValueError(f"notebook {nb['path']} is missing (scripts/make_notebooks.py)")
     if not cfg.train:
         _check_store_has_runs(cfg.profile, params["runs_dir"])
 
@@ -194,7 +184,7 @@ def _check_store_has_runs(profile: str, runs_dir: str) -> None:
     store = RunStore(runs_dir or report_store(profile))
     done = store.done_hashes()
     if not any(s.hash in done for s in all_specs(profile) + budget_specs(profile)):
-        raise UsageError(
+        raise ValueError(
             f"no finished run of profile {profile!r} in the run store {store.root} "
             "(set RGSC_RUNS or --runs-dir, or train first)"
         )
@@ -258,7 +248,6 @@ def run_pipeline(
     validate(cfg, manifest)
     dirs = resolve_dirs(
         cfg.profile,
-        manifest,
         results=cfg.results_dir,
         figures=cfg.figures_dir,
         reports=cfg.reports_dir,
@@ -395,70 +384,7 @@ executed notebooks: {html.escape(str(dirs.executed))}</p>
     return path
 
 
-class _Parser(argparse.ArgumentParser):
-    def error(self, message: str) -> NoReturn:
-        raise UsageError(message)
+if __name__ == "__main__":  # the former spelling of ``rgsc report``
+    from rgsc.cli import main
 
-
-def build_parser() -> argparse.ArgumentParser:
-    p = _Parser(prog="python -m rgsc.reporting.pipeline", description=__doc__.splitlines()[0])
-    p.add_argument("--profile", required=True, help="smoke, quick or paper")
-    p.add_argument(
-        "--no-train",
-        dest="train",
-        action="store_false",
-        help="report from the store only (train=False in every notebook)",
-    )
-    p.add_argument("--runs-dir", default="", help="run store (default $RGSC_RUNS or runs/)")
-    p.add_argument("--results-dir", default="", help="default data/results/<profile>/")
-    p.add_argument("--figures-dir", default="", help="default figures/<profile>/")
-    p.add_argument("--reports-dir", default="", help="default reports/<profile>/")
-    p.add_argument("--executed-dir", default="", help="default build/notebooks/<profile>/")
-    p.add_argument("--kernel", default="", help="Jupyter kernel (default: the manifest's, rgsc)")
-    p.add_argument(
-        "--only",
-        nargs="*",
-        default=[],
-        metavar="NOTEBOOK",
-        help="run only these notebooks (names or prefixes such as 01 05)",
-    )
-    p.add_argument("--log-output", action="store_true", help="stream the notebooks' output")
-    return p
-
-
-def main(argv: list[str] | None = None) -> int:
-    prog = "rgsc.reporting.pipeline"
-    try:
-        a = build_parser().parse_args(argv)
-        cfg = Config(
-            a.profile,
-            a.train,
-            a.runs_dir,
-            a.results_dir,
-            a.figures_dir,
-            a.reports_dir,
-            a.executed_dir,
-            a.kernel,
-            list(a.only),
-            a.log_output,
-        )
-        validate(cfg, load_manifest())
-    except UsageError as e:
-        print(
-            f"{prog}: error: {str(e).splitlines()[0] if str(e) else 'bad arguments'}",
-            file=sys.stderr,
-        )
-        return EXIT_USAGE
-    try:
-        run_pipeline(cfg)
-    except NotebookFailed as e:
-        print(f"{prog}: FAILED: {e}", file=sys.stderr)
-        return 1
-    except KeyboardInterrupt:
-        print(f"{prog}: interrupted", file=sys.stderr)
-        return 130
-    return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(main(["report", *sys.argv[1:]]))

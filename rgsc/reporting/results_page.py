@@ -27,7 +27,7 @@ from rgsc.experiments.profiles import (
 )
 from rgsc.experiments.results import HIGHER_IS_BETTER, status_table
 from rgsc.experiments.store import atomic_write_text
-from rgsc.paths import RESULTS, ROOT
+from rgsc.paths import ROOT, output_dirs
 from rgsc.reporting.context import ReportContext
 from rgsc.reporting.paper import PAPER_TABLE_NAMES
 from rgsc.reporting.tables import METHOD_NAMES, TableReport, report
@@ -53,7 +53,8 @@ def results_path(ctx: ReportContext) -> Path:
 
 def page_path(profile: str, results_dir: Path) -> Path:
     """:func:`results_path` from a profile and its results folder."""
-    if profile == "paper" and Path(results_dir).resolve() == (RESULTS / "paper").resolve():
+    published = output_dirs("paper")["results"].resolve()
+    if profile == "paper" and Path(results_dir).resolve() == published:
         return ROOT / "RESULTS.md"
     return Path(results_dir) / "RESULTS.md"
 
