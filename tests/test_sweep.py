@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import filecmp
+import os
 import subprocess
 import sys
 
@@ -10,6 +11,7 @@ import pandas as pd
 import pytest
 
 from rgsc.experiments import EXPERIMENTS, RunSpec, RunStore, all_specs, budget_specs, run_sweep
+from rgsc.experiments.executors import UNGUARDED_MAIN
 from rgsc.paths import ROOT
 
 # Small networks keep these tests quick; the code path is the same as the paper's.
@@ -159,3 +161,23 @@ def test_workers_exit_without_a_full_interpreter_shutdown(tmp_path):
         seconds = time.perf_counter() - t0
     assert marker.read_text() == "ran"
     assert seconds < 0.5, f"worker shutdown took {seconds:.2f} s"
+
+
+def test_a_script_without_the_main_guard_is_told_to_add_it(tmp_path):
+    """Spawned workers import the caller's main module; a script that calls run_sweep at its
+    top level would start a sweep in each of them. It is told so, in one line, instead of
+    reading that its workers died."""
+    script = tmp_path / "unguarded.py"
+    script.write_text(
+        "from rgsc.experiments import RunSpec, RunStore, run_sweep\n"
+        "spec = RunSpec.make('rgsc/Pendulum-v0', 'fixed', {'mass': [1.0]}, 1, 0, [{'mass': 1.0}])\n"
+        f"run_sweep([spec], RunStore({str(tmp_path / 'store')!r}), workers=1, progress=False)\n"
+        "print('finished')\n"
+    )
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}  # this checkout's rgsc, in the workers too
+    r = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, env=env,
+                       cwd=tmp_path, timeout=300)  # fmt: skip
+    assert r.returncode == 1 and "finished" not in r.stdout
+    assert r.stderr.strip().splitlines()[-1] == f"RuntimeError: {UNGUARDED_MAIN}"
+    assert 'if __name__ == "__main__":' in UNGUARDED_MAIN and "died" not in r.stderr
+    assert not RunStore(tmp_path / "store").done_hashes()

@@ -42,6 +42,14 @@ from rgsc.experiments.store import RunStore
 
 EXECUTORS = ("local", "ray")
 
+#: Exit code of a worker that, importing the caller's main module, reached :func:`run_sweep`.
+_REENTERED = 86
+UNGUARDED_MAIN = (
+    "run_sweep ran again in a worker while it imported your script (workers are spawned, "
+    "and import the main module): put the code that calls run_sweep under `if __name__ == "
+    '"__main__":`'
+)
+
 
 @dataclass
 class Failure:
@@ -168,7 +176,14 @@ def run_sweep(
 
     ``stack``: train up to this many compatible runs per task as one stacked network (see
     the module docstring); default ``RGSC_STACK`` or 1.
+
+    A script that calls this at its top level, without ``if __name__ == "__main__":``, gets
+    a ``RuntimeError`` saying so (:data:`UNGUARDED_MAIN`), not a list of dead workers.
     """
+    if getattr(mp.current_process(), "_inheriting", False):
+        # A spawned worker is still importing the caller's main module (multiprocessing's
+        # own flag for that phase): leave at once, with a code the parent recognises.
+        raise SystemExit(_REENTERED)
     store = store or RunStore()
     executor = executor or os.environ.get("RGSC_EXECUTOR", "local")
     if executor not in EXECUTORS:
@@ -226,6 +241,7 @@ def _pool_round(queue, workers, store, save_weights, result, bar) -> list[RunSpe
     runs in flight."""
     ctx = mp.get_context("spawn")  # fresh interpreters: no forked torch or RNG state
     pool = ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_init_worker)
+    processes = pool._processes  # the pool's own dict of workers; shutdown() drops its name
     running: dict[Future, list[RunSpec]] = {}
     try:
         while queue or running:
@@ -241,9 +257,12 @@ def _pool_round(queue, workers, store, save_weights, result, bar) -> list[RunSpe
                     _record(result, spec, out, bar)
         return []
     except BrokenProcessPool:
+        pool.shutdown(wait=True)  # joins the workers, so that their exit codes are known
+        if any(p.exitcode == _REENTERED for p in processes.values()):
+            raise RuntimeError(UNGUARDED_MAIN) from None
         return [s for group in running.values() for s in group]
     except KeyboardInterrupt:
-        for proc in list((getattr(pool, "_processes", None) or {}).values()):
+        for proc in list(processes.values()):
             proc.terminate()
         raise
     finally:
