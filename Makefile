@@ -86,7 +86,7 @@ lab: $(STAMP) ## Open the notebooks in JupyterLab (kernel "rgsc")
 
 bench: $(STAMP) ## Benchmark against Stable-Baselines3 (installs the bench extra; ~15 min here)
 	$(PY) -m pip install -q -e ".[bench]" torch==2.13.0
-	$(PY) benchmarks/bench.py --size full --repeats 3
+	$(PY) -m benchmarks.bench --size full --repeats 3
 
 bench-quick: $(STAMP) ## Time the whole quick profile from an empty store, check records (24–40 min here)
 	$(PY) benchmarks/quick_wallclock.py

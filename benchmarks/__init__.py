@@ -1,1 +1,2 @@
-"""Benchmarks of rgsc (``make bench``): see ``benchmarks/bench.py``."""
+"""Benchmarks of rgsc: ``make bench`` (:mod:`benchmarks.bench`), ``make bench-quick``
+(``benchmarks/quick_wallclock.py``)."""

@@ -7,7 +7,7 @@ compares each new record with the one in a reference store (the committed
 byte, and ``curve.csv`` byte for byte once its ``wall_time`` column is dropped
 (``timings.json`` and that column hold wall clocks). A record that differs means the code
 no longer computes what the store holds.
-Writes ``benchmarks/results/quick_profile_wallclock.json``, which ``benchmarks/bench.py``
+Writes ``benchmarks/results/quick_profile_wallclock.json``, which ``benchmarks.bench``
 then quotes instead of its estimate.
 
     python benchmarks/quick_wallclock.py                  # 24–40 min on 2 cores here
@@ -22,7 +22,6 @@ import datetime
 import io
 import json
 import os
-import platform
 import subprocess
 import sys
 import tempfile
@@ -31,7 +30,8 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
-from benchmarks.bench import cpu_model, loadavg  # noqa: E402
+from benchmarks.bench.measure import loadavg  # noqa: E402
+from rgsc.machine import machine_info  # noqa: E402
 
 COMPARED = ("eval.csv", "curve.csv", "checkpoints.csv", "curriculum.json")
 #: Columns that hold wall clocks, dropped before comparing a CSV.
@@ -103,9 +103,9 @@ def main(argv: list[str] | None = None) -> int:
         "reference": os.path.relpath(ref, ROOT),
         "commit": commit,
         "date": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"),
-        "cpu": cpu_model(),
-        "cores": os.cpu_count(),
-        "python": platform.python_version(),
+        "cpu": machine_info()["cpu"],
+        "cores": machine_info()["cores"],
+        "python": machine_info()["python"],
         "load_start": load0,
         "load_end": loadavg(),
     }

@@ -1,4 +1,4 @@
-"""The benchmark script runs at ``--size tiny`` and writes its JSON and markdown (issue #7).
+"""The benchmark script runs at ``--size tiny`` and writes its JSON and markdown.
 
 CI installs only ``.[dev,ray]``: the SB3 parts must then be skipped cleanly, which the first
 test forces with ``--no-sb3`` whether or not SB3 is installed. The second runs the SB3
@@ -17,12 +17,12 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
-SCRIPT = ROOT / "benchmarks" / "bench.py"
 HAS_SB3 = importlib.util.find_spec("stable_baselines3") is not None
 
 
 def _run(tmp_path: Path, *extra: str) -> dict:
-    cmd = [sys.executable, str(SCRIPT), "--size", "tiny", "--repeats", "1", "--out", str(tmp_path)]
+    cmd = [sys.executable, "-m", "benchmarks.bench", "--size", "tiny", "--repeats", "1"]
+    cmd += ["--out", str(tmp_path)]
     proc = subprocess.run([*cmd, *extra], capture_output=True, text=True, timeout=300, cwd=ROOT)
     assert proc.returncode == 0, proc.stderr[-3000:]
     jf, mf = tmp_path / "bench_tiny.json", tmp_path / "bench_tiny.md"

@@ -1,0 +1,5 @@
+import sys
+
+from benchmarks.bench.run import main
+
+sys.exit(main())
