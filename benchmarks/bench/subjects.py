@@ -20,7 +20,7 @@ from benchmarks.bench.config import (
 )
 
 
-def _make_env(ep_len: int | None):
+def make_env(ep_len: int | None):
     import gymnasium as gym
 
     import rgsc  # noqa: F401  (registers the envs)
@@ -31,7 +31,7 @@ def _make_env(ep_len: int | None):
     return gym.make(ENV_ID, **kw)
 
 
-def _rgsc_agent(seed: int):
+def rgsc_agent(seed: int):
     from rgsc.agents import DDPG, DDPGConfig
 
     cfg = DDPGConfig(
@@ -54,7 +54,7 @@ def _rgsc_agent(seed: int):
     return DDPG.for_env(ENV_ID, cfg, seed)
 
 
-def _sb3_model(env, seed: int, flush_denormal: bool = False):
+def sb3_model(env, seed: int, flush_denormal: bool = False):
     """SB3's DDPG with rgsc's hyper-parameters, as far as SB3 allows.
 
     Same: net_arch [400, 300] for actor and critic, batch 64, buffer 1e6, train_freq 1,

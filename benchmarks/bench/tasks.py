@@ -8,14 +8,14 @@ from collections.abc import Sequence
 from typing import Any
 
 from benchmarks.bench.config import BATCH, ENV_ID
-from benchmarks.bench.subjects import _make_env, _rgsc_agent, _sb3_model
+from benchmarks.bench.subjects import make_env, rgsc_agent, sb3_model
 from rgsc.evaluation import N_EPISODES, THRESHOLD_DEG, WINDOW
 
 
 def task_train_rgsc(p: dict[str, Any]) -> dict[str, Any]:
     seed = int(p["seed"])
-    agent = _rgsc_agent(seed)
-    env = _make_env(p["ep_len"])
+    agent = rgsc_agent(seed)
+    env = make_env(p["ep_len"])
     warm, n = int(p["warm_eps"]), int(p["eps"])
     agent.train_episodes(env, warm, seeds=[seed + k for k in range(warm)])
     t0 = time.perf_counter()
@@ -31,9 +31,9 @@ def task_train_rgsc(p: dict[str, Any]) -> dict[str, Any]:
 
 
 def task_train_sb3(p: dict[str, Any]) -> dict[str, Any]:
-    env = _make_env(p["ep_len"])
+    env = make_env(p["ep_len"])
     ep_len = int(env.spec.max_episode_steps)
-    model = _sb3_model(env, int(p["seed"]), flush_denormal=bool(p.get("flush_denormal")))
+    model = sb3_model(env, int(p["seed"]), flush_denormal=bool(p.get("flush_denormal")))
     model.learn(int(p["warm_eps"]) * ep_len)
     steps0, updates0 = model.num_timesteps, model._n_updates
     t0 = time.perf_counter()
@@ -59,8 +59,8 @@ def _check(policy) -> float:
 
 def task_success_rgsc(p: dict[str, Any]) -> dict[str, Any]:
     seed, cap, every = int(p["seed"]), int(p["cap"]), int(p["every"])
-    agent = _rgsc_agent(seed)
-    env = _make_env(p["ep_len"])
+    agent = rgsc_agent(seed)
+    env = make_env(p["ep_len"])
     policy = agent.policy()
     t0 = time.perf_counter()
     eval_s, next_check, checks, dev, ep = 0.0, every, [], math.inf, 0
@@ -93,8 +93,8 @@ def task_success_sb3(p: dict[str, Any]) -> dict[str, Any]:
     from stable_baselines3.common.callbacks import BaseCallback
 
     seed, cap, every = int(p["seed"]), int(p["cap"]), int(p["every"])
-    env = _make_env(p["ep_len"])
-    model = _sb3_model(env, seed)
+    env = make_env(p["ep_len"])
+    model = sb3_model(env, seed)
 
     def policy(obs):
         return model.predict(obs, deterministic=True)[0]
@@ -165,7 +165,7 @@ def task_eval(p: dict[str, Any]) -> dict[str, Any]:
     from rgsc.evaluation import pendulum_success
 
     masses = [float(m) for m in p["masses"]]
-    agent = _rgsc_agent(int(p["seed"]))
+    agent = rgsc_agent(int(p["seed"]))
     policy = agent.policy()  # untrained weights: the cost of a forward does not depend on them
     pendulum_success(policy, masses[:1])  # warm-up
     one_at_a_time(policy, masses[:1], n_episodes=1)
@@ -199,7 +199,7 @@ def task_ceiling(p: dict[str, Any]) -> dict[str, Any]:
     """
     import numpy as np
 
-    agent = _rgsc_agent(0)
+    agent = rgsc_agent(0)
     rng = np.random.default_rng(0)
     for _ in range(2 * BATCH):
         o, o2 = rng.normal(size=(2, agent.obs_dim)).astype(np.float32)
