@@ -1,7 +1,7 @@
 """Run many specs: a local process pool by default, a Ray cluster on request.
 
 * ``local`` (default): ``workers`` processes (default: the core count), each with one torch
-  thread — two single-threaded processes beat one two-threaded process by 1.5–1.8× here.
+  thread (faster than fewer processes with more threads: ``docs/decisions.md``).
 * ``ray``: ``RGSC_EXECUTOR=ray``; ``RGSC_RAY_ADDRESS`` joins an existing cluster, otherwise
   a local Ray instance starts. One CPU per run.
 
@@ -76,11 +76,11 @@ def _init_worker() -> None:
     import torch
 
     torch.set_num_threads(1)
-    # A spawned worker ends with a full interpreter shutdown, which with torch loaded took
-    # 1.0–1.6 s here, and the sweep waits for it (``pool.shutdown(wait=True)``): ~0.04 s
-    # with this. By then every result has been sent and every run's files are written and
-    # renamed (the pool exits workers only after their last task), so nothing is lost;
-    # atexit handlers registered before this one (logging's, a coverage tool's) are skipped.
+    # A spawned worker would end with a full interpreter shutdown, slow with torch loaded,
+    # and the sweep waits for it (``pool.shutdown(wait=True)``; docs/decisions.md). By then
+    # every result has been sent and every run's files are written and renamed (the pool
+    # exits workers only after their last task), so nothing is lost; atexit handlers
+    # registered before this one (logging's, a coverage tool's) are skipped.
     atexit.register(_exit_now)
 
 
