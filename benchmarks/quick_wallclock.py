@@ -1,4 +1,4 @@
-"""Measure the wall clock of the whole ``quick`` profile (issue #7, item 6), from nothing.
+"""Measure the wall clock of the whole ``quick`` profile, from nothing.
 
 Runs every ``quick`` run (``all_specs("quick")``, the runs ``rgsc run all --profile quick``
 makes) with the default executor and 2 workers into a fresh, empty store, times it, and

@@ -181,7 +181,7 @@ def _add_report_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def _check_folder(path: Path, option: str) -> None:
-    """An output folder given on the command line: absent, or a folder (not a file)."""
+    """A folder given on the command line: absent (it will be made), or a folder."""
     if path.exists() and not path.is_dir():
         raise UsageError(f"{option} {str(path)!r} is a file, not a folder")
 

@@ -1,4 +1,4 @@
-"""Side-by-side benchmark of rgsc against Stable-Baselines3 (issue #7): ``make bench``.
+"""Side-by-side benchmark of rgsc against Stable-Baselines3: ``make bench``.
 
     python -m benchmarks.bench --size full --repeats 3   # the real bench (make bench)
     python -m benchmarks.bench --size tiny --repeats 1   # seconds: what tests/test_bench.py runs

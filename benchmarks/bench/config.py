@@ -18,7 +18,7 @@ TEST_MASSES = [float(m) for m in range(1, 11)]
 RESULT_TAG = "BENCH_RESULT "
 SECTIONS = ("train", "sweep", "success", "eval", "curriculum", "quick")
 
-#: Pass/fail targets of issue #7.
+#: The pass/fail targets: what rgsc promises of its speed.
 TARGETS = {
     "train_ratio": 1.5,  # rgsc / SB3 env steps per second, single process: at least
     "sweep_updates_per_s": 600.0,  # agent-updates/s on 2 cores: at least
