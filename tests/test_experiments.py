@@ -264,3 +264,27 @@ def test_cli_error_during_the_work_is_not_reported_as_bad_input(tmp_path, monkey
     monkeypatch.setattr(ex, "run_sweep", broken)
     with pytest.raises(ValueError, match="deep inside"):
         main(["run", "table1", "--profile", "smoke"])
+
+
+@pytest.mark.parametrize("profile", ["quick", "paper"])
+def test_committed_records_keep_their_hashes(profile):
+    """Every committed record's folder is named by the hash the code gives its spec today.
+
+    A renamed or re-defaulted config field, or any change to canonical JSON, would orphan
+    these records: ``quick``'s 72 are exactly ``all_specs("quick")``, and each ``paper``
+    record is a run of ``all_specs("paper")`` or of the budget study.
+    """
+    from rgsc.paths import committed_runs
+
+    root = committed_runs(profile)
+    dirs = {p.name for p in root.iterdir() if (p / "spec.json").is_file()}
+    assert dirs
+    for name in dirs:
+        stored = json.loads((root / name / "spec.json").read_text())
+        spec = RunSpec.from_json_dict(stored)
+        assert spec.hash == name
+        assert spec.to_json_dict() == stored
+    known = {s.hash for s in all_specs(profile)} | {s.hash for s in budget_specs(profile)}
+    if profile == "quick":
+        assert dirs == {s.hash for s in all_specs("quick")}
+    assert dirs <= known
