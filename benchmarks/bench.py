@@ -15,8 +15,7 @@ Everything runs in one invocation on one machine, with the paper's network (400,
                 few identical fixed-pendulum specs (``full``: 4 runs of 20 episodes, two per
                 worker): gross (wall clock of the whole sweep, from a fresh pool, nothing
                 subtracted), and separately the pool's start-up and the per-run
-                times from each run's ``timings.json``; then the same sweep with
-                ``stack=N`` (:mod:`rgsc.agents.stacked`, same records), interleaved.
+                times from each run's ``timings.json``.
                 Before each repeat, two ceilings at that moment, both cores busy: rgsc's
                 update alone (no env, no evaluation) and the update's own fp32 matmuls alone
                 (captured from one update and replayed), so a miss can be read as the
@@ -106,7 +105,6 @@ SIZES: dict[str, dict[str, Any]] = {
         "train_eps": 1,
         "sweep_specs": 2,
         "sweep_eps": 1,
-        "sweep_stack": 2,
         "success_cap": 200,
         "success_every": 200,
         "eval_masses": [1.0, 2.0],
@@ -128,7 +126,6 @@ SIZES: dict[str, dict[str, Any]] = {
         # no real sweep has; here it is ~5% (and reported on its own).
         "sweep_specs": 4,
         "sweep_eps": 20,
-        "sweep_stack": 2,
         "success_cap": 30_000,
         "success_every": 2_000,
         "eval_masses": TEST_MASSES,
@@ -690,7 +687,7 @@ def _startup_probe(workers: int) -> float:
         pool.shutdown(wait=True)
 
 
-def _sweep_once(n_specs: int, eps: int, seed0: int, stack: int) -> dict[str, Any]:
+def _sweep_once(n_specs: int, eps: int, seed0: int) -> dict[str, Any]:
     from rgsc.experiments import RunSpec, RunStore, run_sweep
 
     specs = [
@@ -701,7 +698,7 @@ def _sweep_once(n_specs: int, eps: int, seed0: int, stack: int) -> dict[str, Any
     with tempfile.TemporaryDirectory(prefix="rgsc-bench-") as tmp:
         store = RunStore(tmp)
         t0 = time.perf_counter()
-        res = run_sweep(specs, store, executor="local", workers=2, stack=stack, progress=False)
+        res = run_sweep(specs, store, executor="local", workers=2, progress=False)
         wall = time.perf_counter() - t0
         if not res.ok:
             raise RuntimeError(f"sweep failed: {[f.error for f in res.failures]}")
@@ -712,7 +709,7 @@ def _sweep_once(n_specs: int, eps: int, seed0: int, stack: int) -> dict[str, Any
         busy[t["pid"]] = busy.get(t["pid"], 0.0) + t["total_s"]
     return {
         "gross": updates / wall,
-        # inside runs' train_s (meaningful unstacked only: stacked runs' train_s overlap)
+        # inside runs' train_s
         "per_worker": updates / sum(t["train_s"] for t in timings),
         "overhead": wall - max(busy.values()),
         "per_run_total": statistics.median(t["total_s"] for t in timings),
@@ -733,9 +730,8 @@ def _ceilings(seconds: float) -> dict[str, float]:
 
 
 def section_sweep(cfg: dict[str, Any], repeats: int) -> dict[str, Any]:
-    n_specs, eps, stack = int(cfg["sweep_specs"]), int(cfg["sweep_eps"]), int(cfg["sweep_stack"])
+    n_specs, eps = int(cfg["sweep_specs"]), int(cfg["sweep_eps"])
     plain: list[dict[str, Any]] = []
-    stacked: list[dict[str, Any]] = []
     startup = []
     ceilings = []
     for r in range(repeats):
@@ -743,23 +739,17 @@ def section_sweep(cfg: dict[str, Any], repeats: int) -> dict[str, Any]:
         # alone, both cores busy. This host's speed drifts by up to 1.7× within an hour.
         log(f"sweep: repeat {r + 1}/{repeats}, ceilings (update only, matmuls only; 2 at once)")
         ceilings.append(_ceilings(float(cfg["ceiling_s"])))
-        # The default executor, then the same sweep with --stack, interleaved per repeat.
         log(f"sweep: repeat {r + 1}/{repeats} ({n_specs} runs × {eps} episodes, 2 workers)")
-        plain.append(_sweep_once(n_specs, eps, 100 * r, 1))
-        log(f"sweep: repeat {r + 1}/{repeats}, stack={stack}")
-        stacked.append(_sweep_once(n_specs, eps, 100 * r, stack))
+        plain.append(_sweep_once(n_specs, eps, 100 * r))
         if cfg["sweep_probe"]:
             startup.append(_startup_probe(2))
     out = {
-        "params": {"workers": 2, "runs": n_specs, "episodes_per_run": eps, "stack": stack},
+        "params": {"workers": 2, "runs": n_specs, "episodes_per_run": eps},
         "gross_updates_per_s": summary(
             [x["gross"] for x in plain], "agent-updates/s (sweep wall clock)"
         ),
         "per_worker_train_updates_per_s": summary(
             [x["per_worker"] for x in plain], "updates/s per worker in train_s"
-        ),
-        "stacked_gross_updates_per_s": summary(
-            [x["gross"] for x in stacked], f"agent-updates/s, stack={stack}"
         ),
         "ceiling_update_only_per_s": summary(
             [c["update_per_s"] for c in ceilings], "agent-updates/s, update only, 2 processes"
@@ -777,7 +767,6 @@ def section_sweep(cfg: dict[str, Any], repeats: int) -> dict[str, Any]:
         "target": TARGETS["sweep_updates_per_s"],
     }
     g = out["gross_updates_per_s"]["median"]
-    out["ratio_stacked_plain"] = ratio(out["stacked_gross_updates_per_s"]["median"], g)
     # Per repeat (same moment), then the median: the sweep's share of each ceiling.
     out["share_of_update_only"] = median(
         [x["gross"] / c["update_per_s"] for x, c in zip(plain, ceilings, strict=True)]
@@ -1012,9 +1001,6 @@ def table_rows(res: dict[str, Any]) -> list[dict[str, str]]:
         row("Sweep, local executor, 2 workers (agent-updates/s, gross)",
             _f(w["gross_updates_per_s"]["median"]), "—", "—", f"≥ {w['target']:.0f}",
             _pf(w["pass"]))  # fmt: skip
-        row(f"  same sweep with `--stack {w['params']['stack']}` (agent-updates/s, gross)",
-            _f(w["stacked_gross_updates_per_s"]["median"]), "—",
-            _f(w["ratio_stacked_plain"], "{:.2f}× plain"), "—", "info")  # fmt: skip
         row("  ceiling at the same moments: the update alone, 2 processes (agent-updates/s)",
             _f(w["ceiling_update_only_per_s"]["median"]), "—",
             _f(w["share_of_update_only"], "sweep {:.0%} of it"), "—", "info")  # fmt: skip

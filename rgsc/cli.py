@@ -8,7 +8,7 @@
     rgsc export --profile quick --out DIR    # tidy CSVs
 
 Bad input (an unknown experiment, profile, env, method or physics key, a negative or
-non-numeric value, a budget of 0, a bad ``RGSC_EXECUTOR`` / ``RGSC_STACK``) is reported in
+non-numeric value, a budget of 0, a bad ``RGSC_EXECUTOR``) is reported in
 one line on stderr with exit code 2, before anything in the store is touched. Input is
 validated before any work starts; an error raised during the work itself is not bad input
 and keeps its traceback.
@@ -115,14 +115,6 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--workers", type=_positive_int, default=None)
     r.add_argument("--executor", default=None, help="local (default) or ray")
     r.add_argument(
-        "--stack",
-        type=_positive_int,
-        default=None,
-        help="train up to N compatible runs per process as one stacked network: "
-        "bit-identical records; measured slower on this 2-vCPU CPU, meant for GPUs "
-        "(default 1 or $RGSC_STACK)",
-    )
-    r.add_argument(
         "--save-weights",
         action="store_true",
         help="keep each run's actor weights (always, for a profile that says so: paper)",
@@ -189,7 +181,7 @@ def _experiment_names(name: str) -> list[str]:
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
-    from rgsc.experiments.executors import EXECUTORS, check_stack, run_sweep
+    from rgsc.experiments.executors import EXECUTORS, run_sweep
     from rgsc.experiments.profiles import all_specs, experiment_specs, get_profile
 
     with _input_check():
@@ -198,7 +190,6 @@ def _cmd_run(args: argparse.Namespace) -> int:
         executor = args.executor or os.environ.get("RGSC_EXECUTOR", "local")
         if executor not in EXECUTORS:
             raise UsageError(f"unknown executor {executor!r} (known: {', '.join(EXECUTORS)})")
-        check_stack(os.environ.get("RGSC_STACK", "1") if args.stack is None else args.stack)
         if args.experiment == "all":
             specs = all_specs(args.profile)
         elif args.experiment == "budgets":
@@ -211,7 +202,6 @@ def _cmd_run(args: argparse.Namespace) -> int:
         specs,
         executor=args.executor,
         workers=args.workers,
-        stack=args.stack,
         save_weights=args.save_weights or get_profile(args.profile).save_weights,
         progress=not args.no_progress,
         desc=f"{args.experiment} [{args.profile}]",

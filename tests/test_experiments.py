@@ -224,7 +224,6 @@ def test_atomic_write_leaves_no_temp_files(tmp_path):
         (["train", "--env", "rgsc/Pendulum-v0", "--steps", "0", "--out", "x"], "0"),
         (["status", "--profile", "nope"], "nope"),
         (["export", "--profile", "nope", "--out", "x"], "nope"),
-        (["run", "table1", "--profile", "smoke", "--stack", "0"], "0"),
         (["frobnicate"], "frobnicate"),
     ],
 )  # fmt: skip
@@ -243,7 +242,7 @@ def test_cli_bad_input_is_one_line_exit_2_and_store_untouched(
     assert not (tmp_path / "x").exists()
 
 
-@pytest.mark.parametrize(("var", "value"), [("RGSC_EXECUTOR", "slurm"), ("RGSC_STACK", "four")])
+@pytest.mark.parametrize(("var", "value"), [("RGSC_EXECUTOR", "slurm")])
 def test_cli_bad_environment_variable_is_a_usage_error(var, value, tmp_path, monkeypatch, capsys):
     monkeypatch.setenv("RGSC_RUNS", str(tmp_path / "store"))
     monkeypatch.setenv(var, value)

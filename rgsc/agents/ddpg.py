@@ -278,9 +278,8 @@ class FastAdam:
 
     One step counter serves all parameters while they all get gradients (they always do in
     DDPG's losses): torch keeps one per parameter, all with the same value, and the kernel
-    only reads them, so one scalar ``add_`` per step does (as the stacked path's
-    ``_RowAdam``). A step where a parameter has no gradient skips it, as torch does, and
-    from then on each parameter counts its own steps.
+    only reads them, so one scalar ``add_`` per step does. A step where a parameter has no
+    gradient skips it, as torch does, and from then on each parameter counts its own steps.
     """
 
     def __init__(self, params, lr: float, weight_decay: float, device: torch.device):
@@ -670,8 +669,7 @@ class DDPG:
 
         The code below is the algorithm, with autograd (``grad="autograd"``); the default
         ``grad="manual"`` computes the same numbers with hand-written gradients
-        (:func:`rgsc.agents.manual_grad.learn`). :class:`rgsc.agents.stacked.StackedDDPG`
-        replaces this with one joint step of a group of agents.
+        (:func:`rgsc.agents.manual_grad.learn`).
         """
         c = self.config
         if c.grad == "manual" and c.batch_size > 1:

@@ -8,12 +8,6 @@
 Both call :func:`rgsc.experiments.runner.execute`, whose results depend only on the spec, so
 both executors give identical records.
 
-``stack`` (``--stack N``, ``RGSC_STACK``; default 1, off): each task is a group of up to N
-runs that share an env and agent config, trained in one process, one thread each, with
-their DDPG updates made jointly as one batched network (:mod:`rgsc.agents.stacked`). The
-records are bit-identical to unstacked runs (tested), so stacking only changes speed; a
-group's runs are rerun alone if its worker dies.
-
 A tqdm bar counts runs done out of the total, with an ETA. A run that raises does not stop
 the sweep: failures are collected with their spec and traceback and returned. A worker
 killed by the OS (e.g. out of memory) is retried once in a fresh pool, then reported as
@@ -24,7 +18,6 @@ keeps every finished run (each is marked done only after all its files are writt
 from __future__ import annotations
 
 import atexit
-import json
 import multiprocessing as mp
 import os
 import sys
@@ -83,70 +76,18 @@ def _exit_now() -> None:
     os._exit(0)
 
 
-def _run_one(
-    spec_json: dict[str, Any], store_root: str, save_weights: bool, group=None, slot: int = 0
-) -> tuple:
+def _run_one(spec_json: dict[str, Any], store_root: str, save_weights: bool) -> tuple:
     """Worker entry point. Returns ("ok", hash, timings) or ("failed", hash, error, tb)."""
     from rgsc.experiments.runner import execute
 
     spec = RunSpec.from_json_dict(spec_json)
     try:
         store = RunStore(store_root)
-        timings = execute(spec, store, save_weights=save_weights, group=group, slot=slot)
+        timings = execute(spec, store, save_weights=save_weights)
         # "skipped": another sweep finished this run while we waited for its claim.
         return ("skipped" if timings.get("skipped") else "ok", spec.hash, timings)
     except Exception as e:  # noqa: BLE001 - a run's failure must not stop the sweep
         return ("failed", spec.hash, f"{type(e).__name__}: {e}", traceback.format_exc())
-
-
-def _run_group(spec_jsons: list[dict[str, Any]], store_root: str, save_weights: bool) -> list:
-    """Worker entry point for a stack group: one thread per run, updates made jointly."""
-    if len(spec_jsons) == 1:
-        return [_run_one(spec_jsons[0], store_root, save_weights)]
-    import threading
-
-    from rgsc.agents.stacked import StackGroup
-
-    group = StackGroup(len(spec_jsons))
-    outs: list[Any] = [None] * len(spec_jsons)
-
-    def work(i: int) -> None:
-        outs[i] = _run_one(spec_jsons[i], store_root, save_weights, group, i)
-
-    threads = [threading.Thread(target=work, args=(i,), daemon=True) for i in range(len(outs))]
-    for t in threads:
-        t.start()
-    for t in threads:
-        t.join()
-    return outs
-
-
-def stack_groups(specs: list[RunSpec], stack: int) -> list[list[RunSpec]]:
-    """``specs`` in groups of at most ``stack`` that can share a :class:`StackGroup`.
-
-    Runs group with others of the same env and agent config, in their order; a group's
-    runs should take similar time (a group runs as fast as its members allow), which runs
-    of one experiment do.
-    """
-    if stack == 1:
-        return [[s] for s in specs]  # the sweep's own order
-    by_key: dict[str, list[RunSpec]] = {}
-    for s in specs:
-        key = json.dumps([s.env_id, s.agent_config().to_dict()], sort_keys=True)
-        by_key.setdefault(key, []).append(s)
-    return [g[i : i + stack] for g in by_key.values() for i in range(0, len(g), stack)]
-
-
-def check_stack(stack: Any) -> int:
-    """``stack`` (an int, or the text of ``RGSC_STACK``) as an integer >= 1, else ValueError."""
-    if isinstance(stack, str):
-        try:
-            stack = int(stack)
-        except ValueError:
-            raise ValueError(f"stack must be an integer >= 1, got {stack!r}") from None
-    if isinstance(stack, bool) or not isinstance(stack, int) or stack < 1:
-        raise ValueError(f"stack must be an integer >= 1, got {stack!r}")
-    return stack
 
 
 def default_workers() -> int:
@@ -162,18 +103,12 @@ def run_sweep(
     save_weights: bool = False,
     progress: bool = True,
     desc: str = "runs",
-    stack: int | None = None,
 ) -> SweepResult:
-    """Run every spec not already done in ``store``; return what happened.
-
-    ``stack``: train up to this many compatible runs per task as one stacked network (see
-    the module docstring); default ``RGSC_STACK`` or 1.
-    """
+    """Run every spec not already done in ``store``; return what happened."""
     store = store or RunStore()
     executor = executor or os.environ.get("RGSC_EXECUTOR", "local")
     if executor not in EXECUTORS:
         raise ValueError(f"unknown executor {executor!r} (known: {', '.join(EXECUTORS)})")
-    stack = check_stack(os.environ.get("RGSC_STACK", "1") if stack is None else stack)
     unique = list({s.hash: s for s in specs}.values())
     # Checked here, in the parent, so partial or corrupted runs are warned about once.
     todo = [s for s in unique if not store.is_done(s)]
@@ -186,8 +121,7 @@ def run_sweep(
     try:
         if todo:
             runner = _run_local if executor == "local" else _run_ray
-            groups = stack_groups(todo, stack)
-            runner(groups, store, workers or default_workers(), save_weights, result, bar)
+            runner(todo, store, workers or default_workers(), save_weights, result, bar)
     except KeyboardInterrupt:
         result.interrupted = True
     finally:
@@ -205,15 +139,15 @@ def _record(result: SweepResult, spec: RunSpec, out: tuple, bar) -> None:
     bar.update(1)
 
 
-def _run_local(groups, store, workers, save_weights, result, bar) -> None:
-    queue = deque(groups)
+def _run_local(specs, store, workers, save_weights, result, bar) -> None:
+    queue = deque(specs)
     suspects: deque[RunSpec] = deque()
     while queue or suspects:
         if suspects:
             # A pool broke: rerun each run that was in flight alone, so only the run that
             # really kills its worker is reported, not its innocent neighbours.
             spec = suspects.popleft()
-            if _pool_round(deque([[spec]]), 1, store, save_weights, result, bar):
+            if _pool_round(deque([spec]), 1, store, save_weights, result, bar):
                 err = "worker process died (killed by a signal, or out of memory)"
                 result.failures.append(Failure(spec, err, "(no traceback: the process died)"))
                 bar.update(1)
@@ -222,26 +156,24 @@ def _run_local(groups, store, workers, save_weights, result, bar) -> None:
 
 
 def _pool_round(queue, workers, store, save_weights, result, bar) -> list[RunSpec]:
-    """Run the groups in ``queue`` in one pool until empty; if the pool breaks, return the
+    """Run the specs in ``queue`` in one pool until empty; if the pool breaks, return the
     runs in flight."""
     ctx = mp.get_context("spawn")  # fresh interpreters: no forked torch or RNG state
     pool = ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_init_worker)
-    running: dict[Future, list[RunSpec]] = {}
+    running: dict[Future, RunSpec] = {}
     try:
         while queue or running:
             while queue and len(running) < workers:
-                group = queue.popleft()
-                jsons = [s.to_json_dict() for s in group]
-                fut = pool.submit(_run_group, jsons, str(store.root), save_weights)
-                running[fut] = group
+                spec = queue.popleft()
+                fut = pool.submit(_run_one, spec.to_json_dict(), str(store.root), save_weights)
+                running[fut] = spec
             finished, _ = wait(running, return_when=FIRST_COMPLETED)
             for fut in finished:
-                outs = fut.result()  # raises BrokenProcessPool if a worker died
-                for spec, out in zip(running.pop(fut), outs, strict=True):
-                    _record(result, spec, out, bar)
+                out = fut.result()  # raises BrokenProcessPool if a worker died
+                _record(result, running.pop(fut), out, bar)
         return []
     except BrokenProcessPool:
-        return [s for group in running.values() for s in group]
+        return list(running.values())
     except KeyboardInterrupt:
         for proc in list((getattr(pool, "_processes", None) or {}).values()):
             proc.terminate()
@@ -250,7 +182,7 @@ def _pool_round(queue, workers, store, save_weights, result, bar) -> list[RunSpe
         pool.shutdown(wait=True, cancel_futures=True)
 
 
-def _run_ray(groups, store, workers, save_weights, result, bar) -> None:
+def _run_ray(specs, store, workers, save_weights, result, bar) -> None:
     try:
         import ray
     except ImportError:
@@ -262,22 +194,17 @@ def _run_ray(groups, store, workers, save_weights, result, bar) -> None:
         ray.init(include_dashboard=False, log_to_driver=False, **kw)
     try:
         remote = ray.remote(num_cpus=1, max_retries=0)(_ray_task)
-        refs = {
-            remote.remote([s.to_json_dict() for s in g], str(store.root), save_weights): g
-            for g in groups
-        }
+        refs = {remote.remote(s.to_json_dict(), str(store.root), save_weights): s for s in specs}
         pending = list(refs)
         while pending:
             ready, pending = ray.wait(pending, num_returns=1)
             for ref in ready:
-                group = refs[ref]
+                spec = refs[ref]
                 try:
-                    outs = ray.get(ref)
+                    out = ray.get(ref)
                 except Exception as e:  # noqa: BLE001 - e.g. the worker process crashed
-                    err, tb = f"{type(e).__name__}: {e}", traceback.format_exc()
-                    outs = [("failed", s.hash, err, tb) for s in group]
-                for spec, out in zip(group, outs, strict=True):
-                    _record(result, spec, out, bar)
+                    out = ("failed", spec.hash, f"{type(e).__name__}: {e}", traceback.format_exc())
+                _record(result, spec, out, bar)
     except KeyboardInterrupt:
         for ref in list(refs):
             ray.cancel(ref, force=True)
@@ -287,6 +214,6 @@ def _run_ray(groups, store, workers, save_weights, result, bar) -> None:
             ray.shutdown()
 
 
-def _ray_task(spec_jsons: list[dict[str, Any]], store_root: str, save_weights: bool) -> list:
+def _ray_task(spec_json: dict[str, Any], store_root: str, save_weights: bool) -> tuple:
     _init_worker()
-    return _run_group(spec_jsons, store_root, save_weights)
+    return _run_one(spec_json, store_root, save_weights)

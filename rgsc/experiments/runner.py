@@ -89,41 +89,24 @@ def _fault(spec: RunSpec) -> str | None:
     return None
 
 
-def execute(
-    spec: RunSpec,
-    store: RunStore,
-    *,
-    save_weights: bool = False,
-    group: Any = None,
-    slot: int = 0,
-) -> dict[str, Any]:
+def execute(spec: RunSpec, store: RunStore, *, save_weights: bool = False) -> dict[str, Any]:
     """Train and evaluate ``spec`` into ``store``; return its timings. Skips a done run.
 
     The run is claimed (an exclusive lock) for its whole duration. A second process that
     wants the same run waits for the claim, then finds it done and skips it, so two sweeps
     on one store never train or write the same run twice.
-
-    ``group``: a :class:`rgsc.agents.stacked.StackGroup` whose member ``slot`` this run's
-    agent becomes (its updates are then made jointly with the other members', with
-    bit-identical results); the run leaves the group however it ends.
     """
-    try:
-        with store.claim(spec, blocking=True):
-            if store.is_done(spec, warn=False):
-                return {**store.load_json(spec, "timings.json"), "skipped": True}
-            d = store.begin(spec)
-            try:
-                return _train_and_record(spec, store, d, save_weights, group, slot)
-            except NonFiniteError as e:
-                atomic_write_json(d / "FAILED.json", {"error": str(e), "env_step": e.env_step})
-                raise
-            except OSError as e:
-                raise StoreError(
-                    f"cannot write run {spec.hash} to {store.root}: {e.strerror}"
-                ) from e
-    finally:
-        if group is not None:
-            group.leave(slot)  # never leave the other members waiting for this one
+    with store.claim(spec, blocking=True):
+        if store.is_done(spec, warn=False):
+            return {**store.load_json(spec, "timings.json"), "skipped": True}
+        d = store.begin(spec)
+        try:
+            return _train_and_record(spec, store, d, save_weights)
+        except NonFiniteError as e:
+            atomic_write_json(d / "FAILED.json", {"error": str(e), "env_step": e.env_step})
+            raise
+        except OSError as e:
+            raise StoreError(f"cannot write run {spec.hash} to {store.root}: {e.strerror}") from e
 
 
 def _utc_now() -> str:
@@ -150,9 +133,7 @@ class _Guard:
             )
 
 
-def _train_and_record(
-    spec: RunSpec, store: RunStore, d, save_weights: bool, group: Any, slot: int
-) -> dict[str, Any]:
+def _train_and_record(spec: RunSpec, store: RunStore, d, save_weights: bool) -> dict[str, Any]:
     from rgsc.agents import DDPG
     from rgsc.evaluation import evaluate
 
@@ -164,12 +145,7 @@ def _train_and_record(
     t_start = time.perf_counter()
     started = _utc_now()
     config = spec.agent_config()
-    if group is None:
-        agent = DDPG.for_env(spec.env_id, config, seed=spec.seed)
-    else:
-        from rgsc.agents.stacked import StackedDDPG
-
-        agent = StackedDDPG.for_env(spec.env_id, config, spec.seed, group=group, slot=slot)
+    agent = DDPG.for_env(spec.env_id, config, seed=spec.seed)
     curriculum = curriculum_for(spec)
     checkpoints: list[dict[str, Any]] = []
     eval_s = 0.0
@@ -197,8 +173,6 @@ def _train_and_record(
         budget_steps=spec.budget_steps or None,
         eval_every_steps=every_steps or None,
     )
-    if group is not None:
-        group.leave(slot)  # training is over: the others go on without this agent
     train_s = time.perf_counter() - t_start - eval_s
     curve = pd.DataFrame(result.curve)
     if not np.all(np.isfinite(curve["return"].to_numpy(dtype=float))):
