@@ -211,7 +211,7 @@ def _update_impl() -> str:
     ``RGSC_NATIVE`` and the built library)."""
     from rgsc.agents import native
 
-    where = "C++ (rgsc.agents.native)" if native.extension() else "Python (manual_grad)"
+    where = "C++ (rgsc.agents.native)" if native.extension() else "autograd"
     return f"{where}, RGSC_NATIVE={native.mode()}"
 
 

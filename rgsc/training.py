@@ -1,14 +1,19 @@
-"""Train one DDPG policy on one fixed setting, checking the paper's success criterion as it goes.
+"""Train one DDPG policy on one fixed setting: the sweep's ``fixed`` method, for one run.
 
-This is ``rgsc train``. The sweep machinery (``rgsc.experiments``) is for many runs; this is
-for one run a person watches: a tqdm bar with the episode return, a protocol evaluation every
-``eval_every`` env steps on the training setting, and a folder with the policy, the learning
-curve, the checkpoints and a summary.
+:func:`train` is :func:`rgsc.curriculum.train_with_curriculum` with a
+:class:`~rgsc.curriculum.FixedCurriculum` and a budget in env steps, the loop every sweep
+run trains in, so its learning curve has the records' columns (``episode`` from 1,
+``env_step``, the setting, ``return``, ``length``, ``bandit_step``, ``wall_time``).
+:func:`train_single` is ``rgsc train``: it adds a tqdm bar, a check of the paper's success
+criterion on the training setting every ``eval_every`` env steps, and writes the run to a
+folder: the policy (``policy/``, :func:`rgsc.agents.load_policy` reads the folder), the
+curve, the checks and a summary.
 """
 
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -17,8 +22,53 @@ import pandas as pd
 from tqdm.auto import tqdm
 
 from rgsc.agents import DDPG, DDPGConfig
+from rgsc.curriculum import CurriculumResult, FixedCurriculum, train_with_curriculum
+from rgsc.curriculum.loop import setting_label
 from rgsc.evaluation import evaluate
+from rgsc.experiments.runner import tidy_eval_rows
 from rgsc.experiments.store import atomic_write_json, atomic_write_text
+
+
+def train(
+    env_id: str,
+    physics: dict[str, float],
+    total_steps: int,
+    seed: int,
+    config: DDPGConfig | None = None,
+    *,
+    eval_every: int | None = None,
+    eval_hook: Callable[[DDPG, int], Any] | None = None,
+    stop_when: Callable[[], bool] | None = None,
+    progress: Any = None,
+) -> tuple[DDPG, CurriculumResult]:
+    """Train DDPG on ``env_id`` with fixed ``physics`` for ``total_steps`` env steps.
+
+    Runs whole episodes until at least ``total_steps`` steps are done, each reset seeded
+    from ``seed`` as a sweep's ``fixed`` run is. ``eval_hook(agent, episodes_done)`` runs
+    each time the env steps pass a multiple of ``eval_every`` (non-None returns are kept in
+    ``result.evals``);
+    ``stop_when()`` may end training early; ``progress`` is a tqdm-like bar in env steps.
+    Returns the agent and the loop's result (``result.curve``: one row per episode).
+    """
+    if isinstance(total_steps, bool) or not isinstance(total_steps, int) or total_steps < 1:
+        raise ValueError(f"total_steps must be an integer >= 1, got {total_steps!r}")
+    if eval_every is not None and (isinstance(eval_every, bool) or eval_every < 0):
+        raise ValueError(f"eval_every must be None or an integer >= 0, got {eval_every!r}")
+    agent = DDPG.for_env(env_id, config or DDPGConfig(), seed=seed)
+    result = train_with_curriculum(
+        agent,
+        env_id,
+        FixedCurriculum(physics),
+        method="fixed",
+        budget_episodes=0,
+        seed=seed,
+        progress=progress,
+        eval_hook=None if eval_hook is None else lambda episode: eval_hook(agent, episode),
+        budget_steps=total_steps,
+        eval_every_steps=eval_every or None,
+        stop_when=stop_when,
+    )
+    return agent, result
 
 
 def _success(rows: list[dict[str, Any]]) -> float | None:
@@ -50,35 +100,42 @@ def train_single(
     out = Path(out)
     config = config or DDPGConfig()
     env = gym.make(env_id, **physics)  # validates physics before anything is written
-    agent = DDPG.for_env(env_id, config, seed=seed)
-    setting = dict(physics) or dict(env.unwrapped.physics)
-    curve: list[dict[str, Any]] = []
+    setting = {k: float(v) for k, v in (physics or env.unwrapped.physics).items()}
+    env.close()
+    label = setting_label(setting)
     checks: list[dict[str, Any]] = []
     first: tuple[int, float] | None = None
+    bar = tqdm(total=steps, unit="step", desc=f"{env_id} {label}", disable=not progress)
     t0 = time.perf_counter()
-    next_eval = eval_every
-    bar = tqdm(total=steps, unit="step", desc=f"{env_id} {setting}", disable=not progress)
-    while agent.global_step < steps:
-        before = agent.global_step
-        res = agent.train_episodes(env, 1, seeds=[seed] if not curve else None)
-        ret = float(res.episode_returns[0])
-        curve.append({"episode": len(curve) + 1, "env_step": agent.global_step, "return": ret,
-                      "wall_s": time.perf_counter() - t0})  # fmt: skip
-        bar.update(min(agent.global_step, steps) - min(before, steps))
-        bar.set_postfix(ret=f"{ret:.0f}")
-        if eval_every and agent.global_step >= next_eval:
-            next_eval += eval_every
-            rows = evaluate(env_id, agent.policy(), [setting])
-            value = _success(rows)
-            checks += [{**r, "test": str(r["test"]), "env_step": agent.global_step} for r in rows]
-            if value == 1.0 and first is None:
-                first = (agent.global_step, time.perf_counter() - t0)
-                bar.write(f"success criterion met at env step {agent.global_step}")
-                if until_success:
-                    break
-    bar.close()
+
+    def check(agent: DDPG, episode: int) -> None:
+        nonlocal first
+        rows = evaluate(env_id, agent.policy(), [setting])
+        checks.extend(
+            tidy_eval_rows("fixed", label, seed, rows, episode=episode, env_step=agent.global_step)
+        )
+        value = _success(rows)
+        bar.set_postfix(success=value, refresh=False)
+        if value == 1.0 and first is None:
+            first = (agent.global_step, time.perf_counter() - t0)
+            bar.write(f"success criterion met at env step {agent.global_step}")
+
+    try:
+        agent, result = train(
+            env_id,
+            setting,
+            steps,
+            seed,
+            config,
+            eval_every=eval_every,
+            eval_hook=check if eval_every else None,
+            stop_when=(lambda: first is not None) if until_success else None,
+            progress=bar,
+        )
+    finally:
+        bar.close()
     agent.save_policy(out / "policy", env_id=env_id, physics=setting)
-    atomic_write_text(out / "curve.csv", pd.DataFrame(curve).to_csv(index=False))
+    atomic_write_text(out / "curve.csv", result.curve_frame().to_csv(index=False))
     if checks:
         atomic_write_text(out / "checkpoints.csv", pd.DataFrame(checks).to_csv(index=False))
     summary = {

@@ -25,8 +25,8 @@ from rgsc.agents import (
     load_policy,
     train,
 )
-from rgsc.agents.ddpg import Critic, FastAdam
-from rgsc.agents.policy import Actor
+from rgsc.agents.networks import Actor, Critic
+from rgsc.agents.optim import FastAdam
 from rgsc.rollout import rollout
 
 ENV = "rgsc/Pendulum-v0"
@@ -214,22 +214,15 @@ def test_deterministic_bit_identical_weights():
         ("rgsc/CartPoleContinuous-v0", 8, {"batch_size": 20, "learning_starts": 20}),
     ],
 )
-@pytest.mark.parametrize("impl", ["python", "native"])
-def test_manual_gradients_equal_autograd_bitwise(
-    env_id, episodes, overrides, impl, use_native, monkeypatch
-):
-    """The default hand-written backward (rgsc.agents.manual_grad) is the autograd update,
-    made from Python or from C++ (rgsc.agents.native)."""
-    from rgsc.agents import manual_grad, native
+def test_cpp_update_equals_autograd_bitwise(env_id, episodes, overrides, use_native, monkeypatch):
+    """The default update, hand-written gradients in C++ (rgsc.agents.native), makes the
+    autograd reference's bits over whole training runs."""
+    from rgsc.agents import native
 
-    use_native(impl == "native")
+    use_native(True)
     calls = []
-    if impl == "native":
-        learn = native.NativeLearner.learn
-        monkeypatch.setattr(native.NativeLearner, "learn", lambda *a: calls.append(1) or learn(*a))
-    else:
-        learn = manual_grad.learn
-        monkeypatch.setattr(manual_grad, "learn", lambda *a: calls.append(1) or learn(*a))
+    learn = native.NativeLearner.learn
+    monkeypatch.setattr(native.NativeLearner, "learn", lambda *a: calls.append(1) or learn(*a))
 
     def run(grad: str) -> tuple[DDPG, np.ndarray]:
         cfg = DDPGConfig(device="cpu", grad=grad, **{**SMALL, **overrides})
@@ -326,16 +319,32 @@ def test_save_load_policy_round_trip(tmp_path):
         load_policy(tmp_path / "nothing")
 
 
-def test_train_convenience_curve():
+def test_train_one_setting_is_the_sweeps_fixed_run():
+    """``train`` is the sweep's loop: its curve has a record's columns and numbers."""
+    from rgsc.curriculum import FixedCurriculum, train_with_curriculum
+
     cfg = DDPGConfig(device="cpu", **SMALL)
-    agent, curve = train(
-        ENV, {"mass": 2.0}, 500, seed=0, config=cfg, eval_every=300, progress=False
-    )
+    seen = []
+    agent, res = train(
+        ENV, {"mass": 2.0}, 500, seed=0, config=cfg, eval_every=300,
+        eval_hook=lambda a, episode: seen.append((episode, a.global_step)) or a.global_step,
+    )  # fmt: skip
     assert agent.global_step == 600  # whole episodes
-    assert [row["episode"] for row in curve] == [0, 1]
-    assert [row["env_step"] for row in curve] == [300, 600]
-    assert all({"episode", "env_step", "return", "wall_s"} <= set(row) for row in curve)
-    assert all("eval_return" in row for row in curve)
+    assert [row["episode"] for row in res.curve] == [1, 2]
+    assert [row["env_step"] for row in res.curve] == [300, 600]
+    columns = ["episode", "env_step", "setting_index", "setting", "mass", "return", "length"]
+    assert list(res.curve[0]) == [*columns, "bandit_step", "wall_time"]
+    assert seen == [(1, 300), (2, 600)] and res.evals == [(1, 300), (2, 600)]
+    ref = DDPG.for_env(ENV, cfg, seed=0)
+    loop = train_with_curriculum(
+        ref, ENV, FixedCurriculum({"mass": 2.0}), "fixed", 0, seed=0, budget_steps=500
+    )
+    drop = [{k: v for k, v in r.items() if k != "wall_time"} for r in loop.curve]
+    assert [{k: v for k, v in r.items() if k != "wall_time"} for r in res.curve] == drop
+    assert all(torch.equal(x, y) for x, y in zip(params(agent), params(ref), strict=True))
+    # stop_when ends it after the episode where it first holds.
+    short, _ = train(ENV, {"mass": 2.0}, 5000, seed=0, config=cfg, stop_when=lambda: True)
+    assert short.global_step == 300
 
 
 def test_learns_pendulum_small_budget():
@@ -423,16 +432,16 @@ def test_fast_adam_matches_torch_adam_bitwise():
     assert all(p.grad is None for p in a)
 
 
-def test_manual_update_with_the_foreach_adam_fallback(monkeypatch):
-    """Where the fused kernel is missing, FastAdam steps torch's foreach Adam; the manual
-    update (under inference_mode, gradients handed over as lists) must still train, save
-    and resume exactly."""
-    from rgsc.agents import ddpg
+def test_update_with_the_foreach_adam_fallback(monkeypatch):
+    """Where the fused kernel is missing, FastAdam steps torch's foreach Adam (and the C++
+    update, which needs the fused state, stays off): training must still work, save and
+    resume exactly."""
+    from rgsc.agents import optim
 
-    monkeypatch.setattr(ddpg, "_fused_adam_works", lambda device_type: False)
+    monkeypatch.setattr(optim, "_fused_adam_works", lambda device_type: False)
     cfg = DDPGConfig(device="cpu", **SMALL)
     a = DDPG.for_env(ENV, cfg, seed=4)
-    assert a.critic_opt._state is None  # the fallback is in use
+    assert a.critic_opt._state is None and a.critic_opt.fused is None  # the fallback
     before = [p.clone() for p in a._online]
     a.train_episodes(make_env(), 1, seeds=[0])
     assert a.num_updates > 0

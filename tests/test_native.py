@@ -1,7 +1,7 @@
 """The C++ update (rgsc.agents.native): its switch, its fallback, and that it really runs.
 
-Bit-identity with the Python and autograd updates over whole training runs is in
-tests/test_ddpg.py (``test_manual_gradients_equal_autograd_bitwise``, both impls).
+Bit-identity with the autograd update over whole training runs is in tests/test_ddpg.py
+(``test_cpp_update_equals_autograd_bitwise``).
 """
 
 from __future__ import annotations
@@ -68,7 +68,7 @@ def test_bad_switch_value_is_one_line_naming_it(monkeypatch):
         native.extension.cache_clear()
 
 
-def test_switched_off_runs_python_with_the_same_results(use_native):
+def test_switched_off_runs_autograd_with_the_same_results(use_native):
     use_native(False)
     off = train()
     assert off._native is None and off.num_updates > 0
@@ -92,7 +92,7 @@ def _run(code: str, env: dict[str, str]) -> subprocess.CompletedProcess:
 
 def test_a_failed_build_falls_back_with_a_warning_or_fails_when_required(tmp_path):
     """No usable compiler (here: one that always fails), empty extension folder: ``auto``
-    warns once and trains on the Python path; ``1`` raises, naming the switch."""
+    warns once and trains with autograd; ``1`` raises, naming the switch."""
     code = (
         "import warnings, gymnasium as gym, rgsc\n"
         "from rgsc.agents import DDPG, DDPGConfig\n"
@@ -116,7 +116,7 @@ def test_a_failed_build_falls_back_with_a_warning_or_fails_when_required(tmp_pat
     assert not list((tmp_path / "ext").glob("*.so"))  # nothing half-built left to load
 
 
-def test_td_errors_match_the_python_path(use_native):
+def test_td_errors_match_the_autograd_path(use_native):
     """``_update``'s |TD| (what PER's priorities and the TD curriculum read) is the same."""
     use_native(False)
     a = train(prioritized=True)

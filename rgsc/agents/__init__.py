@@ -1,19 +1,31 @@
 """Learning agents: DDPG (Lillicrap et al., 2016, as in Emami's code) with uniform or
 prioritized replay, and the deterministic :class:`Policy` objects they produce.
 
+* :mod:`~rgsc.agents.config`: :class:`DDPGConfig`;
+* :mod:`~rgsc.agents.networks`: :class:`Actor` and :class:`Critic`;
+* :mod:`~rgsc.agents.optim`: ``FastAdam``, the optimiser;
+* :mod:`~rgsc.agents.ddpg`: the agent, :class:`DDPG`, with its autograd update;
+* :mod:`~rgsc.agents.native`: the same update in C++ (same bits, faster);
+* :mod:`~rgsc.agents.replay`, :mod:`~rgsc.agents.noise`, :mod:`~rgsc.agents.policy`.
+
 ``load_policy(path)`` loads a saved policy folder with only the actor network; it does not
-need the training code.
+need the training code. ``train`` (one fixed setting) is :func:`rgsc.training.train`.
 """
 
-from rgsc.agents.ddpg import DDPG, DDPGConfig, TrainResult, train
+from typing import Any
+
+from rgsc.agents.config import DDPGConfig
+from rgsc.agents.ddpg import DDPG, TrainResult
+from rgsc.agents.networks import Actor, Critic
 from rgsc.agents.noise import GaussianNoise, NoNoise, OrnsteinUhlenbeckNoise
-from rgsc.agents.policy import Actor, Policy, load_policy, save_policy
+from rgsc.agents.policy import Policy, load_policy, save_policy
 from rgsc.agents.replay import Batch, MinTree, PrioritizedReplayBuffer, ReplayBuffer, SumTree
 
 __all__ = [
     "DDPG",
     "Actor",
     "Batch",
+    "Critic",
     "DDPGConfig",
     "GaussianNoise",
     "MinTree",
@@ -28,3 +40,12 @@ __all__ = [
     "save_policy",
     "train",
 ]
+
+
+def __getattr__(name: str) -> Any:
+    # ``train`` runs the curriculum loop, which needs this package: imported on first use.
+    if name == "train":
+        from rgsc.training import train
+
+        return train
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -1,25 +1,27 @@
-"""The hand-written DDPG update made from C++: the same ATen calls without Python per op.
+"""DDPG's update with hand-written gradients, in C++: the autograd update's exact bits, faster.
 
-Why: after :mod:`rgsc.agents.manual_grad` an update is about a hundred tensor ops, and at
-batch 64 each op's Python call (argument parsing, wrapping the result) is a measurable
-share of it. ``native_update.cpp`` makes exactly those calls — the same kernels on the same
-operands in the same order, ``c10::InferenceMode`` as ``torch.inference_mode`` — from one
-C++ function, so the results are **bit-identical** to the Python path (tested over whole
-training runs, uniform and prioritized). Measured 1.16× per update here (paired blocks in
-one process; ``docs/decisions.md``, "Performance").
+``native_update.cpp`` computes :meth:`rgsc.agents.DDPG.reference_update` (the autograd
+version, the readable definition) with its backward passes written out: each step calls the
+kernel autograd's derivative formula calls, on operands of the same layout, in the same
+order, under ``c10::InferenceMode``, so the results are **bit-identical** to autograd's
+(``tests/test_ddpg.py`` checks whole training runs, uniform and prioritized, several batch
+sizes, depths and action sizes). It skips autograd's graph and Python's cost per op.
+
+**The interface.** The agent hands over its tensors once, as an :class:`UpdateTensors`
+(networks, targets, both optimisers' :class:`~rgsc.agents.optim.AdamState`), and the
+learner updates them in place; it reads nothing else of the agent.
 
 **Build.** Compiled on first use with ``torch.utils.cpp_extension`` (a C++ compiler and
-``ninja``; about 25 s here) into :func:`rgsc.paths.extensions_dir`, under a name that
-hashes the source, torch's version and the Python ABI, so a change to any of them builds
-anew. Concurrent processes (a sweep's workers) take an ``flock`` in turn: one builds, the
-others then load its library. A finished library is loaded directly, without
-``cpp_extension`` (whose import pulls in setuptools). ``make install`` builds it once.
+``ninja``) into :func:`rgsc.paths.extensions_dir`, under a name that hashes the source,
+torch's version and the Python ABI, so a change to any of them builds anew. Concurrent
+processes (a sweep's workers) take an ``flock`` in turn: one builds, the others then load
+its library. A finished library is loaded directly, without ``cpp_extension`` (whose import
+pulls in setuptools). ``make install`` builds it once.
 
 **Switch.** ``RGSC_NATIVE``: ``auto`` (default: use it if it builds, else warn once and
-use the Python path), ``0`` (never), ``1`` (require it: an error if it cannot be built).
-It is an environment variable rather than a :class:`~rgsc.agents.ddpg.DDPGConfig` field
-because it changes no number, so it must not change a run's content hash. CPU only: on
-CUDA the Python path runs (the C++ calls would dispatch there too, but it is not tested).
+use autograd), ``0`` (never), ``1`` (require it: an error if it cannot be built). It is an
+environment variable rather than a config field because it changes no number. CPU only: on
+CUDA autograd runs (the C++ calls would dispatch there too, but it is not tested).
 """
 
 from __future__ import annotations
@@ -38,14 +40,14 @@ import tempfile
 import warnings
 from pathlib import Path
 from types import ModuleType
-from typing import TYPE_CHECKING, Any
+from typing import NamedTuple
 
 import torch
 
+from rgsc.agents.networks import Actor, Critic
+from rgsc.agents.optim import AdamState
+from rgsc.agents.replay import Batch
 from rgsc.paths import extensions_dir
-
-if TYPE_CHECKING:  # pragma: no cover
-    from rgsc.agents.ddpg import DDPG
 
 SOURCE = Path(__file__).with_name("native_update.cpp")
 CFLAGS = ("-O2",)
@@ -139,74 +141,79 @@ def extension() -> ModuleType | None:
         if m == "1":
             raise RuntimeError(f"RGSC_NATIVE=1 but the C++ update cannot be built: {first}") from e
         warnings.warn(
-            f"rgsc: the C++ update could not be built ({first}); using the Python path "
-            "(same results, ~1.15x slower updates). Set RGSC_NATIVE=0 to silence this.",
+            f"rgsc: the C++ update could not be built ({first}); using autograd "
+            "(same results, slower updates). Set RGSC_NATIVE=0 to silence this.",
             RuntimeWarning,
             stacklevel=2,
         )
         return None
 
 
-def _flat_actor(net: Any) -> list[torch.Tensor]:
-    out = [t for wb in net.hidden for t in wb]
-    return [*out, *net.out, net.offset, net.scale]
+def actor_tensors(actor: Actor) -> list[torch.Tensor]:
+    """``[w_1, b_1, …, w_out, b_out, offset, scale]``: the actor as the C++ reads it."""
+    layers = [*actor.hidden, actor.out]
+    return [t for m in layers for t in (m.weight, m.bias)] + [
+        actor.action_offset,
+        actor.action_scale,
+    ]
 
 
-def _flat_critic(net: Any) -> list[torch.Tensor]:
-    out = [*net.obs, *net.joint_h, net.joint_a]
-    return [*out, *(t for wb in net.hidden for t in wb), *net.out]
+def critic_tensors(critic: Critic) -> list[torch.Tensor]:
+    """``[w_obs, b_obs, w_jh, b_jh, w_ja, w_2, b_2, …, w_out, b_out]``, as the C++ reads it."""
+    head = [critic.fc_obs.weight, critic.fc_obs.bias, critic.joint_h.weight, critic.joint_h.bias]
+    rest = [t for m in [*critic.hidden, critic.out] for t in (m.weight, m.bias)]
+    return [*head, critic.joint_a.weight, *rest]
+
+
+class UpdateTensors(NamedTuple):
+    """Everything the C++ update reads and writes, all updated in place."""
+
+    actor: list[torch.Tensor]
+    """:func:`actor_tensors` of the online actor."""
+    critic: list[torch.Tensor]
+    """:func:`critic_tensors` of the online critic."""
+    actor_target: list[torch.Tensor]
+    critic_target: list[torch.Tensor]
+    online: list[torch.Tensor]
+    """The online parameters, actor's then critic's, in ``parameters()`` order."""
+    target: list[torch.Tensor]
+    """The target parameters in the same order: ``target ← target + τ (online − target)``."""
+    actor_opt: AdamState
+    critic_opt: AdamState
+    gamma: float
+    tau: float
+    prioritized: bool
+    """Weight the critic's squared TD errors by the batch's importance weights."""
 
 
 class NativeLearner:
-    """One agent's update in C++, holding its tensors (built at the agent's first update).
+    """The C++ update over one agent's :class:`UpdateTensors`, for batches of ``batch_size``."""
 
-    Valid while the agent's optimisers keep the state it was built on (a loaded state
-    replaces it: :meth:`valid` is then false and the agent builds a new one).
-    """
-
-    def __init__(self, agent: DDPG, seeds: Any):
+    def __init__(self, tensors: UpdateTensors, batch_size: int):
         ext = extension()
-        if ext is None:  # pragma: no cover - callers check available() first
+        if ext is None:  # pragma: no cover - callers check extension() first
             raise RuntimeError("the C++ update is not available")
-        net, ao, co, c = agent._layers, agent.actor_opt, agent.critic_opt, agent.config
-        self._key = (ao._state, ao._shared, co._state, co._shared)
-        self.n = seeds.n
+        t, ao, co = tensors, tensors.actor_opt, tensors.critic_opt
+        self.tensors, self.batch_size = tensors, int(batch_size)
+        # ∂ mean(·)/∂x as autograd seeds it (ones / n), and −1/n for the actor's −mean(Q).
+        like = torch.zeros(self.batch_size, 1, device=ao.step.device)
+        with torch.inference_mode():
+            mean = torch.ones_like(like) / like.numel()
+            neg_mean = torch.full_like(like, -1.0) / like.numel()
         self._impl = ext.Learner(
-            _flat_actor(net.actor),
-            _flat_critic(net.critic),
-            _flat_actor(net.actor_target),
-            _flat_critic(net.critic_target),
-            agent._online,
-            agent._target,
-            ao.params, *ao._state, ao._shared, ao.lr, ao.weight_decay,
-            co.params, *co._state, co._shared, co.lr, co.weight_decay,
-            seeds.mean, seeds.neg_mean, float(c.gamma), float(c.tau),
+            t.actor, t.critic, t.actor_target, t.critic_target, t.online, t.target,
+            ao.params, ao.exp_avg, ao.exp_avg_sq, ao.step, ao.lr, ao.weight_decay,
+            co.params, co.exp_avg, co.exp_avg_sq, co.step, co.lr, co.weight_decay,
+            mean, neg_mean, float(t.gamma), float(t.tau),
         )  # fmt: skip
-        self._weights = bool(c.prioritized)
-
-    @staticmethod
-    def usable(agent: DDPG) -> bool:
-        """Can this agent's update run in C++ now? (CPU, fused Adam with one step count.)"""
-        ao, co = agent.actor_opt, agent.critic_opt
-        return (
-            agent.device.type == "cpu"
-            and ao._shared is not None
-            and co._shared is not None
-            and extension() is not None
-        )
-
-    def valid(self, agent: DDPG, n: int) -> bool:
-        ao, co = agent.actor_opt, agent.critic_opt
-        now = (ao._state, ao._shared, co._state, co._shared)
-        return n == self.n and all(a is b for a, b in zip(self._key, now, strict=True))
 
     def act(self, obs: torch.Tensor) -> torch.Tensor:
-        """The actor's output for ``obs`` (:func:`rgsc.agents.manual_grad.actor_forward`)."""
+        """The actor's output for ``obs`` (the same ops as :meth:`Actor.forward`)."""
         return self._impl.act(obs)
 
-    def learn(self, b: Any) -> torch.Tensor:
-        """:func:`rgsc.agents.manual_grad.learn` on batch ``b``; returns its TD errors."""
-        w = b.weights if self._weights else None
+    def learn(self, b: Batch) -> torch.Tensor:
+        """One update on batch ``b`` (``batch_size`` rows); returns its TD errors."""
+        w = b.weights if self.tensors.prioritized else None
         return self._impl.learn(b.obs, b.actions, b.rewards, b.next_obs, b.dones, w)
 
 
@@ -221,7 +228,7 @@ def main(verbose: bool = False) -> int:
             return 0
         mod = build(verbose=verbose)
     except Exception as e:
-        print(f"rgsc: C++ update not built ({e}); training will use the Python path")
+        print(f"rgsc: C++ update not built ({e}); training will use autograd")
         return 1 if mode() == "1" else 0
     took = time.perf_counter() - t0
     print(f"rgsc: C++ update ready: {mod.__name__} in {extensions_dir()} ({took:.1f} s)")

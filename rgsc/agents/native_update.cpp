@@ -1,5 +1,12 @@
-// DDPG's hand-written update (rgsc/agents/manual_grad.py::learn), the same ATen calls
-// made from C++: no Python call per op. Same kernels, same operands, same order.
+// DDPG's update (rgsc/agents/ddpg.py, DDPG.reference_update) with its backward passes
+// written out, bit-identical to autograd's. Each step calls the kernel autograd's derivative
+// formula calls, on operands of the same layout: for y = x W^T + b (addmm) the input
+// gradient is mm(g, W), the weight gradient mm(g^T, x) and the bias gradient sum(g, 0);
+// ReLU's is threshold_backward(g, y, 0) and tanh's tanh_backward(g, y). The losses'
+// gradients are formed in autograd's order: mean divides a tensor of ones by the batch size
+// (the seeds `mean`, `neg_mean`); square gives g * (2 td); w * td^2 gives (g * w) * (2 td).
+// No tensor receives two gradient contributions, so there is no accumulation order to
+// match. A batch of one is left to autograd, which picks other kernels for one row.
 #include <ATen/ATen.h>
 #include <c10/core/InferenceMode.h>
 #include <torch/csrc/utils/pybind.h>

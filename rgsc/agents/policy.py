@@ -1,4 +1,4 @@
-"""Deterministic policies: the actor network, saving it, and loading it without the trainer.
+"""Deterministic policies: the actor wrapped for use, saved, and loaded without the trainer.
 
 A saved policy is a folder with two files:
 
@@ -12,76 +12,22 @@ Each file is written atomically (temp file in the same folder, then ``os.replace
 
 from __future__ import annotations
 
-import itertools
 import json
 import os
 import tempfile
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import torch
-from torch import nn
-from torch.nn import functional as F
+
+from rgsc.agents.networks import Actor
 
 FORMAT = "rgsc-policy"
 FORMAT_VERSION = 1
 ACTOR_FILE = "actor.pt"
 META_FILE = "policy.json"
-
-
-def fan_in_uniform_(layer: nn.Linear, generator: torch.Generator, bound: float | None = None):
-    """Lillicrap et al.'s init: weights and biases ~ U[-b, b], ``b = 1/√fan_in`` by default."""
-    b = 1.0 / float(layer.in_features) ** 0.5 if bound is None else float(bound)
-    with torch.no_grad():
-        nn.init.uniform_(layer.weight, -b, b, generator=generator)
-        nn.init.uniform_(layer.bias, -b, b, generator=generator)
-
-
-class Actor(nn.Module):
-    """``obs → h1 → h2 → … → act``: ReLU hidden layers, then ``tanh`` scaled to the bounds.
-
-    The output is ``offset + scale · tanh(·)`` with ``scale = (high − low)/2`` and
-    ``offset = (high + low)/2`` (for the usual symmetric bounds, ``high · tanh``).
-    """
-
-    def __init__(
-        self,
-        obs_dim: int,
-        act_dim: int,
-        action_low: Sequence[float] | np.ndarray,
-        action_high: Sequence[float] | np.ndarray,
-        hidden_sizes: Sequence[int] = (400, 300),
-        *,
-        generator: torch.Generator | None = None,
-        final_init: float = 3e-3,
-    ):
-        super().__init__()
-        low = torch.as_tensor(np.asarray(action_low, dtype=np.float32).reshape(act_dim))
-        high = torch.as_tensor(np.asarray(action_high, dtype=np.float32).reshape(act_dim))
-        self.obs_dim = int(obs_dim)
-        self.act_dim = int(act_dim)
-        self.hidden_sizes = tuple(int(h) for h in hidden_sizes)
-        sizes = (self.obs_dim, *self.hidden_sizes)
-        self.hidden = nn.ModuleList(nn.Linear(a, b) for a, b in itertools.pairwise(sizes))
-        self.out = nn.Linear(sizes[-1], self.act_dim)
-        self.register_buffer("action_scale", (high - low) / 2.0)
-        self.register_buffer("action_offset", (high + low) / 2.0)
-        if generator is not None:
-            for layer in self.hidden:
-                fan_in_uniform_(layer, generator)
-            fan_in_uniform_(self.out, generator, final_init)
-
-    def forward(self, obs: torch.Tensor) -> torch.Tensor:
-        # F.linear on the layers' own parameters is exactly nn.Linear.forward, without a
-        # module call per layer: that overhead is ~10% of a 60-row evaluation step.
-        x = obs
-        for layer in self.hidden:
-            x = torch.relu(F.linear(x, layer.weight, layer.bias))
-        out = self.out
-        y = torch.tanh(F.linear(x, out.weight, out.bias))
-        return torch.addcmul(self.action_offset, self.action_scale, y)
 
 
 class Policy:

@@ -254,6 +254,7 @@ def train_with_curriculum(
     *,
     budget_steps: int | None = None,
     eval_every_steps: int | None = None,
+    stop_when: Callable[[], bool] | None = None,
 ) -> CurriculumResult:
     """Train ``agent`` for ``budget_episodes`` training episodes under ``curriculum``, or,
     where ``budget_steps`` is given (and ``budget_episodes`` is 0 or None), until that many
@@ -274,6 +275,8 @@ def train_with_curriculum(
 
     ``env`` defaults to ``gymnasium.make(env_id, **curriculum.settings[0])``; the physics of
     each episode are set with ``env.unwrapped.set_physics(**setting)`` before its reset.
+    ``stop_when()``, if given, is asked after every chunk; True ends training there, before
+    the budget is spent.
     """
     if method not in METHODS:
         raise ValueError(f"unknown method {method!r} (known: {', '.join(METHODS)})")
@@ -318,6 +321,8 @@ def train_with_curriculum(
     progress_done = 0
 
     def exhausted() -> bool:
+        if stop_when is not None and done and stop_when():
+            return True
         return result.env_steps >= steps_budget if steps_budget else done >= budget
 
     def draw_seeds(n: int) -> list[int]:

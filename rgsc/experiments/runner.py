@@ -47,14 +47,19 @@ def curriculum_for(spec: RunSpec):
     return make_curriculum(spec.method, spec.variables_dict, seed=spec.seed, **kw)
 
 
-def _tidy(spec: RunSpec, rows: list[dict[str, Any]], **extra: Any) -> list[dict[str, Any]]:
+def tidy_eval_rows(
+    method: str, train: str, trial: int, rows: list[dict[str, Any]], **extra: Any
+) -> list[dict[str, Any]]:
+    """:func:`rgsc.evaluation.evaluate`'s rows as a record's ``eval.csv`` / ``checkpoints.csv``
+    rows: method, training label, test label, trial, ``extra`` (episode, env step), metric,
+    value, then the test setting's values as ``test_<name>``."""
     out = []
     for r in rows:
         row = {
-            "method": spec.method,
-            "train": spec.train_label,
+            "method": method,
+            "train": train,
             "test": setting_label(r["test"]),
-            "trial": spec.seed,
+            "trial": trial,
             **extra,
             "metric": r["metric"],
             "value": r["value"],
@@ -62,6 +67,10 @@ def _tidy(spec: RunSpec, rows: list[dict[str, Any]], **extra: Any) -> list[dict[
         row.update({f"test_{k}": v for k, v in r["test"].items()})
         out.append(row)
     return out
+
+
+def _tidy(spec: RunSpec, rows: list[dict[str, Any]], **extra: Any) -> list[dict[str, Any]]:
+    return tidy_eval_rows(spec.method, spec.train_label, spec.seed, rows, **extra)
 
 
 def _all_finite(agent: Any) -> bool:
