@@ -54,6 +54,10 @@ class TrainResult(NamedTuple):
     """Gradient updates made."""
 
 
+#: The agent's torch parts, as :meth:`DDPG.state_dict` names them.
+_TORCH_PARTS = ("actor", "critic", "actor_target", "critic_target", "actor_opt", "critic_opt")
+
+
 def _episode_cap(env: gym.Env) -> int | None:
     """The registered episode length of ``env`` (wrapped or unwrapped), if any."""
     spec = env.spec
@@ -341,13 +345,9 @@ class DDPG:
                 progress.update(1)
                 progress.set_postfix(ret=f"{ep_return:.1f}", refresh=False)
 
-        return TrainResult(
-            returns,
-            lengths,
-            np.concatenate(td_log) if td_log else np.zeros(0),
-            self.global_step - steps0,
-            self.num_updates - updates0,
-        )
+        td = np.concatenate(td_log) if td_log else np.zeros(0)
+        steps, updates = self.global_step - steps0, self.num_updates - updates0
+        return TrainResult(returns, lengths, td, steps, updates)
 
     def td_errors(
         self,
@@ -378,16 +378,7 @@ class DDPG:
     def state_dict(self) -> dict[str, Any]:
         """A snapshot (deep copy) of everything needed to resume bit-exactly: networks,
         optimisers, replay contents, noise state and RNG states, counters and config."""
-        torch_state = copy.deepcopy(
-            {
-                "actor": self.actor.state_dict(),
-                "critic": self.critic.state_dict(),
-                "actor_target": self.actor_target.state_dict(),
-                "critic_target": self.critic_target.state_dict(),
-                "actor_opt": self.actor_opt.state_dict(),
-                "critic_opt": self.critic_opt.state_dict(),
-            }
-        )
+        torch_state = copy.deepcopy({k: getattr(self, k).state_dict() for k in _TORCH_PARTS})
         return {
             "config": self.config.to_dict(),
             "seed": self.seed,
@@ -422,12 +413,8 @@ class DDPG:
         if diff:
             raise ValueError(f"state was saved with a different config: {', '.join(diff)}")
         self.seed = int(d["seed"])
-        self.actor.load_state_dict(d["actor"])
-        self.critic.load_state_dict(d["critic"])
-        self.actor_target.load_state_dict(d["actor_target"])
-        self.critic_target.load_state_dict(d["critic_target"])
-        self.actor_opt.load_state_dict(d["actor_opt"])
-        self.critic_opt.load_state_dict(d["critic_opt"])
+        for k in _TORCH_PARTS:
+            getattr(self, k).load_state_dict(d[k])
         self.buffer.load_state_dict(d["buffer"])
         self.noise.load_state_dict(d["noise"])
         self.global_step = int(d["global_step"])
