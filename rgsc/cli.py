@@ -10,7 +10,7 @@
 
 Exit codes: 2 means bad input and nothing else (an unknown experiment, profile, notebook,
 env, method or physics key, a negative or non-numeric value, a budget of 0, a bad
-``RGSC_EXECUTOR`` / ``RGSC_STACK``, an output path that is a file, a missing kernel), reported
+``RGSC_EXECUTOR``, an output path that is a file, a missing kernel), reported
 in one line on stderr before any work starts or anything in the store is touched. An error
 during the work itself (a failing notebook, a full disk, a bug) is exit code 1, also one
 line: ``rgsc: error: ...``. A sweep's failed runs are listed with their tracebacks.
@@ -117,14 +117,6 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--profile", default="paper", help="smoke, quick or paper")
     r.add_argument("--workers", type=_positive_int, default=None)
     r.add_argument("--executor", default=None, help="local (default) or ray")
-    r.add_argument(
-        "--stack",
-        type=_positive_int,
-        default=None,
-        help="train up to N compatible runs per process as one stacked network: "
-        "bit-identical records; measured slower on this 2-vCPU CPU, meant for GPUs "
-        "(default 1 or $RGSC_STACK)",
-    )
     r.add_argument(
         "--save-weights",
         action="store_true",
@@ -235,7 +227,7 @@ def _experiment_names(name: str) -> list[str]:
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
-    from rgsc.experiments.executors import EXECUTORS, check_stack, run_sweep
+    from rgsc.experiments.executors import EXECUTORS, run_sweep
     from rgsc.experiments.profiles import all_specs, experiment_specs, get_profile
 
     with _input_check():
@@ -246,7 +238,6 @@ def _cmd_run(args: argparse.Namespace) -> int:
             raise UsageError(f"unknown executor {executor!r} (known: {', '.join(EXECUTORS)})")
         if executor == "ray" and importlib.util.find_spec("ray") is None:
             raise UsageError("executor 'ray' needs ray: pip install 'rgsc[ray]'")
-        check_stack(os.environ.get("RGSC_STACK", "1") if args.stack is None else args.stack)
         if args.experiment == "all":
             specs = all_specs(args.profile)
         elif args.experiment == "budgets":
@@ -259,7 +250,6 @@ def _cmd_run(args: argparse.Namespace) -> int:
         specs,
         executor=args.executor,
         workers=args.workers,
-        stack=args.stack,
         save_weights=args.save_weights or get_profile(args.profile).save_weights,
         progress=not args.no_progress,
         desc=f"{args.experiment} [{args.profile}]",

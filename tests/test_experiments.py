@@ -229,7 +229,6 @@ def test_atomic_write_leaves_no_temp_files(tmp_path):
         (["export", "--profile", "nope", "--out", "x"], "nope"),
         (["report", "--profile", "nope"], "nope"),
         (["report"], "--profile"),
-        (["run", "table1", "--profile", "smoke", "--stack", "0"], "0"),
         (["frobnicate"], "frobnicate"),
     ],
 )  # fmt: skip
@@ -248,7 +247,7 @@ def test_cli_bad_input_is_one_line_exit_2_and_store_untouched(
     assert not (tmp_path / "x").exists()
 
 
-@pytest.mark.parametrize(("var", "value"), [("RGSC_EXECUTOR", "slurm"), ("RGSC_STACK", "four")])
+@pytest.mark.parametrize(("var", "value"), [("RGSC_EXECUTOR", "slurm")])
 def test_cli_bad_environment_variable_is_a_usage_error(var, value, tmp_path, monkeypatch, capsys):
     monkeypatch.setenv("RGSC_RUNS", str(tmp_path / "store"))
     monkeypatch.setenv(var, value)
@@ -292,3 +291,27 @@ def test_cli_error_during_the_work_is_exit_1_in_one_line(
     monkeypatch.setattr(importlib.import_module(module), name, broken)
     assert main(argv) == 1
     assert capsys.readouterr().err == "rgsc: error: ValueError: deep inside the work\n"
+
+
+@pytest.mark.parametrize("profile", ["quick", "paper"])
+def test_committed_records_keep_their_hashes(profile):
+    """Every committed record's folder is named by the hash the code gives its spec today.
+
+    A renamed or re-defaulted config field, or any change to canonical JSON, would orphan
+    these records: ``quick``'s 72 are exactly ``all_specs("quick")``, and each ``paper``
+    record is a run of ``all_specs("paper")`` or of the budget study.
+    """
+    from rgsc.paths import committed_runs
+
+    root = committed_runs(profile)
+    dirs = {p.name for p in root.iterdir() if (p / "spec.json").is_file()}
+    assert dirs
+    for name in dirs:
+        stored = json.loads((root / name / "spec.json").read_text())
+        spec = RunSpec.from_json_dict(stored)
+        assert spec.hash == name
+        assert spec.to_json_dict() == stored
+    known = {s.hash for s in all_specs(profile)} | {s.hash for s in budget_specs(profile)}
+    if profile == "quick":
+        assert dirs == {s.hash for s in all_specs("quick")}
+    assert dirs <= known

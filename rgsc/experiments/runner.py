@@ -47,14 +47,19 @@ def curriculum_for(spec: RunSpec):
     return make_curriculum(spec.method, spec.variables_dict, seed=spec.seed, **kw)
 
 
-def _tidy(spec: RunSpec, rows: list[dict[str, Any]], **extra: Any) -> list[dict[str, Any]]:
+def tidy_eval_rows(
+    method: str, train: str, trial: int, rows: list[dict[str, Any]], **extra: Any
+) -> list[dict[str, Any]]:
+    """:func:`rgsc.evaluation.evaluate`'s rows as a record's ``eval.csv`` / ``checkpoints.csv``
+    rows: method, training label, test label, trial, ``extra`` (episode, env step), metric,
+    value, then the test setting's values as ``test_<name>``."""
     out = []
     for r in rows:
         row = {
-            "method": spec.method,
-            "train": spec.train_label,
+            "method": method,
+            "train": train,
             "test": setting_label(r["test"]),
-            "trial": spec.seed,
+            "trial": trial,
             **extra,
             "metric": r["metric"],
             "value": r["value"],
@@ -62,6 +67,10 @@ def _tidy(spec: RunSpec, rows: list[dict[str, Any]], **extra: Any) -> list[dict[
         row.update({f"test_{k}": v for k, v in r["test"].items()})
         out.append(row)
     return out
+
+
+def _tidy(spec: RunSpec, rows: list[dict[str, Any]], **extra: Any) -> list[dict[str, Any]]:
+    return tidy_eval_rows(spec.method, spec.train_label, spec.seed, rows, **extra)
 
 
 def _all_finite(agent: Any) -> bool:
@@ -89,41 +98,24 @@ def _fault(spec: RunSpec) -> str | None:
     return None
 
 
-def execute(
-    spec: RunSpec,
-    store: RunStore,
-    *,
-    save_weights: bool = False,
-    group: Any = None,
-    slot: int = 0,
-) -> dict[str, Any]:
+def execute(spec: RunSpec, store: RunStore, *, save_weights: bool = False) -> dict[str, Any]:
     """Train and evaluate ``spec`` into ``store``; return its timings. Skips a done run.
 
     The run is claimed (an exclusive lock) for its whole duration. A second process that
     wants the same run waits for the claim, then finds it done and skips it, so two sweeps
     on one store never train or write the same run twice.
-
-    ``group``: a :class:`rgsc.agents.stacked.StackGroup` whose member ``slot`` this run's
-    agent becomes (its updates are then made jointly with the other members', with
-    bit-identical results); the run leaves the group however it ends.
     """
-    try:
-        with store.claim(spec, blocking=True):
-            if store.is_done(spec, warn=False):
-                return {**store.load_json(spec, "timings.json"), "skipped": True}
-            d = store.begin(spec)
-            try:
-                return _train_and_record(spec, store, d, save_weights, group, slot)
-            except NonFiniteError as e:
-                atomic_write_json(d / "FAILED.json", {"error": str(e), "env_step": e.env_step})
-                raise
-            except OSError as e:
-                raise StoreError(
-                    f"cannot write run {spec.hash} to {store.root}: {e.strerror}"
-                ) from e
-    finally:
-        if group is not None:
-            group.leave(slot)  # never leave the other members waiting for this one
+    with store.claim(spec, blocking=True):
+        if store.is_done(spec, warn=False):
+            return {**store.load_json(spec, "timings.json"), "skipped": True}
+        d = store.begin(spec)
+        try:
+            return _train_and_record(spec, store, d, save_weights)
+        except NonFiniteError as e:
+            atomic_write_json(d / "FAILED.json", {"error": str(e), "env_step": e.env_step})
+            raise
+        except OSError as e:
+            raise StoreError(f"cannot write run {spec.hash} to {store.root}: {e.strerror}") from e
 
 
 def _utc_now() -> str:
@@ -150,9 +142,7 @@ class _Guard:
             )
 
 
-def _train_and_record(
-    spec: RunSpec, store: RunStore, d, save_weights: bool, group: Any, slot: int
-) -> dict[str, Any]:
+def _train_and_record(spec: RunSpec, store: RunStore, d, save_weights: bool) -> dict[str, Any]:
     from rgsc.agents import DDPG
     from rgsc.evaluation import evaluate
 
@@ -164,12 +154,7 @@ def _train_and_record(
     t_start = time.perf_counter()
     started = _utc_now()
     config = spec.agent_config()
-    if group is None:
-        agent = DDPG.for_env(spec.env_id, config, seed=spec.seed)
-    else:
-        from rgsc.agents.stacked import StackedDDPG
-
-        agent = StackedDDPG.for_env(spec.env_id, config, spec.seed, group=group, slot=slot)
+    agent = DDPG.for_env(spec.env_id, config, seed=spec.seed)
     curriculum = curriculum_for(spec)
     checkpoints: list[dict[str, Any]] = []
     eval_s = 0.0
@@ -197,8 +182,6 @@ def _train_and_record(
         budget_steps=spec.budget_steps or None,
         eval_every_steps=every_steps or None,
     )
-    if group is not None:
-        group.leave(slot)  # training is over: the others go on without this agent
     train_s = time.perf_counter() - t_start - eval_s
     curve = pd.DataFrame(result.curve)
     if not np.all(np.isfinite(curve["return"].to_numpy(dtype=float))):
