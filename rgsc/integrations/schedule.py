@@ -71,7 +71,7 @@ def method_of(curriculum: Any) -> str:
 
 
 def _space_mismatch(what: str, expected: gym.Space, got: gym.Space, whose: str) -> str:
-    return f"{whose} {what} space {got} does not match the model's {expected}"
+    return f"the model's {what} space {expected} does not match {whose} {what} space {got}"
 
 
 class CurriculumSchedule:
@@ -188,12 +188,12 @@ class CurriculumSchedule:
             raise ValueError("eval_env must be a separate env, not the training env")
         if action_space is not None and env.action_space != action_space:
             raise ValueError(
-                _space_mismatch("action", action_space, env.action_space, "eval env's")
+                _space_mismatch("action", action_space, env.action_space, "the eval env's")
             )
         if observation_space is not None and env.observation_space != observation_space:
             raise ValueError(
                 _space_mismatch("observation", observation_space, env.observation_space,
-                                "eval env's")
+                                "the eval env's")
             )  # fmt: skip
         if self._max_eval_steps is None and episode_length_limit(env) is None:
             raise ValueError(
