@@ -7,7 +7,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 PROFILE ?= paper
-EXTRAS ?= dev,ray
+EXTRAS ?= dev,ray,sb3
 KERNEL := rgsc
 # The run store. quick and paper reuse their committed records (data/runs/<profile>); smoke,
 # and FRESH=1 (retrain from scratch, leaving the committed records alone), use runs/<profile>.

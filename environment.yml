@@ -30,3 +30,5 @@ dependencies:
       - "pytest-timeout>=2.2"
       # extra: ray
       - "ray>=2.9"
+      # extra: sb3
+      - "stable-baselines3>=2.3"

@@ -19,6 +19,7 @@ def test_environment_yml_mirrors_pyproject():
     project = _pyproject()
     wanted = set(project["dependencies"]) | set(project["optional-dependencies"]["dev"])
     wanted |= set(project["optional-dependencies"]["ray"])
+    wanted |= set(project["optional-dependencies"]["sb3"])
     text = (ROOT / "environment.yml").read_text()
     listed = {
         line.strip()[2:].strip().strip('"')
