@@ -346,6 +346,74 @@ def budget_notebook() -> dict:
     }
 
 
+def sb3_notebook() -> dict:
+    title = "RGSC for any agent — Stable-Baselines3's SAC and PPO, against joint sampling"
+    cells = [
+        (
+            "md",
+            f"# {title}\n\nRGSC outside rgsc's own DDPG: `rgsc.integrations` wraps any "
+            "Gymnasium env (`CurriculumWrapper`: the curriculum's setting at every reset) and "
+            "runs Algorithm 1 around `model.learn` (`RGSCCallback`). Two tasks, each with RGSC "
+            "and with joint (uniform) sampling: SB3's **SAC** on `rgsc/Pendulum-v0` over the "
+            "five training masses, scored with Table 1's protocol (10 test masses, success "
+            "rate over trials); and SB3's **PPO** on Gymnasium's own `CartPole-v1`, an env "
+            "rgsc did not write, its pole mass set through a setter of a few lines "
+            "(`set_cartpole_pole_mass`). The sizes of each profile are the table "
+            "`rgsc.integrations.study.SIZES`; `smoke` only checks the plumbing.\n\n"
+            "These runs are not in the run store: each finished run is one JSON record under "
+            "`<results>/sb3_runs/`. Opened as it is, the notebook trains nothing and shows "
+            "the records it finds; **run it with `train=True`** to train the missing ones "
+            f"(Stable-Baselines3 needed: `pip install rgsc[sb3]`).\n\n{PARAMS_MD}",
+        ),
+        ("params", PARAMETERS_CELL),
+        (
+            "code",
+            "from rgsc.reporting import ReportContext\nfrom rgsc.integrations import study\n\n"
+            "ctx = ReportContext.create(\n    profile, runs_dir=runs_dir, "
+            'results_dir=results_dir, figures_dir=figures_dir,\n    experiments=["table3"],\n)'
+            "\nctx",
+        ),
+        ("md", "## Sizes (this profile)"),
+        ("code", "study.sizes_frame(ctx.profile)"),
+        ("md", "## Runs\n\nWith `train`, the runs missing from `<results>/sb3_runs/` train first."),
+        ("code", "runs = study.sb3_study(ctx, train=train)\nruns.status()"),
+        (
+            "md",
+            "## Pendulum (SAC): success rate per test mass, Table 1's protocol\n\n"
+            "The fraction of trials whose policy keeps the pendulum within 15° of upright "
+            "over the last 100 of 300 steps (mean over the test episodes), per test mass.",
+        ),
+        ("code", 'runs.table("pendulum")'),
+        ("code", 'runs.table("pendulum", "mean_return")'),
+        (
+            "md",
+            "## CartPole-v1 (PPO): success rate per test pole mass\n\nA trial succeeds when "
+            "every test episode lasts the full 500 steps.",
+        ),
+        ("code", 'runs.table("cartpole")'),
+        ("code", 'runs.table("cartpole", "mean_return")'),
+        ("md", "## Save (CSV under the results folder)"),
+        ("code", "if runs:\n    runs.save()"),
+        (
+            "md",
+            "## The RGSC curricula\n\nFigure 1's heatmap of every RGSC run: the probability "
+            "the bandit gave each training setting (rows) at each bandit step (columns).",
+        ),
+        ("code", "if runs:\n    runs.heatmaps()"),
+    ]
+    optional = _meta(["sb3_runs", "sb3_pendulum", "sb3_cartpole"]) + [
+        f"{{figures}}/sb3_curricula.{fmt}" for fmt in ("png", "svg")
+    ]
+    return {
+        "cells": cells,
+        "makes": ["sb3"],
+        "experiments": [],
+        "outputs": [],
+        "optional_outputs": optional,
+        "title": title,
+    }
+
+
 def definitions() -> list[tuple[str, dict]]:
     """(notebook name, definition), in run order: grids before the comparisons that use them."""
     return [
@@ -403,6 +471,7 @@ def definitions() -> list[tuple[str, dict]]:
         ),
         ("08_curricula_fig1_fig6", curricula_notebook()),
         ("09_summary", summary_notebook()),
+        ("10_sb3_integration", sb3_notebook()),
     ]
 
 

@@ -143,8 +143,9 @@ def test_evaluate_returns_matches_the_batched_rollout():
     policy = ConstantPolicy(0.7)
     seeds = [EVAL_SEED, EVAL_SEED + 1, EVAL_SEED + 2]
     returns, lengths = evaluate_returns(policy, gym.make("rgsc/Pendulum-v0"), {"mass": 6}, seeds)
-    ro = rollout(lambda obs: np.full((len(obs), 1), 0.7), "rgsc/Pendulum-v0", [{"mass": 6}] * 3,
-                 seeds)  # fmt: skip
+    ro = rollout(
+        lambda obs: np.full((len(obs), 1), 0.7), "rgsc/Pendulum-v0", [{"mass": 6}] * 3, seeds
+    )
     np.testing.assert_allclose(returns, ro.returns, rtol=1e-6)
     assert list(lengths) == [300] * 3
 
@@ -269,9 +270,24 @@ def test_eval_env_with_other_spaces_is_refused():
     schedule = CurriculumSchedule(env, 1, eval_env=lambda: gym.make("rgsc/CartPoleContinuous-v0"))
     with pytest.raises(ValueError, match="eval env's action space"):
         schedule.start(
-            ConstantPolicy(), 100, observation_space=env.observation_space,
+            ConstantPolicy(),
+            100,
+            observation_space=env.observation_space,
             action_space=env.action_space,
-        )  # fmt: skip
+        )
     other = CurriculumWrapper(pendulum(), BanditCurriculum({"mass": MASSES}, seed=0))
     with pytest.raises(ValueError, match="separate env"):
         CurriculumSchedule(other, 1, eval_env=other.unwrapped).start(ConstantPolicy(), 100)
+
+
+def test_a_second_schedule_continues_the_curriculum_where_the_first_stopped():
+    cur = BanditCurriculum({"mass": MASSES}, seed=0)
+    env = CurriculumWrapper(pendulum(), cur)
+    policy = ConstantPolicy()
+    for seed in (0, 1):  # two training runs in a row, as two learn() calls with two callbacks
+        schedule = CurriculumSchedule(env, 2, seed=seed)
+        schedule.start(policy, budget_steps=4 * STEPS)
+        FakeLearner(env, policy).learn(4 * STEPS)  # its last reset opens a step, untrained
+        schedule.finish()
+    assert [h.step for h in cur.history] == [1, 2, 3, 4]
+    assert env.awaiting_feedback  # the second run's untrained draw, for a third to take over

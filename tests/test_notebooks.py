@@ -4,6 +4,7 @@ manifest covering every table and figure, loud failures, and (slow) the whole sm
 from __future__ import annotations
 
 import ast
+import importlib.util
 import json
 import os
 import subprocess
@@ -282,7 +283,8 @@ def test_the_whole_smoke_pipeline(tmp_path):
         timeout=3600,
     )
     assert r.returncode == 0, r.stderr[-4000:]
-    assert "[10/10] 09_summary" in r.stderr
+    n = len(MANIFEST["notebooks"])
+    assert f"[{n}/{n}] {MANIFEST['notebooks'][-1]['name']}" in r.stderr
     dirs = pipeline.resolve_dirs(
         "smoke",
         MANIFEST,
@@ -348,6 +350,13 @@ def test_the_whole_smoke_pipeline(tmp_path):
     assert meta["profile"] == "smoke" and meta["runs"]["done"] == meta["runs"]["total"]
     t1 = json.loads((dirs.results / "table1.meta.json").read_text())["runs"]["done"]
     assert t1 >= len(budget_specs("smoke")) + len(experiment_specs("table1", "smoke"))
+    # SB3 under RGSC (notebook 10): smoke trains its runs, so its optional outputs are there
+    if importlib.util.find_spec("stable_baselines3") is not None:
+        for f in ("sb3_runs.csv", "sb3_pendulum.csv", "sb3_cartpole.csv"):
+            assert (dirs.results / f).stat().st_size > 0, f
+        sb3_pendulum = pd.read_csv(dirs.results / "sb3_pendulum.csv", index_col=0)
+        assert list(sb3_pendulum.columns) == ["rgsc", "joint"] and len(sb3_pendulum) == 11
+        assert (dirs.figures / "sb3_curricula.png").stat().st_size > 0
     assert {p: p.read_text() for p in SOURCES} == sources  # sources untouched
 
 

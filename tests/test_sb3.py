@@ -27,13 +27,27 @@ def pendulum():
 
 
 def sac(env, seed=0):
-    return sb3.SAC("MlpPolicy", env, seed=seed, learning_starts=20, batch_size=32,
-                   buffer_size=2_000, policy_kwargs={"net_arch": [8, 8]})  # fmt: skip
+    return sb3.SAC(
+        "MlpPolicy",
+        env,
+        seed=seed,
+        learning_starts=20,
+        batch_size=32,
+        buffer_size=2_000,
+        policy_kwargs={"net_arch": [8, 8]},
+    )
 
 
 def ppo(env, seed=0):
-    return sb3.PPO("MlpPolicy", env, seed=seed, n_steps=64, batch_size=32, n_epochs=1,
-                   policy_kwargs={"net_arch": [8, 8]})  # fmt: skip
+    return sb3.PPO(
+        "MlpPolicy",
+        env,
+        seed=seed,
+        n_steps=64,
+        batch_size=32,
+        n_epochs=1,
+        policy_kwargs={"net_arch": [8, 8]},
+    )
 
 
 def sac_run(seed=0, K=2, steps=6 * EP):
@@ -55,8 +69,9 @@ def test_sac_runs_algorithm_1_and_gives_a_curriculum_result():
     np.testing.assert_allclose(frame.filter(like="p_").sum(axis=1), 1.0)
     for row in result.bandit_steps:
         assert len(row["return_pre"]) == len(row["return_post"]) == 2
-        assert row["payoff"] == pytest.approx(np.mean(np.subtract(row["return_post"],
-                                                                  row["return_pre"])))  # fmt: skip
+        assert row["payoff"] == pytest.approx(
+            np.mean(np.subtract(row["return_post"], row["return_pre"]))
+        )
     # every training episode ran on its step's draw
     assert [c["setting_index"] for c in result.curve] == [
         r["index"] for r in result.bandit_steps for _ in range(2)
@@ -109,8 +124,13 @@ def _refused(model, callback, steps, cur):
 def test_a_model_whose_action_space_does_not_match_is_refused():
     cur = BanditCurriculum({"mass": MASSES}, seed=0)
     env = CurriculumWrapper(pendulum(), cur)
-    model = ppo(CurriculumWrapper(gym.make("CartPole-v1"), JointCurriculum(
-        [{"pole_mass": p} for p in POLES], seed=0), setter=set_cartpole_pole_mass))  # fmt: skip
+    model = ppo(
+        CurriculumWrapper(
+            gym.make("CartPole-v1"),
+            JointCurriculum([{"pole_mass": p} for p in POLES], seed=0),
+            setter=set_cartpole_pole_mass,
+        )
+    )
     msg = _refused(model, RGSCCallback(env, K=1), 200, cur)
     assert "the model's action space Discrete(2) does not match the env's action space Box" in msg
 
@@ -153,3 +173,64 @@ def test_without_sb3_the_import_names_the_extra():
     # the wrapper and the schedule do not need it
     code = "import sys; sys.modules['stable_baselines3'] = None\nimport rgsc.integrations.schedule"
     assert subprocess.run([sys.executable, "-c", code], cwd=ROOT).returncode == 0
+
+
+# -- the notebook's study, and the README's snippet ----------------------------------------
+def test_the_study_trains_once_then_reads_its_records(tmp_path, monkeypatch, capsys):
+    from rgsc.integrations import study
+    from rgsc.reporting import ReportContext
+
+    tiny = study.Size(300, 1, 1, (8, 8), 1, (("learning_starts", 50), ("batch_size", 32)))
+    monkeypatch.setitem(study.SIZES, "smoke", {"pendulum": tiny})
+    ctx = ReportContext.create(
+        "smoke",
+        runs_dir=str(tmp_path / "store"),
+        results_dir=str(tmp_path / "res"),
+        figures_dir=str(tmp_path / "fig"),
+    )
+    empty = study.sb3_study(ctx, train=False)
+    assert not empty and "train=True" in capsys.readouterr().out
+    assert empty.table("pendulum").empty
+    trained = study.sb3_study(ctx, train=True)
+    assert len(trained.records) == 2 and trained.ctx.runs["done"] == 2
+    again = study.sb3_study(ctx, train=False)  # read back, nothing trained
+    assert again.records == json_roundtrip(trained.records)
+    table = again.table("pendulum")
+    assert list(table.columns) == ["rgsc", "joint"]
+    assert list(table.index) == [f"mass={m}" for m in range(1, 11)] + ["Avg"]
+    assert table.isin([0.0, 1.0]).all().all()  # one trial: success is 0 or 1
+    (rgsc_result,) = again.results("pendulum")
+    assert len(rgsc_result.history) == 1 and rgsc_result.history_frame().shape == (1, 9)
+    paths = again.save()
+    assert {p.name for p in paths} == {"sb3_runs.csv", "sb3_pendulum.csv"}
+    again.heatmaps()
+    assert (tmp_path / "fig" / "sb3_curricula.png").stat().st_size > 0
+
+
+def json_roundtrip(records):
+    import json
+
+    return json.loads(json.dumps(records))
+
+
+def test_the_readme_snippet_runs(monkeypatch):
+    """README's "Use RGSC with your own agent" code, at a tiny budget (its one parameter)."""
+    import re
+
+    text = (ROOT / "README.md").read_text()
+    section = text[text.index("## Use RGSC with your own agent") :]
+    section = section[: section.index("\n## ", 5)]
+    (code,) = re.findall(r"```python\n(.*?)```", section, re.S)
+    assert "steps = 20_000\n" in code
+    code = code.replace("steps = 20_000\n", "steps = 1_500\n")  # K=3 × 500-step CartPole episodes
+    monkeypatch.setattr("builtins.print", lambda *a, **k: None)
+    import torch
+
+    threads = torch.get_num_threads()  # the snippet sets one thread; later tests keep theirs
+    scope: dict = {}
+    try:
+        exec(compile(code, "README.md", "exec"), scope)
+    finally:
+        torch.set_num_threads(threads)
+    assert len(scope["callback"].result.history) == len(scope["callback"].result.bandit_steps) > 0
+    assert scope["env"].unwrapped.masspole in (0.1, 0.25, 0.5, 1.0)

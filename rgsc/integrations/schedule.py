@@ -192,9 +192,10 @@ class CurriculumSchedule:
             )
         if observation_space is not None and env.observation_space != observation_space:
             raise ValueError(
-                _space_mismatch("observation", observation_space, env.observation_space,
-                                "the eval env's")
-            )  # fmt: skip
+                _space_mismatch(
+                    "observation", observation_space, env.observation_space, "the eval env's"
+                )
+            )
         if self._max_eval_steps is None and episode_length_limit(env) is None:
             raise ValueError(
                 f"eval env {type(env.unwrapped).__name__} has no episode step limit: pass "
@@ -283,7 +284,12 @@ class CurriculumSchedule:
 
     # -- bandit steps --------------------------------------------------------------------------
     def _open_step(self) -> None:
-        index, setting = self.wrapper.draw()
+        if self.wrapper.awaiting_feedback:
+            # A draw an earlier schedule opened and the budget ended before it trained: it was
+            # drawn from the current π and has had no training, so this step takes it over.
+            index, setting = self.wrapper.current
+        else:
+            index, setting = self.wrapper.draw()
         self._bandit_t += 1
         self._step = {
             "step": self._bandit_t,

@@ -191,6 +191,43 @@ def curriculum_heatmaps(name: str, ctx: ReportContext) -> plt.Figure:
     return fig
 
 
+def history_tidy(history_frame: pd.DataFrame, settings: list[dict[str, float]]) -> pd.DataFrame:
+    """A :meth:`~rgsc.curriculum.CurriculumResult.history_frame` (one ``p_<i>`` column per
+    setting) as :func:`curriculum_frame`'s tidy rows: ``step``, ``setting``, ``probability``."""
+    cols = [f"p_{i}" for i in range(len(settings))]
+    if list(history_frame.filter(like="p_").columns) != cols:
+        raise ValueError(f"the history has columns {list(history_frame.columns)}, not {cols}")
+    tidy = history_frame.melt(
+        id_vars=["step"], value_vars=cols, var_name="arm", value_name="probability"
+    )
+    labels = {c: setting_label(s) for c, s in zip(cols, settings, strict=True)}
+    return tidy.assign(setting=tidy["arm"].map(labels))[["step", "setting", "probability"]]
+
+
+def result_heatmaps(panels: list[tuple], ctx: ReportContext, stem: str, title: str) -> plt.Figure:
+    """Figure 1's heatmaps for curriculum results outside the run store.
+
+    ``panels``: ``(panel title, CurriculumResult, its settings, env id)`` per panel.
+    """
+    if not panels:
+        return _empty(ctx, stem, title, "no finished RGSC runs")
+    ncol = min(len(panels), 3)
+    nrow = int(np.ceil(len(panels) / ncol))
+    fig, axes = plt.subplots(nrow, ncol, figsize=(4.6 * ncol, 2.9 * nrow), squeeze=False)
+    tidy = [history_tidy(r.history_frame(), settings) for _, r, settings, _ in panels]
+    for ax, (name, _, settings, env_id), df in zip(axes.ravel(), panels, tidy, strict=False):
+        order = [setting_label(s) for s in settings]
+        _heat(ax, df, order, env_id, cbar=True, span=_span(df["probability"], len(order)))
+        ax.set_title(name, fontsize=10)
+        ax.set_ylabel(", ".join(sorted(settings[0])))
+    for ax in axes.ravel()[len(panels) :]:
+        ax.axis("off")
+    fig.suptitle(f"{title} per setting over bandit steps")
+    fig.tight_layout()
+    save_figure(fig, ctx, stem)
+    return fig
+
+
 def curriculum_means(
     ctx: ReportContext,
     sources: tuple[str, ...] = ("table3", "table4", "table5"),
