@@ -30,8 +30,8 @@ def _nb(path: Path) -> nbformat.NotebookNode:
     return nbformat.read(path, as_version=4)
 
 
-def test_there_are_ten_numbered_notebooks():
-    assert [p.stem[:2] for p in SOURCES] == [f"{i:02d}" for i in range(10)]
+def test_the_notebooks_are_numbered_in_order():
+    assert [p.stem[:2] for p in SOURCES] == [f"{i:02d}" for i in range(11)]
     assert [f"notebooks/{p.name}" for p in SOURCES] == [n["path"] for n in MANIFEST["notebooks"]]
 
 
