@@ -291,3 +291,24 @@ def test_a_second_schedule_continues_the_curriculum_where_the_first_stopped():
         schedule.finish()
     assert [h.step for h in cur.history] == [1, 2, 3, 4]
     assert env.awaiting_feedback  # the second run's untrained draw, for a third to take over
+
+
+def test_a_bandit_per_variable_runs_through_the_wrapper():
+    """Eqs. 5-6 (one bandit per physics variable) on rgsc's two-variable cart-pole."""
+    variables = {"cart_mass": [1.0, 3.0], "pole_mass": [0.1, 0.5]}
+    cur = BanditCurriculum(variables, eps=0.2, beta=0.2, seed=0)
+    make = lambda: gym.make("rgsc/CartPoleContinuous-v0", max_episode_steps=STEPS)  # noqa: E731
+    env = CurriculumWrapper(make(), cur)
+    schedule = CurriculumSchedule(env, 2, seed=0, eval_env=make)
+    policy = ConstantPolicy(0.3)
+    schedule.start(policy, budget_steps=400)
+    FakeLearner(env, policy).learn(400)  # untrained cart-poles fall fast: many episodes
+    result = schedule.finish()
+    assert result.bandit_steps and len(result.history) == len(result.bandit_steps)
+    assert [c for c in result.history_frame().columns if c.startswith("p_")] == [
+        f"p_{i}" for i in range(4)
+    ]
+    for row in result.bandit_steps:
+        assert env.curriculum.settings[row["index"]] == row["setting"]
+    for c in result.curve:
+        assert {"cart_mass", "pole_mass"} <= set(c)
