@@ -150,10 +150,13 @@ class CurriculumWrapper(gym.Wrapper):
         self.curriculum.feedback(self._current[0], payoff)
         self._awaiting_feedback = False
 
-    def forget_draws(self) -> None:
-        """Drop the current draw (after the curriculum was restored to an earlier state)."""
-        self._current = None
-        self._awaiting_feedback = False
+    def draw_state(self) -> tuple[tuple[int, Setting] | None, bool]:
+        """The current draw and whether it awaits feedback, for :meth:`restore_draw_state`."""
+        return self.current, self._awaiting_feedback
+
+    def restore_draw_state(self, state: tuple[tuple[int, Setting] | None, bool]) -> None:
+        """Go back to a :meth:`draw_state` (with the curriculum restored to that time)."""
+        self._current, self._awaiting_feedback = state[0], bool(state[1])
 
     # -- listener ------------------------------------------------------------------------------
     def attach(self, listener: EpisodeListener) -> None:

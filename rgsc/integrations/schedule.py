@@ -110,6 +110,7 @@ class CurriculumSchedule:
         # What start() restores when it refuses: the curriculum as it was before any draw.
         self._initial_state = self.curriculum.state_dict()
         self._initial_rng = self._rng.bit_generator.state
+        self._initial_draw = wrapper.draw_state()
         self._policy: Policy | None = None
         self._finished = False
         self._budget_steps = 0
@@ -238,9 +239,10 @@ class CurriculumSchedule:
         state, the seeds' generator, the wrapper's draw; the wrapper is detached."""
         self.curriculum.load_state_dict(self._initial_state)
         self._rng.bit_generator.state = self._initial_rng
-        self.wrapper.forget_draws()
+        self.wrapper.restore_draw_state(self._initial_draw)
         self.wrapper.detach()
         self._step, self._pending_pre, self._episode_seeds, self._ended = None, False, [], 0
+        self._bandit_t = 0
 
     # -- the wrapper's hooks -------------------------------------------------------------------
     def _draw_seeds(self, n: int) -> list[int]:
