@@ -31,3 +31,5 @@ dependencies:
       - "selenium>=4.11"
       # extra: ray
       - "ray>=2.9"
+      # extra: sb3
+      - "stable-baselines3>=2.3"

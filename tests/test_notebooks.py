@@ -4,6 +4,7 @@ manifest covering every table and figure, loud failures, and (slow) the whole sm
 from __future__ import annotations
 
 import ast
+import importlib.util
 import json
 import os
 import subprocess
@@ -31,8 +32,8 @@ def _nb(path: Path) -> nbformat.NotebookNode:
     return nbformat.read(path, as_version=4)
 
 
-def test_there_are_ten_numbered_notebooks():
-    assert [p.stem[:2] for p in SOURCES] == [f"{i:02d}" for i in range(10)]
+def test_the_notebooks_are_numbered_in_order():
+    assert [p.stem[:2] for p in SOURCES] == [f"{i:02d}" for i in range(11)]
     assert [f"notebooks/{p.name}" for p in SOURCES] == [n["path"] for n in MANIFEST["notebooks"]]
 
 
@@ -306,7 +307,8 @@ def smoke_pipeline(tmp_path_factory) -> pipeline.Dirs:
         capture_output=True, text=True, env=env, cwd=ROOT, timeout=3600,
     )  # fmt: skip
     assert r.returncode == 0, r.stderr[-4000:]
-    assert "[10/10] 09_summary" in r.stderr
+    n = len(MANIFEST["notebooks"])
+    assert f"[{n}/{n}] {MANIFEST['notebooks'][-1]['name']}" in r.stderr
     assert {p: p.read_text() for p in SOURCES} == sources  # the notebook sources untouched
     return pipeline.resolve_dirs(
         "smoke", results=tmp_path / "res", figures=tmp_path / "fig",
@@ -376,6 +378,13 @@ def test_the_whole_smoke_pipeline(smoke_pipeline):
     assert meta["profile"] == "smoke" and meta["runs"]["done"] == meta["runs"]["total"]
     t1 = json.loads((dirs.results / "table1.meta.json").read_text())["runs"]["done"]
     assert t1 >= len(budget_specs("smoke")) + len(experiment_specs("table1", "smoke"))
+    # SB3 under RGSC (notebook 10): smoke trains its runs, so its optional outputs are there
+    if importlib.util.find_spec("stable_baselines3") is not None:
+        for f in ("sb3_runs.csv", "sb3_pendulum.csv", "sb3_cartpole.csv"):
+            assert (dirs.results / f).stat().st_size > 0, f
+        sb3_pendulum = pd.read_csv(dirs.results / "sb3_pendulum.csv", index_col=0)
+        assert list(sb3_pendulum.columns) == ["rgsc", "joint"] and len(sb3_pendulum) == 11
+        assert (dirs.figures / "sb3_curricula.png").stat().st_size > 0
 
 
 @pytest.mark.slow
