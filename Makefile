@@ -7,7 +7,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 PROFILE ?= paper
-EXTRAS ?= dev,ray
+EXTRAS ?= dev,ray,sb3
 KERNEL := rgsc
 # The run store. quick and paper reuse their committed records (data/runs/<profile>); smoke,
 # and FRESH=1 (retrain from scratch, leaving the committed records alone), use runs/<profile>.
@@ -19,7 +19,7 @@ RGSC_RUNS ?= runs/$(PROFILE)
 endif
 export RGSC_RUNS
 
-.PHONY: help install test test-slow lint format reproduce figures figures-committed lab bench bench-quick clean
+.PHONY: help install browser test test-slow lint format reproduce figures figures-committed lab bench bench-quick clean
 
 help: ## Show this help
 	@grep -hE '^[a-zA-Z_-]+:.*?## ' $(MAKEFILE_LIST) | \
@@ -42,6 +42,17 @@ $(STAMP): pyproject.toml
 install: $(STAMP) ## Create or refresh .venv from pyproject.toml (and build the C++ update)
 	@true
 
+# The browser test (tests/test_browser.py) drives a system Chromium through Selenium; it
+# skips, saying why, where neither is installed.
+SUDO := $(if $(filter 0,$(shell id -u)),,sudo)
+browser: ## Install headless Chromium and chromedriver (Debian or Ubuntu) for the browser test
+	@if command -v chromedriver >/dev/null && { command -v chromium || command -v chromium-browser; } >/dev/null; then \
+		echo "Chromium and chromedriver are installed"; \
+	elif command -v apt-get >/dev/null; then \
+		$(SUDO) apt-get update -q && \
+		$(SUDO) env DEBIAN_FRONTEND=noninteractive apt-get install -y -q chromium chromium-driver; \
+	else echo "no apt-get here: install Chromium and chromedriver yourself"; exit 1; fi
+
 lint: $(STAMP) ## Run ruff (lint + format check)
 	$(VENV)/bin/ruff check .
 	$(VENV)/bin/ruff format --check .
@@ -59,15 +70,15 @@ test-slow: $(STAMP) ## Run only the long checks (marker `slow`)
 reproduce: $(STAMP) ## Train what PROFILE's store lacks (budget study, then every experiment), then every notebook, HTML report and RESULTS.md
 	$(PY) -m rgsc run budgets --profile $(PROFILE)
 	$(PY) -m rgsc run all --profile $(PROFILE)
-	$(PY) -m rgsc.reporting.pipeline --profile $(PROFILE)
+	$(PY) -m rgsc report --profile $(PROFILE)
 
 figures: $(STAMP) ## Re-run the notebooks from the run store, without training (tables, figures, HTML, RESULTS.md)
-	$(PY) -m rgsc.reporting.pipeline --profile $(PROFILE) --no-train
+	$(PY) -m rgsc report --profile $(PROFILE) --no-train
 
 figures-committed: $(STAMP) ## Like figures, from the records committed at HEAD only (while a sweep writes more)
 	rm -rf build/committed && mkdir -p build/committed
 	git archive HEAD data/runs/$(PROFILE) | tar -x -C build/committed
-	RGSC_RUNS=build/committed/data/runs/$(PROFILE) $(PY) -m rgsc.reporting.pipeline --profile $(PROFILE) --no-train
+	RGSC_RUNS=build/committed/data/runs/$(PROFILE) $(PY) -m rgsc report --profile $(PROFILE) --no-train
 
 lab: $(STAMP) ## Open the notebooks in JupyterLab (kernel "rgsc")
 	@# Root (Docker, CI machines) needs --allow-root, which Jupyter refuses to assume.
@@ -75,7 +86,7 @@ lab: $(STAMP) ## Open the notebooks in JupyterLab (kernel "rgsc")
 
 bench: $(STAMP) ## Benchmark against Stable-Baselines3 (installs the bench extra; ~15 min here)
 	$(PY) -m pip install -q -e ".[bench]" torch==2.13.0
-	$(PY) benchmarks/bench.py --size full --repeats 3
+	$(PY) -m benchmarks.bench --size full --repeats 3
 
 bench-quick: $(STAMP) ## Time the whole quick profile from an empty store, check records (24–40 min here)
 	$(PY) benchmarks/quick_wallclock.py

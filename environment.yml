@@ -28,5 +28,8 @@ dependencies:
       - "hypothesis>=6.90"
       - "ruff>=0.5"
       - "pytest-timeout>=2.2"
+      - "selenium>=4.11"
       # extra: ray
       - "ray>=2.9"
+      # extra: sb3
+      - "stable-baselines3>=2.3"

@@ -6,18 +6,21 @@
     rgsc run budgets --profile paper         # the budget study (docs/decisions.md)
     rgsc status --profile quick              # done / total per experiment, time spent
     rgsc export --profile quick --out DIR    # tidy CSVs
+    rgsc report --profile quick --no-train   # every notebook, HTML report and RESULTS.md
 
-Bad input (an unknown experiment, profile, env, method or physics key, a negative or
-non-numeric value, a budget of 0, a bad ``RGSC_EXECUTOR`` / ``RGSC_STACK``) is reported in
-one line on stderr with exit code 2, before anything in the store is touched. Input is
-validated before any work starts; an error raised during the work itself is not bad input
-and keeps its traceback.
+Exit codes: 2 means bad input and nothing else (an unknown experiment, profile, notebook,
+env, method or physics key, a negative or non-numeric value, a budget of 0, a bad
+``RGSC_EXECUTOR``, an output path that is a file, a missing kernel), reported
+in one line on stderr before any work starts or anything in the store is touched. An error
+during the work itself (a failing notebook, a full disk, a bug) is exit code 1, also one
+line: ``rgsc: error: ...``. A sweep's failed runs are listed with their tracebacks.
 """
 
 from __future__ import annotations
 
 import argparse
 import contextlib
+import importlib.util
 import os
 import sys
 import warnings
@@ -115,33 +118,71 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--workers", type=_positive_int, default=None)
     r.add_argument("--executor", default=None, help="local (default) or ray")
     r.add_argument(
-        "--stack",
-        type=_positive_int,
-        default=None,
-        help="train up to N compatible runs per process as one stacked network: "
-        "bit-identical records; measured slower on this 2-vCPU CPU, meant for GPUs "
-        "(default 1 or $RGSC_STACK)",
-    )
-    r.add_argument(
         "--save-weights",
         action="store_true",
         help="keep each run's actor weights (always, for a profile that says so: paper)",
     )
     r.add_argument("--no-progress", action="store_true")
 
-    s = sub.add_parser("status", help="done / total runs per experiment")
+    store_help = "$RGSC_RUNS if set, else the profile's committed records (data/runs/<profile>)"
+    s = sub.add_parser("status", help=f"done / total runs per experiment; the store: {store_help}")
     s.add_argument("--profile", default="paper")
 
-    e = sub.add_parser("export", help="write tidy CSVs of the finished runs")
+    e = sub.add_parser(
+        "export", help=f"write tidy CSVs of the finished runs; the store: {store_help}"
+    )
     e.add_argument("--profile", default="paper")
     e.add_argument("--out", type=Path, required=True)
+
+    rp = sub.add_parser(
+        "report", help="run the report notebooks: tables, figures, HTML reports, RESULTS.md"
+    )
+    _add_report_arguments(rp)
     return p
+
+
+def _add_report_arguments(p: argparse.ArgumentParser) -> None:
+    """``rgsc report``'s options: :class:`rgsc.reporting.pipeline.Config`'s fields."""
+    p.add_argument("--profile", required=True, help="smoke, quick or paper")
+    p.add_argument(
+        "--no-train",
+        dest="train",
+        action="store_false",
+        help="report from the store only (train=False in every notebook)",
+    )
+    p.add_argument(
+        "--runs-dir", default="", help="run store (default $RGSC_RUNS, else data/runs/<profile>)"
+    )
+    p.add_argument(
+        "--results-dir", default="", help="default data/results/<profile>/ (smoke: build/smoke/)"
+    )
+    p.add_argument(
+        "--figures-dir", default="", help="default figures/<profile>/ (smoke: build/smoke/)"
+    )
+    p.add_argument("--reports-dir", default="", help="default reports/<profile>/")
+    p.add_argument("--executed-dir", default="", help="default build/notebooks/<profile>/")
+    p.add_argument("--kernel", default="", help="Jupyter kernel (default: the manifest's, rgsc)")
+    p.add_argument(
+        "--only",
+        nargs="*",
+        default=[],
+        metavar="NOTEBOOK",
+        help="run only these notebooks (names or prefixes such as 01 05)",
+    )
+    p.add_argument("--log-output", action="store_true", help="stream the notebooks' output")
+
+
+def _check_folder(path: Path, option: str) -> None:
+    """A folder given on the command line: absent (it will be made), or a folder."""
+    if path.exists() and not path.is_dir():
+        raise UsageError(f"{option} {str(path)!r} is a file, not a folder")
 
 
 def _cmd_train(args: argparse.Namespace) -> int:
     import rgsc  # noqa: F401  (registers envs)
     from rgsc.envs import physics_keys
 
+    _check_folder(args.out, "--out")
     with _input_check():
         keys = physics_keys(args.env)
         physics = _parse_physics(args.physics)
@@ -186,7 +227,7 @@ def _experiment_names(name: str) -> list[str]:
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
-    from rgsc.experiments.executors import EXECUTORS, check_stack, run_sweep
+    from rgsc.experiments.executors import EXECUTORS, run_sweep
     from rgsc.experiments.profiles import all_specs, experiment_specs, get_profile
 
     with _input_check():
@@ -195,7 +236,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
         executor = args.executor or os.environ.get("RGSC_EXECUTOR", "local")
         if executor not in EXECUTORS:
             raise UsageError(f"unknown executor {executor!r} (known: {', '.join(EXECUTORS)})")
-        check_stack(os.environ.get("RGSC_STACK", "1") if args.stack is None else args.stack)
+        if executor == "ray" and importlib.util.find_spec("ray") is None:
+            raise UsageError("executor 'ray' needs ray: pip install 'rgsc[ray]'")
         if args.experiment == "all":
             specs = all_specs(args.profile)
         elif args.experiment == "budgets":
@@ -208,7 +250,6 @@ def _cmd_run(args: argparse.Namespace) -> int:
         specs,
         executor=args.executor,
         workers=args.workers,
-        stack=args.stack,
         save_weights=args.save_weights or get_profile(args.profile).save_weights,
         progress=not args.no_progress,
         desc=f"{args.experiment} [{args.profile}]",
@@ -230,10 +271,11 @@ def _cmd_status(args: argparse.Namespace) -> int:
     from rgsc.experiments.profiles import get_profile
     from rgsc.experiments.results import status_table
     from rgsc.experiments.store import RunStore
+    from rgsc.paths import report_store
 
     with _input_check():
         get_profile(args.profile)
-    store = RunStore()
+    store = RunStore(report_store(args.profile))  # what the reports read: committed records too
     print(f"run store: {store.root}")
     print(status_table(args.profile, store).to_string(index=False))
     return 0
@@ -242,11 +284,40 @@ def _cmd_status(args: argparse.Namespace) -> int:
 def _cmd_export(args: argparse.Namespace) -> int:
     from rgsc.experiments.profiles import get_profile
     from rgsc.experiments.results import export
+    from rgsc.experiments.store import RunStore
+    from rgsc.paths import report_store
 
     with _input_check():
         get_profile(args.profile)
-    for path in export(args.profile, args.out):
+    _check_folder(args.out, "--out")
+    for path in export(args.profile, args.out, RunStore(report_store(args.profile))):
         print(path)
+    return 0
+
+
+def _cmd_report(args: argparse.Namespace) -> int:
+    from rgsc.reporting import pipeline
+
+    names = ("runs_dir", "results_dir", "figures_dir", "reports_dir", "executed_dir")
+    for name in names:
+        if getattr(args, name):
+            _check_folder(Path(getattr(args, name)), "--" + name.replace("_", "-"))
+    cfg = pipeline.Config(
+        args.profile,
+        args.train,
+        *(getattr(args, n) for n in names),
+        kernel=args.kernel,
+        only=list(args.only),
+        log_output=args.log_output,
+    )
+    manifest = pipeline.load_manifest()
+    with _input_check():
+        pipeline.validate(cfg, manifest)
+    try:
+        pipeline.run_pipeline(cfg, manifest=manifest)
+    except pipeline.NotebookFailed as e:  # the notebook, its cell and the error, in one line
+        print(f"rgsc: error: {e}", file=sys.stderr)
+        return 1
     return 0
 
 
@@ -260,7 +331,7 @@ def main(argv: list[str] | None = None) -> int:
         with _input_check():
             args = build_parser().parse_args(argv)
         handler = {"train": _cmd_train, "run": _cmd_run, "status": _cmd_status,
-                   "export": _cmd_export}[args.command]  # fmt: skip
+                   "export": _cmd_export, "report": _cmd_report}[args.command]  # fmt: skip
         return handler(args)
     except StoreErrorType as e:
         print(f"rgsc: error: {e}", file=sys.stderr)
@@ -274,6 +345,11 @@ def main(argv: list[str] | None = None) -> int:
         return 130
     except OSError as e:  # includes StoreError's causes: a read-only or full disk
         print(f"rgsc: error: {e}", file=sys.stderr)
+        return 1
+    except Exception as e:  # noqa: BLE001 - an error in the work itself: exit 1, not 2
+        text = str(e).strip()
+        first = f": {text.splitlines()[0]}" if text else ""
+        print(f"rgsc: error: {type(e).__name__}{first}", file=sys.stderr)
         return 1
 
 

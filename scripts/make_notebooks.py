@@ -31,8 +31,8 @@ KERNEL = {"name": "rgsc", "display_name": "Python (rgsc)", "language": "python"}
 PARAMETERS_CELL = """\
 profile: str = ""  # smoke, quick or paper; empty: paper once its records are all in, else quick
 runs_dir: str = ""  # run store; empty: $RGSC_RUNS, else data/runs/<profile>/ (committed)
-results_dir: str = ""  # CSV outputs; empty means data/results/<profile>/
-figures_dir: str = ""  # PNG and SVG outputs; empty means figures/<profile>/
+results_dir: str = ""  # CSV outputs; empty: data/results/<profile>/ (smoke's: build/smoke/)
+figures_dir: str = ""  # PNG and SVG outputs; empty: figures/<profile>/ (smoke's: build/smoke/)
 train: bool = False  # True: first train the runs this notebook needs (finished runs are reused)"""
 PARAMETERS = {
     "profile": "str",
@@ -40,12 +40,6 @@ PARAMETERS = {
     "results_dir": "str",
     "figures_dir": "str",
     "train": "bool",
-}
-DIRS = {
-    "results": "data/results/{profile}",
-    "figures": "figures/{profile}",
-    "reports": "reports/{profile}",
-    "executed": "build/notebooks/{profile}",
 }
 
 SETUP = """\
@@ -59,8 +53,8 @@ ctx = ReportContext.create(
 ctx"""
 
 PARAMS_MD = """\
-**Parameters** (papermill; `python -m rgsc.reporting.pipeline --profile P [--no-train]` runs
-every notebook in order): `profile` (smoke, quick, paper), `runs_dir` (the run store),
+**Parameters** (papermill; `rgsc report --profile P [--no-train]` runs every notebook in
+order): `profile` (smoke, quick, paper), `runs_dir` (the run store),
 `results_dir`, `figures_dir`, and `train` (train missing runs first; finished runs are reused).
 Opened as it is (JupyterLab's Run All), a notebook trains nothing: it shows the committed
 records, `paper`'s once all its runs are in, else `quick`'s.
@@ -128,7 +122,9 @@ def table_notebook(name: str, kind: str, title: str, table_label: str) -> dict:
         ("params", PARAMETERS_CELL),
         (
             "code",
-            SETUP.format(imports="experiment_specs", modules="figures, tables", experiments=[name]),
+            SETUP.format(
+                imports="experiment_specs", modules="claims, figures, tables", experiments=[name]
+            ),
         ),
         ("md", "## Runs\n\nWith `train`, the sweep trains what is missing from the store."),
         (
@@ -143,6 +139,13 @@ def table_notebook(name: str, kind: str, title: str, table_label: str) -> dict:
             "settings.",
         ),
         ("code", f'report = tables.{builder}("{name}", ctx)\nreport'),
+        (
+            "md",
+            "## The paper's claims on this table\n\nVerdicts by the rules of "
+            '`rgsc.reporting.claims` (`docs/decisions.md`, "Claims"); `paper` is the same '
+            "statistic on the paper's own table. The summary notebook has every claim.",
+        ),
+        ("code", f'claims.style_claims(claims.claims_for("{name}", ctx))'),
         ("md", "## Save (CSV under the results folder)"),
         ("code", "report.save()"),
         ("md", "## Figures (PNG and SVG under the figures folder)"),
@@ -182,7 +185,7 @@ def curricula_notebook() -> dict:
             "code",
             SETUP.format(
                 imports="experiment_specs",
-                modules="figures",
+                modules="claims, figures",
                 experiments=["fig1", "fig6", "fig_eta1"],
             ),
         ),
@@ -214,6 +217,12 @@ def curricula_notebook() -> dict:
         ("code", 'figures.curriculum_heatmaps("fig_eta1", ctx)'),
         ("md", "## Mean curricula over trials"),
         ("code", "figures.curriculum_means(ctx)"),
+        (
+            "md",
+            "## The paper's claims on the curricula\n\nVerdicts by the rules of "
+            '`rgsc.reporting.claims` (`docs/decisions.md`, "Claims").',
+        ),
+        ("code", 'claims.style_claims(claims.claims_for("fig1", ctx))'),
     ]
     outputs = _meta(["curricula"]) + [
         f"{{figures}}/{s}.{fmt}"
@@ -237,9 +246,11 @@ def summary_notebook() -> dict:
             "md",
             f"# {title}\n\nEach claim of Sections 2 and 5 with a verdict and a 95% bootstrap "
             "interval over trials (see `rgsc.reporting.claims` for the statistics and the "
-            "verdict rule); the compute cost of RGSC against the oracle's grid of ∏N "
-            "policies from each run's `timings.json`; every cell where the paper reports "
-            "better than our measured ceiling; and how far each of our tables is from the "
+            "verdict rule); the same claims on the paper's own tables, which its data should "
+            "pass; the compute cost of RGSC against the oracle's grid of ∏N policies from "
+            "each run's `timings.json` and `curriculum.json`; a physics check listing every "
+            "cell where the paper reports better than our reference controllers (not a claim "
+            "of the paper); and how far each of our tables is from the "
             f"paper's.\n\n{PARAMS_MD}",
         ),
         ("params", PARAMETERS_CELL),
@@ -258,14 +269,26 @@ def summary_notebook() -> dict:
         ),
         ("md", "## Compute: RGSC against the oracle's grid"),
         ("code", "compute = claims.compute_cost(ctx)\ncompute"),
-        ("md", "## Paper cells better than our measured ceiling"),
+        (
+            "md",
+            "## Physics check: paper cells better than our reference controllers\n\n"
+            "Not a claim of the paper: where its printed numbers beat a controller that knows "
+            "the true physics, on the same protocol.",
+        ),
         ("code", "ceiling = claims.ceiling_check(ctx)\nceiling"),
         ("md", "## Claims"),
         (
             "code",
-            "verdicts = claims.check_claims(ctx, compute=compute, ceiling=ceiling)\n"
-            "claims.style_claims(verdicts)",
+            "verdicts = claims.check_claims(ctx, compute=compute)\nclaims.style_claims(verdicts)",
         ),
+        (
+            "md",
+            "## The claims on the paper's own tables\n\n"
+            "The paper's tables as trials at its trial counts (`rgsc.reporting.paper_trials`); "
+            "every claim it makes should come out supported under the default reading. The "
+            "`verdict …` columns read the trials otherwise.",
+        ),
+        ("code", "selftest = claims.paper_self_test()\nclaims.style_claims(selftest)"),
         ("md", "## Our tables against the paper's"),
         ("code", "overview = tables.overview(ctx)\noverview"),
         ("md", "## Save"),
@@ -275,7 +298,8 @@ def summary_notebook() -> dict:
             'ctx.save_table(compute, "compute")\n'
             'ctx.save_table(ceiling, "ceiling_check", index=False)\n'
             'ctx.save_table(overview, "overview")\n'
-            'ctx.save_table(verdicts, "claims")',
+            'ctx.save_table(verdicts, "claims")\n'
+            'ctx.save_table(selftest, "claims_selftest")',
         ),
         ("md", "## Figure"),
         ("code", "figures.compute_figure(compute, ctx)"),
@@ -286,7 +310,9 @@ def summary_notebook() -> dict:
         ),
         ("code", "results_page.write_results(ctx, verdicts, compute, ceiling)"),
     ]
-    outputs = _meta(["status", "compute", "ceiling_check", "overview", "claims"]) + [
+    outputs = _meta(
+        ["status", "compute", "ceiling_check", "overview", "claims", "claims_selftest"]
+    ) + [  # fmt: skip
         f"{{figures}}/compute.{fmt}" for fmt in ("png", "svg")
     ]
     return {
@@ -354,6 +380,74 @@ def budget_notebook() -> dict:
     return {
         "cells": cells,
         "makes": ["budgets"],
+        "experiments": [],
+        "outputs": [],
+        "optional_outputs": optional,
+        "title": title,
+    }
+
+
+def sb3_notebook() -> dict:
+    title = "RGSC for any agent — Stable-Baselines3's SAC and PPO, against joint sampling"
+    cells = [
+        (
+            "md",
+            f"# {title}\n\nRGSC outside rgsc's own DDPG: `rgsc.integrations` wraps any "
+            "Gymnasium env (`CurriculumWrapper`: the curriculum's setting at every reset) and "
+            "runs Algorithm 1 around `model.learn` (`RGSCCallback`). Two tasks, each with RGSC "
+            "and with joint (uniform) sampling: SB3's **SAC** on `rgsc/Pendulum-v0` over the "
+            "five training masses, scored with Table 1's protocol (10 test masses, success "
+            "rate over trials); and SB3's **PPO** on Gymnasium's own `CartPole-v1`, an env "
+            "rgsc did not write, its pole mass set through a setter of a few lines "
+            "(`set_cartpole_pole_mass`). The sizes of each profile are the table "
+            "`rgsc.integrations.study.SIZES`; `smoke` only checks the plumbing.\n\n"
+            "These runs are not in the run store: each finished run is one JSON record under "
+            "`<results>/sb3_runs/`. Opened as it is, the notebook trains nothing and shows "
+            "the records it finds; **run it with `train=True`** to train the missing ones "
+            f"(Stable-Baselines3 needed: `pip install rgsc[sb3]`).\n\n{PARAMS_MD}",
+        ),
+        ("params", PARAMETERS_CELL),
+        (
+            "code",
+            "from rgsc.reporting import ReportContext\nfrom rgsc.integrations import study\n\n"
+            "ctx = ReportContext.create(\n    profile, runs_dir=runs_dir, "
+            'results_dir=results_dir, figures_dir=figures_dir,\n    experiments=["table3"],\n)'
+            "\nctx",
+        ),
+        ("md", "## Sizes (this profile)"),
+        ("code", "study.sizes_frame(ctx.profile)"),
+        ("md", "## Runs\n\nWith `train`, the runs missing from `<results>/sb3_runs/` train first."),
+        ("code", "runs = study.sb3_study(ctx, train=train)\nruns.status()"),
+        (
+            "md",
+            "## Pendulum (SAC): success rate per test mass, Table 1's protocol\n\n"
+            "The fraction of trials whose policy keeps the pendulum within 15° of upright "
+            "over the last 100 of 300 steps (mean over the test episodes), per test mass.",
+        ),
+        ("code", 'runs.table("pendulum")'),
+        ("code", 'runs.table("pendulum", "mean_return")'),
+        (
+            "md",
+            "## CartPole-v1 (PPO): success rate per test pole mass\n\nA trial succeeds when "
+            "every test episode lasts the full 500 steps.",
+        ),
+        ("code", 'runs.table("cartpole")'),
+        ("code", 'runs.table("cartpole", "mean_return")'),
+        ("md", "## Save (CSV under the results folder)"),
+        ("code", "if runs:\n    runs.save()"),
+        (
+            "md",
+            "## The RGSC curricula\n\nFigure 1's heatmap of every RGSC run: the probability "
+            "the bandit gave each training setting (rows) at each bandit step (columns).",
+        ),
+        ("code", "if runs:\n    runs.heatmaps()"),
+    ]
+    optional = _meta(["sb3_runs", "sb3_pendulum", "sb3_cartpole"]) + [
+        f"{{figures}}/sb3_curricula.{fmt}" for fmt in ("png", "svg")
+    ]
+    return {
+        "cells": cells,
+        "makes": ["sb3"],
         "experiments": [],
         "outputs": [],
         "optional_outputs": optional,
@@ -459,6 +553,7 @@ def definitions() -> list[tuple[str, dict]]:
         ),
         ("08_curricula_fig1_fig6", curricula_notebook()),
         ("09_summary", summary_notebook()),
+        ("10_sb3_integration", sb3_notebook()),
         ("11_environments_fig2_5", environments_notebook()),
     ]
 
@@ -502,12 +597,12 @@ def manifest(defs: list[tuple[str, dict]]) -> dict:
         )
     return {
         "about": "Which notebook makes each table and figure of the paper, and what it writes. "
-        "Notebooks run in this order (python -m rgsc.reporting.pipeline). Paths: "
-        "{results}, {figures}, {reports} and {executed} are the folders in 'dirs' "
-        "unless the pipeline is told otherwise. Generated by scripts/make_notebooks.py.",
+        "Notebooks run in this order (rgsc report). Paths: "
+        "{results}, {figures}, {reports} and {executed} are the profile's folders "
+        "(rgsc.paths.output_dirs) unless the pipeline is told otherwise. "
+        "Generated by scripts/make_notebooks.py.",
         "kernel": KERNEL["name"],
         "parameters": PARAMETERS,
-        "dirs": DIRS,
         "artifacts": artifacts,
         "notebooks": entries,
     }

@@ -130,7 +130,8 @@ def test_profiles_cover_every_experiment_with_the_papers_shapes():
 
 def test_budget_study_trains_light_and_heavy_settings_past_the_budget():
     study = budget_specs("paper")
-    assert len(study) == 4 * 2 * 2  # 4 envs × (light, heavy) × 2 seeds
+    # 4 envs × (light, heavy) × 2 seeds, and cart-pole's longer probe of the same settings
+    assert len(study) == 4 * 2 * 2 + 2 * 2
     by_env: dict[str, list[RunSpec]] = {}
     for s in study:
         by_env.setdefault(s.env_id, []).append(s)
@@ -149,6 +150,8 @@ def test_budget_study_trains_light_and_heavy_settings_past_the_budget():
         by_env["rgsc/Pendulum-v0"][0].budget_episodes
         >= 2 * prof.budget_episodes["rgsc/Pendulum-v0"]
     )
+    cartpole = "rgsc/CartPoleContinuous-v0"
+    assert max(s.budget_steps for s in by_env[cartpole]) >= 2 * prof.budget_steps[cartpole]
     # the study is not part of `rgsc run all`, and quick has none
     assert not {s.hash for s in study} & {s.hash for s in all_specs("paper")}
     assert budget_specs("quick") == []
@@ -224,7 +227,8 @@ def test_atomic_write_leaves_no_temp_files(tmp_path):
         (["train", "--env", "rgsc/Pendulum-v0", "--steps", "0", "--out", "x"], "0"),
         (["status", "--profile", "nope"], "nope"),
         (["export", "--profile", "nope", "--out", "x"], "nope"),
-        (["run", "table1", "--profile", "smoke", "--stack", "0"], "0"),
+        (["report", "--profile", "nope"], "nope"),
+        (["report"], "--profile"),
         (["frobnicate"], "frobnicate"),
     ],
 )  # fmt: skip
@@ -243,7 +247,7 @@ def test_cli_bad_input_is_one_line_exit_2_and_store_untouched(
     assert not (tmp_path / "x").exists()
 
 
-@pytest.mark.parametrize(("var", "value"), [("RGSC_EXECUTOR", "slurm"), ("RGSC_STACK", "four")])
+@pytest.mark.parametrize(("var", "value"), [("RGSC_EXECUTOR", "slurm")])
 def test_cli_bad_environment_variable_is_a_usage_error(var, value, tmp_path, monkeypatch, capsys):
     monkeypatch.setenv("RGSC_RUNS", str(tmp_path / "store"))
     monkeypatch.setenv(var, value)
@@ -252,15 +256,62 @@ def test_cli_bad_environment_variable_is_a_usage_error(var, value, tmp_path, mon
     assert not (tmp_path / "store").exists()
 
 
-def test_cli_error_during_the_work_is_not_reported_as_bad_input(tmp_path, monkeypatch):
-    """Only input validation maps ValueError to exit 2; a ValueError from the work is a bug
-    and keeps its traceback."""
-    import rgsc.experiments.executors as ex
+@pytest.mark.parametrize("command", ["train", "export"])
+def test_cli_output_folder_that_is_a_file_is_bad_input(command, tmp_path, monkeypatch, capsys):
+    monkeypatch.setenv("RGSC_RUNS", str(tmp_path / "store"))
+    (tmp_path / "taken").write_text("a file")
+    argv = {"train": ["train", "--env", "rgsc/Pendulum-v0", "--steps", "10"],
+            "export": ["export", "--profile", "smoke"]}[command]  # fmt: skip
+    assert main([*argv, "--out", str(tmp_path / "taken")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "--out" in err and "is a file" in err
+    assert (tmp_path / "taken").read_text() == "a file"
+
+
+@pytest.mark.parametrize(
+    ("module", "name", "argv"),
+    [
+        ("rgsc.experiments.executors", "run_sweep", ["run", "table1", "--profile", "smoke"]),
+        ("rgsc.training", "train_single",
+         ["train", "--env", "rgsc/Pendulum-v0", "--steps", "10", "--out", "x"]),
+    ],
+)  # fmt: skip
+def test_cli_error_during_the_work_is_exit_1_in_one_line(
+    module, name, argv, tmp_path, monkeypatch, capsys
+):
+    """Only input validation gives exit 2; an error from the work is exit 1, with its type and
+    message in one line."""
+    import importlib
 
     def broken(*args, **kwargs):
-        raise ValueError("deep inside the sweep")
+        raise ValueError("deep inside the work\nsecond line")
 
     monkeypatch.setenv("RGSC_RUNS", str(tmp_path / "store"))
-    monkeypatch.setattr(ex, "run_sweep", broken)
-    with pytest.raises(ValueError, match="deep inside"):
-        main(["run", "table1", "--profile", "smoke"])
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setattr(importlib.import_module(module), name, broken)
+    assert main(argv) == 1
+    assert capsys.readouterr().err == "rgsc: error: ValueError: deep inside the work\n"
+
+
+@pytest.mark.parametrize("profile", ["quick", "paper"])
+def test_committed_records_keep_their_hashes(profile):
+    """Every committed record's folder is named by the hash the code gives its spec today.
+
+    A renamed or re-defaulted config field, or any change to canonical JSON, would orphan
+    these records: ``quick``'s 72 are exactly ``all_specs("quick")``, and each ``paper``
+    record is a run of ``all_specs("paper")`` or of the budget study.
+    """
+    from rgsc.paths import committed_runs
+
+    root = committed_runs(profile)
+    dirs = {p.name for p in root.iterdir() if (p / "spec.json").is_file()}
+    assert dirs
+    for name in dirs:
+        stored = json.loads((root / name / "spec.json").read_text())
+        spec = RunSpec.from_json_dict(stored)
+        assert spec.hash == name
+        assert spec.to_json_dict() == stored
+    known = {s.hash for s in all_specs(profile)} | {s.hash for s in budget_specs(profile)}
+    if profile == "quick":
+        assert dirs == {s.hash for s in all_specs("quick")}
+    assert dirs <= known

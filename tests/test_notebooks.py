@@ -4,6 +4,7 @@ manifest covering every table and figure, loud failures, and (slow) the whole sm
 from __future__ import annotations
 
 import ast
+import importlib.util
 import json
 import os
 import subprocess
@@ -15,9 +16,11 @@ import pandas as pd
 import papermill as pm
 import pytest
 
+from rgsc.cli import main
 from rgsc.experiments import EXPERIMENTS, all_specs, budget_specs, experiment_specs
 from rgsc.paths import NOTEBOOKS, ROOT
-from rgsc.reporting import pipeline, tables
+from rgsc.reporting import ReportContext, pipeline, tables
+from tests.browser import browser, check_page, save_screenshots
 from tests.synthetic_store import fabricate_store
 
 SOURCES = sorted(NOTEBOOKS.glob("*.ipynb"))
@@ -107,7 +110,7 @@ def test_manifest_covers_every_table_and_figure_in_order():
             assert order.index(MANIFEST["artifacts"][exp.grid]) < order.index(nb), art
         if exp is not None and exp.kind == "curricula":
             assert order.index(MANIFEST["artifacts"][exp.source]) < order.index(nb), art
-    dirs = pipeline.resolve_dirs("smoke", MANIFEST)
+    dirs = pipeline.resolve_dirs("smoke")
     outs = pipeline.expected_outputs(MANIFEST, dirs)
     for nb in MANIFEST["notebooks"]:
         assert dirs.reports / f"{nb['name']}.html" in outs[nb["name"]]
@@ -119,11 +122,23 @@ def test_manifest_covers_every_table_and_figure_in_order():
 
 
 def test_default_dirs_are_per_profile():
-    d = pipeline.resolve_dirs("quick", MANIFEST)
+    d = pipeline.resolve_dirs("quick")
     assert d.results == ROOT / "data" / "results" / "quick"
     assert d.figures == ROOT / "figures" / "quick"
     assert d.reports == ROOT / "reports" / "quick"
     assert d.executed == ROOT / "build" / "notebooks" / "quick"
+
+
+def test_smoke_outputs_are_build_outputs():
+    """``make reproduce PROFILE=smoke`` writes nothing git would see: all of it under build/
+    (and reports/), both ignored."""
+    d = pipeline.resolve_dirs("smoke")
+    assert d.results == ROOT / "build" / "smoke" / "results"
+    assert d.figures == ROOT / "build" / "smoke" / "figures"
+    ctx = ReportContext.create("smoke", runs_dir=str(ROOT / "data" / "runs" / "quick"))
+    assert (ctx.results_dir, ctx.figures_dir) == (d.results, d.figures)
+    for out in (d.results / "t.csv", d.figures / "f.png", d.reports / "i.html", d.executed / "n"):
+        assert subprocess.run(["git", "check-ignore", "-q", str(out)], cwd=ROOT).returncode == 0
 
 
 @pytest.mark.parametrize(
@@ -136,9 +151,33 @@ def test_default_dirs_are_per_profile():
     ],
 )
 def test_bad_arguments_are_one_line_and_exit_2(argv, needle, capsys):
-    assert pipeline.main(argv) == 2
+    assert main(["report", *argv]) == 2
     err = capsys.readouterr().err
-    assert needle in err and err.count("\n") == 1
+    assert needle in err and err.count("\n") == 1 and err.startswith("rgsc: error:")
+
+
+def test_the_former_pipeline_command_is_rgsc_report():
+    r = subprocess.run([PY, "-m", "rgsc.reporting.pipeline", "--profile", "nope"],
+                       capture_output=True, text=True, cwd=ROOT)  # fmt: skip
+    assert r.returncode == 2 and r.stderr.startswith("rgsc: error:") and "nope" in r.stderr
+
+
+def test_a_failing_notebook_is_exit_1_in_one_line(tmp_path, monkeypatch, capsys):
+    def fail(cfg, **kw):
+        raise pipeline.NotebookFailed("notebook 01_x failed in cell 3: ValueError: planted")
+
+    fabricate_store(tmp_path / "store", "smoke")  # --no-train needs finished runs
+    monkeypatch.setattr(pipeline, "run_pipeline", fail)
+    store = str(tmp_path / "store")
+    code = main(["report", "--profile", "smoke", "--no-train", "--runs-dir", store])
+    err = capsys.readouterr().err
+    assert code == 1 and err == "rgsc: error: notebook 01_x failed in cell 3: ValueError: planted\n"
+
+
+def test_an_output_folder_that_is_a_file_is_bad_input(tmp_path, capsys):
+    (tmp_path / "f").write_text("")
+    code = main(["report", "--profile", "smoke", "--figures-dir", str(tmp_path / "f")])
+    assert code == 2 and "--figures-dir" in capsys.readouterr().err
 
 
 def test_a_failing_notebook_is_named_with_its_cell(tmp_path):
@@ -210,7 +249,7 @@ def test_no_train_on_an_empty_store_refuses_before_any_notebook(tmp_path, capsys
     (res / "table1.csv").write_text("kept")
     argv = ["--profile", "smoke", "--no-train", "--runs-dir", str(tmp_path / "empty"),
             "--results-dir", str(res)]  # fmt: skip
-    assert pipeline.main(argv) == 2
+    assert main(["report", *argv]) == 2
     err = capsys.readouterr().err
     assert "no finished run" in err and str(tmp_path / "empty") in err
     assert (res / "table1.csv").read_text() == "kept"
@@ -243,6 +282,7 @@ def test_one_notebook_on_a_fabricated_store(tmp_path):
     assert any(c.get("outputs") for c in executed.cells if c.cell_type == "code")
     html = (dirs.reports / "01_table1_gym_pendulum.html").read_text()
     assert "ours − paper" in html and "profile smoke" in html
+    assert "claims on this table" in html and "heavier train masses generalise" in html
     assert '<a href="index.html">← all reports' in html  # back to the landing page
 
 
@@ -255,44 +295,32 @@ METHOD_COLS = {
 }
 
 
-@pytest.mark.slow
-def test_the_whole_smoke_pipeline(tmp_path):
+@pytest.fixture(scope="module")
+def smoke_pipeline(tmp_path_factory) -> pipeline.Dirs:
+    """The whole smoke pipeline, trained from an empty store, once for the slow tests."""
+    tmp_path = tmp_path_factory.mktemp("smoke")
     env = dict(os.environ, RGSC_RUNS=str(tmp_path / "store"))
     sources = {p: p.read_text() for p in SOURCES}
     r = subprocess.run(
-        [
-            PY,
-            "-m",
-            "rgsc.reporting.pipeline",
-            "--profile",
-            "smoke",
-            "--runs-dir",
-            str(tmp_path / "store"),
-            "--results-dir",
-            str(tmp_path / "res"),
-            "--figures-dir",
-            str(tmp_path / "fig"),
-            "--reports-dir",
-            str(tmp_path / "rep"),
-            "--executed-dir",
-            str(tmp_path / "exe"),
-        ],
-        capture_output=True,
-        text=True,
-        env=env,
-        cwd=ROOT,
-        timeout=3600,
-    )
+        [PY, "-m", "rgsc", "report", "--profile", "smoke",
+         "--runs-dir", str(tmp_path / "store"), "--results-dir", str(tmp_path / "res"),
+         "--figures-dir", str(tmp_path / "fig"), "--reports-dir", str(tmp_path / "rep"),
+         "--executed-dir", str(tmp_path / "exe")],
+        capture_output=True, text=True, env=env, cwd=ROOT, timeout=3600,
+    )  # fmt: skip
     assert r.returncode == 0, r.stderr[-4000:]
-    assert "[10/10] 09_summary" in r.stderr
-    dirs = pipeline.resolve_dirs(
-        "smoke",
-        MANIFEST,
-        results=tmp_path / "res",
-        figures=tmp_path / "fig",
-        reports=tmp_path / "rep",
-        executed=tmp_path / "exe",
-    )
+    n = len(MANIFEST["notebooks"])
+    assert f"[{n}/{n}] {MANIFEST['notebooks'][-1]['name']}" in r.stderr
+    assert {p: p.read_text() for p in SOURCES} == sources  # the notebook sources untouched
+    return pipeline.resolve_dirs(
+        "smoke", results=tmp_path / "res", figures=tmp_path / "fig",
+        reports=tmp_path / "rep", executed=tmp_path / "exe",
+    )  # fmt: skip
+
+
+@pytest.mark.slow
+def test_the_whole_smoke_pipeline(smoke_pipeline):
+    dirs = smoke_pipeline
     for nb, paths in pipeline.expected_outputs(MANIFEST, dirs).items():
         for p in paths:
             assert p.exists() and p.stat().st_size > 0, (nb, p)
@@ -329,9 +357,11 @@ def test_the_whole_smoke_pipeline(tmp_path):
         "6a",
         "6b",
         "7a",
+        "7d",
         "8",
-        "9",
+        "8b",
     } <= set(claims.index)
+    assert "9" not in claims.index  # the physics check is a section of its own
     curricula = pd.read_csv(dirs.results / "curricula.csv")
     assert curricula["run"].nunique() >= 2
     assert set(pd.read_csv(dirs.results / "claims.csv")["eta"].dropna()) == {
@@ -355,14 +385,32 @@ def test_the_whole_smoke_pipeline(tmp_path):
     assert meta["profile"] == "smoke" and meta["runs"]["done"] == meta["runs"]["total"]
     t1 = json.loads((dirs.results / "table1.meta.json").read_text())["runs"]["done"]
     assert t1 >= len(budget_specs("smoke")) + len(experiment_specs("table1", "smoke"))
-    assert {p: p.read_text() for p in SOURCES} == sources  # sources untouched
+    # SB3 under RGSC (notebook 10): smoke trains its runs, so its optional outputs are there
+    if importlib.util.find_spec("stable_baselines3") is not None:
+        for f in ("sb3_runs.csv", "sb3_pendulum.csv", "sb3_cartpole.csv"):
+            assert (dirs.results / f).stat().st_size > 0, f
+        sb3_pendulum = pd.read_csv(dirs.results / "sb3_pendulum.csv", index_col=0)
+        assert list(sb3_pendulum.columns) == ["rgsc", "joint"] and len(sb3_pendulum) == 11
+        assert (dirs.figures / "sb3_curricula.png").stat().st_size > 0
+
+
+@pytest.mark.slow
+def test_the_smoke_reports_read_in_a_browser(smoke_pipeline):
+    """The landing page and two notebook pages in headless Chromium: every image loaded, no
+    broken local link, nothing wider than the window outside a scroll box, not blank."""
+    pages = ("index.html", "01_table1_gym_pendulum.html", "09_summary.html")  # 09: wide tables
+    with browser() as drv:
+        checks = [check_page(drv, smoke_pipeline.reports / p) for p in pages]
+    save_screenshots(checks)
+    assert [p for c in checks for p in c.problems] == []
+    assert checks[0].images >= 3  # RESULTS.md's heatmaps and table figures
 
 
 def test_the_pipeline_talks_to_its_kernels_without_tcp_noise(tmp_path):
     """Kernels run over IPC: no "running over TCP without encryption" per notebook."""
     out = {k: str(tmp_path / k) for k in ("res", "fig", "rep", "exe")}
     r = subprocess.run(
-        [PY, "-m", "rgsc.reporting.pipeline", "--profile", "quick", "--no-train",
+        [PY, "-m", "rgsc", "report", "--profile", "quick", "--no-train",
          "--runs-dir", str(ROOT / "data" / "runs" / "quick"), "--results-dir", out["res"],
          "--figures-dir", out["fig"], "--reports-dir", out["rep"], "--executed-dir", out["exe"],
          "--only", "04"],
@@ -372,11 +420,41 @@ def test_the_pipeline_talks_to_its_kernels_without_tcp_noise(tmp_path):
     assert "without encryption" not in r.stderr and "KeyboardInterrupt" not in r.stderr
 
 
+def test_a_finished_kernel_is_shut_down_without_an_interrupt(monkeypatch):
+    """jupyter_client interrupts (SIGINT) a kernel before shutting it down, which a kernel
+    between two iterations reports as "KeyboardInterrupt caught in kernel"; ours is not
+    interrupted at shutdown, but still can be while it runs."""
+    import asyncio
+    import signal
+
+    from jupyter_client.manager import AsyncKernelManager
+
+    sent = []
+    real = AsyncKernelManager._async_signal_kernel
+
+    async def spy(self, signum):
+        sent.append(signum)
+        await real(self, signum)
+
+    async def run(km):
+        await km.start_kernel()
+        try:
+            await km.interrupt_kernel()  # while it runs, an interrupt goes through
+            assert sent == [signal.SIGINT]
+        finally:
+            await km.shutdown_kernel()
+
+    monkeypatch.setattr(AsyncKernelManager, "_async_signal_kernel", spy)
+    km = pipeline._local_kernel_manager()(kernel_name="rgsc")
+    asyncio.run(run(km))
+    assert signal.SIGINT not in sent[1:] and not km.has_kernel
+
+
 def test_the_index_is_a_landing_page(tmp_path):
     """reports/<profile>/index.html opens on RESULTS.md (its links re-pointed from the
     results folder), then the notebooks' reports."""
     dirs = pipeline.resolve_dirs(
-        "smoke", MANIFEST, results=tmp_path / "res", figures=tmp_path / "fig",
+        "smoke", results=tmp_path / "res", figures=tmp_path / "fig",
         reports=tmp_path / "rep", executed=tmp_path / "exe",
     )  # fmt: skip
     dirs.results.mkdir(parents=True)

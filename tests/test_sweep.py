@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import filecmp
+import os
 import subprocess
 import sys
 
@@ -10,6 +11,7 @@ import pandas as pd
 import pytest
 
 from rgsc.experiments import EXPERIMENTS, RunSpec, RunStore, all_specs, budget_specs, run_sweep
+from rgsc.experiments.executors import UNGUARDED_MAIN
 from rgsc.paths import ROOT
 
 # Small networks keep these tests quick; the code path is the same as the paper's.
@@ -115,6 +117,20 @@ def test_run_all_smoke_from_a_clean_store(tmp_path):
     assert int(done) == len(all_specs("smoke"))  # `run all` leaves the study out
 
 
+def test_status_reads_the_committed_records_where_no_store_is_named():
+    """Without $RGSC_RUNS, `rgsc status` reads what the reports read: data/runs/<profile>."""
+    env = {"PATH": "/usr/bin:/bin"}
+    out = subprocess.run(
+        [sys.executable, "-m", "rgsc", "status", "--profile", "quick"],
+        cwd=ROOT, env=env, capture_output=True, text=True, timeout=120,
+    )  # fmt: skip
+    assert out.returncode == 0, out.stderr
+    first, _header, *lines = out.stdout.splitlines()
+    assert first == f"run store: {ROOT / 'data' / 'runs' / 'quick'}"
+    _, done, total, *_ = lines[-1].split()
+    assert int(done) == len(all_specs("quick")) > 0  # the quick profile is committed whole
+
+
 def _register_marker(path: str) -> int:
     """A task that registers an atexit handler writing ``path`` (after the pool's own)."""
     import atexit
@@ -145,3 +161,23 @@ def test_workers_exit_without_a_full_interpreter_shutdown(tmp_path):
         seconds = time.perf_counter() - t0
     assert marker.read_text() == "ran"
     assert seconds < 0.5, f"worker shutdown took {seconds:.2f} s"
+
+
+def test_a_script_without_the_main_guard_is_told_to_add_it(tmp_path):
+    """Spawned workers import the caller's main module; a script that calls run_sweep at its
+    top level would start a sweep in each of them. It is told so, in one line, instead of
+    reading that its workers died."""
+    script = tmp_path / "unguarded.py"
+    script.write_text(
+        "from rgsc.experiments import RunSpec, RunStore, run_sweep\n"
+        "spec = RunSpec.make('rgsc/Pendulum-v0', 'fixed', {'mass': [1.0]}, 1, 0, [{'mass': 1.0}])\n"
+        f"run_sweep([spec], RunStore({str(tmp_path / 'store')!r}), workers=1, progress=False)\n"
+        "print('finished')\n"
+    )
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}  # this checkout's rgsc, in the workers too
+    r = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, env=env,
+                       cwd=tmp_path, timeout=300)  # fmt: skip
+    assert r.returncode == 1 and "finished" not in r.stdout
+    assert r.stderr.strip().splitlines()[-1] == f"RuntimeError: {UNGUARDED_MAIN}"
+    assert 'if __name__ == "__main__":' in UNGUARDED_MAIN and "died" not in r.stderr
+    assert not RunStore(tmp_path / "store").done_hashes()

@@ -61,15 +61,12 @@ from rgsc.curriculum.samplers import (
     JointCurriculum,
     product_settings,
 )
+from rgsc.evaluation import EVAL_SEED
+from rgsc.names import BANDIT_METHODS, METHODS, setting_label
 from rgsc.rollout import rollout
 
-METHODS = ("fixed", "joint", "per", "td", "rgsc")
-BANDIT_METHODS = ("td", "rgsc")
 #: Training seeds are drawn from [0, TRAIN_SEED_HIGH); evaluation seeds start there.
-try:
-    from rgsc.evaluation import EVAL_SEED as TRAIN_SEED_HIGH
-except ImportError:  # pragma: no cover - evaluation module missing
-    TRAIN_SEED_HIGH = 1_000_000_000
+TRAIN_SEED_HIGH = EVAL_SEED
 #: Spawn key that separates the loop's generator from a curriculum seeded with the same seed.
 _LOOP_STREAM = 0x100F
 
@@ -111,6 +108,8 @@ class CurriculumResult:
     """Training env steps taken by this loop."""
     agent_global_step: int = 0
     """``agent.global_step`` at the end."""
+    settings: list[dict[str, float]] = field(default_factory=list)
+    """The settings the curriculum chose among, in index order (names the history's columns)."""
 
     @property
     def episodes(self) -> int:
@@ -151,7 +150,9 @@ class CurriculumResult:
         return pd.DataFrame(self.curve)
 
     def history_frame(self):
-        """The curriculum history as a DataFrame, one ``p_<i>`` column per setting."""
+        """The curriculum history as a DataFrame: ``step``, the drawn ``index``, the raw and
+        scaled payoffs, then π over the settings, one column per setting named by its label
+        (``mass=2``; ``p_<i>`` where :attr:`settings` is not known)."""
         import pandas as pd
 
         rows = []
@@ -162,14 +163,12 @@ class CurriculumResult:
                 "raw_payoff": r.raw_payoff,
                 "scaled_payoff": r.scaled_payoff,
             }
-            row.update({f"p_{i}": float(p) for i, p in enumerate(r.probabilities)})
+            names = [setting_label(s) for s in self.settings] or [
+                f"p_{i}" for i in range(len(r.probabilities))
+            ]
+            row.update({n: float(p) for n, p in zip(names, r.probabilities, strict=True)})
             rows.append(row)
         return pd.DataFrame(rows)
-
-
-def setting_label(setting: dict[str, float]) -> str:
-    """``"name=value,..."`` with the names sorted, e.g. ``"cart_mass=1,pole_mass=0.1"``."""
-    return ",".join(f"{k}={v:g}" for k, v in sorted(setting.items()))
 
 
 def _jsonable(x: Any) -> Any:
@@ -247,6 +246,7 @@ def train_with_curriculum(
     *,
     budget_steps: int | None = None,
     eval_every_steps: int | None = None,
+    stop_when: Callable[[], bool] | None = None,
 ) -> CurriculumResult:
     """Train ``agent`` for ``budget_episodes`` training episodes under ``curriculum``, or,
     where ``budget_steps`` is given (and ``budget_episodes`` is 0 or None), until that many
@@ -267,6 +267,8 @@ def train_with_curriculum(
 
     ``env`` defaults to ``gymnasium.make(env_id, **curriculum.settings[0])``; the physics of
     each episode are set with ``env.unwrapped.set_physics(**setting)`` before its reset.
+    ``stop_when()``, if given, is asked after every chunk; True ends training there, before
+    the budget is spent.
     """
     if method not in METHODS:
         raise ValueError(f"unknown method {method!r} (known: {', '.join(METHODS)})")
@@ -304,12 +306,15 @@ def train_with_curriculum(
     if env is None:
         env = gym.make(env_id, **curriculum.settings[0])
     result = CurriculumResult(method, env_id, budget, K, per_step, seed, steps_budget)
+    result.settings = [dict(s) for s in curriculum.settings]
     t_start = time.perf_counter()
     done = 0
     last_eval_mark = 0
     progress_done = 0
 
     def exhausted() -> bool:
+        if stop_when is not None and done and stop_when():
+            return True
         return result.env_steps >= steps_budget if steps_budget else done >= budget
 
     def draw_seeds(n: int) -> list[int]:
