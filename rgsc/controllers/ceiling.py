@@ -15,7 +15,7 @@ from typing import Any
 
 from rgsc.controllers import check_physics, make_controller
 from rgsc.controllers.bound import bound_for_states, eval_start_states
-from rgsc.evaluation import evaluate
+from rgsc.evaluation import N_EPISODES, evaluate
 
 
 def ceiling_rows(
@@ -34,7 +34,7 @@ def ceiling_rows(
 
 
 def pendulum_bound_rows(
-    test_masses: Iterable[float], n_episodes: int = 6, **kwargs: Any
+    test_masses: Iterable[float], n_episodes: int = N_EPISODES, **kwargs: Any
 ) -> list[dict[str, Any]]:
     """The gym pendulum's physical bound as tidy rows, one group per test mass.
 

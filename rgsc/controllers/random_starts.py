@@ -40,16 +40,18 @@ import numpy as np
 import pandas as pd
 
 from rgsc.controllers import make_controller
-from rgsc.controllers.bound import (
-    EPISODE_STEPS,
-    THRESHOLD_DEG,
-    WINDOW,
-    bound_for_states,
-    eval_start_states,
-)
+from rgsc.controllers.bound import bound_for_states, eval_start_states
 from rgsc.controllers.pendulum import ENGINES
 from rgsc.envs.base import check_positive
-from rgsc.evaluation import eval_seeds, max_deviation_deg, pendulum_angle
+from rgsc.evaluation import (
+    N_EPISODES,
+    THRESHOLD_DEG,
+    WINDOW,
+    eval_seeds,
+    max_deviation_deg,
+    pendulum_angle,
+)
+from rgsc.evaluation import PENDULUM_EPISODE_STEPS as EPISODE_STEPS
 from rgsc.rollout import rollout
 
 #: Random starts use ``eval_seeds(n, offset=RANDOM_START_OFFSET)``: far above every protocol's
@@ -156,7 +158,7 @@ def _draw_fractions(ctrl: np.ndarray, low: np.ndarray, idx: np.ndarray, thr: flo
 
 def draw_ceiling(
     scores: pd.DataFrame,
-    n_episodes: int = 6,
+    n_episodes: int = N_EPISODES,
     *,
     n_draws: int = N_DRAWS,
     n_boot: int = N_BOOT,
@@ -214,7 +216,7 @@ def draw_ceiling(
 def random_start_ceiling(
     env_id: str,
     test_masses: Iterable[float],
-    n_episodes: int = 6,
+    n_episodes: int = N_EPISODES,
     *,
     n_starts: int = N_STARTS,
     scores: pd.DataFrame | None = None,
