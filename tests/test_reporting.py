@@ -302,7 +302,15 @@ def test_results_page_shows_unfinished_tables_as_run_counts(tmp_path):
     assert "## Claims" in text and "| 4a′ |" in text
     assert "## The claims on the paper's own tables" in text
     physics = text.split("## Physics check")[1].split("\n## ")[0]
-    assert "| table | row | column | paper | ceiling | status |" in physics
+    assert (
+        "| table | row | column | paper | ceiling | status | random_met | random_not_excluded |"
+        in physics
+    )
+    # every pendulum cell above the ceiling says how often a random draw of starts reaches it
+    pend = ceiling[ceiling["table"].isin(["table1", "table3", "table6"])]
+    assert len(pend) and pend["random_met"].between(0, 1).all()
+    assert (pend["random_met"] <= pend["random_not_excluded"]).all()
+    assert ceiling.loc[~ceiling.index.isin(pend.index), "random_met"].isna().all()
     claims_part = text.split("## Claims")[1].split("\n## ")[0]
     assert not any(line.startswith("| 9 |") for line in claims_part.splitlines())
     # a claim on the unfinished table waits, without numbers; one on finished tables does not

@@ -883,7 +883,35 @@ def ceiling_check(ctx: ReportContext) -> pd.DataFrame:
                 if (pv > cv + 1e-9) if higher else (pv < cv - 1e-9):
                     rows.append({"table": name, "row": r, "column": c, "paper": pv,
                                  "ceiling": cv, "status": what})  # fmt: skip
-    return pd.DataFrame(rows, columns=["table", "row", "column", "paper", "ceiling", "status"])
+    frame = pd.DataFrame(rows, columns=["table", "row", "column", "paper", "ceiling", "status"])
+    return _with_random_starts(frame, ctx)
+
+
+#: The pendulum tables and the engine of their random-start ceiling.
+RANDOM_START_ENGINES = {"table1": "gym", "table3": "gym", "table6": "pymunk"}
+
+
+def _with_random_starts(frame: pd.DataFrame, ctx: ReportContext) -> pd.DataFrame:
+    """Beside each pendulum cell, the ceiling under random draws of the protocol's starts
+    (:mod:`rgsc.reporting.random_ceiling`): ``random_met``, the fraction of draws the
+    reference controller meets, and ``random_not_excluded``, the fraction the bound does not
+    rule out (the pymunk pendulum has no bound: 1). The paper's cell is reachable on a
+    draw of starts at most that often."""
+    frame["random_met"] = np.nan
+    frame["random_not_excluded"] = np.nan
+    cells = frame["table"].isin(RANDOM_START_ENGINES) & frame["status"].str.contains("above")
+    if not cells.any():
+        return frame
+    from rgsc.reporting.random_ceiling import random_start_ceiling
+
+    rc = random_start_ceiling(ctx).set_index(["engine", "mass"])
+    for i, r in frame[cells].iterrows():
+        test = r["column"] if get_experiment(r["table"]).kind == "grid" else r["row"]
+        key = (RANDOM_START_ENGINES[r["table"]], float(str(test).split("=")[1]))
+        if key in rc.index:
+            frame.loc[i, "random_met"] = rc.loc[key, "p_met"]
+            frame.loc[i, "random_not_excluded"] = rc.loc[key, "p_not_excluded"]
+    return frame
 
 
 # -- the whole table ---------------------------------------------------------------------------

@@ -223,7 +223,11 @@ def _physics_section(ceiling: pd.DataFrame) -> list[str]:
         f"`rgsc.controllers` does on the same protocol (which knows the true physics): "
         f"{len(hits)} ({counts}). On the pendulum, mass only scales the motor, and heavy "
         "masses cannot swing up within the success window from start states near the "
-        'bottom (`docs/decisions.md`, "Reference controllers and the pendulum bound").',
+        'bottom (`docs/decisions.md`, "Reference controllers and the pendulum bound"). '
+        "That is on the protocol's own start states; for the pendulum cells, "
+        "`random_met` and `random_not_excluded` say how often a random draw of as many "
+        "starts lets the reference controller meet the criterion, and how often the bound "
+        "does not rule it out (`random_start_ceiling.csv`).",
         "",
     ]
     if len(missing):
