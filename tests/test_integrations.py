@@ -15,6 +15,7 @@ from rgsc.integrations.gymnasium import (
     set_cartpole_pole_mass,
 )
 from rgsc.integrations.schedule import CurriculumSchedule
+from rgsc.names import setting_label
 
 MASSES = [2.0, 4.0, 6.0, 8.0, 10.0]
 STEPS = 20  # short pendulum episodes keep these tests fast
@@ -207,7 +208,7 @@ def test_payoffs_are_the_mean_return_change_fed_through_eq4():
     assert any(r["payoff"] != 0 for r in result.bandit_steps)
     frame = result.history_frame()
     assert list(frame.columns) == ["step", "index", "raw_payoff", "scaled_payoff"] + [
-        f"p_{i}" for i in range(len(MASSES))
+        f"mass={m:g}" for m in MASSES
     ]
 
 
@@ -305,9 +306,11 @@ def test_a_bandit_per_variable_runs_through_the_wrapper():
     FakeLearner(env, policy).learn(400)  # untrained cart-poles fall fast: many episodes
     result = schedule.finish()
     assert result.bandit_steps and len(result.history) == len(result.bandit_steps)
-    assert [c for c in result.history_frame().columns if c.startswith("p_")] == [
-        f"p_{i}" for i in range(4)
-    ]
+    assert (
+        list(result.history_frame().columns[4:])
+        == [setting_label(s) for s in env.curriculum.settings]
+        and len(env.curriculum.settings) == 4
+    )
     for row in result.bandit_steps:
         assert env.curriculum.settings[row["index"]] == row["setting"]
     for c in result.curve:

@@ -12,6 +12,7 @@ import pytest
 import rgsc  # noqa: F401  (registers the envs)
 from rgsc.curriculum import BanditCurriculum, JointCurriculum
 from rgsc.integrations.gymnasium import CurriculumWrapper, set_cartpole_pole_mass
+from rgsc.names import setting_label
 from rgsc.paths import ROOT
 
 sb3 = pytest.importorskip("stable_baselines3")
@@ -65,8 +66,9 @@ def test_sac_runs_algorithm_1_and_gives_a_curriculum_result():
     assert len(result.bandit_steps) == 3 == len(result.history)
     assert result.env_steps == model.num_timesteps == 6 * EP
     frame = result.history_frame()
-    assert [f"p_{i}" for i in range(5)] == [c for c in frame.columns if c.startswith("p_")]
-    np.testing.assert_allclose(frame.filter(like="p_").sum(axis=1), 1.0)
+    labels = [setting_label(s) for s in result.settings]
+    assert labels == [c for c in frame.columns if c.startswith("mass=")] and len(labels) == 5
+    np.testing.assert_allclose(frame[labels].sum(axis=1), 1.0)
     for row in result.bandit_steps:
         assert len(row["return_pre"]) == len(row["return_post"]) == 2
         assert row["payoff"] == pytest.approx(

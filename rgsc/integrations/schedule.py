@@ -126,6 +126,7 @@ class CurriculumSchedule:
         self._step_t0 = self._t0
         self._step_eval_s = 0.0
         self.result = CurriculumResult(self.method, self._env_id(), 0, self.K, 1, seed)
+        self.result.settings = [dict(s) for s in self.curriculum.settings]
         wrapper.attach(self)
 
     def _env_id(self) -> str:

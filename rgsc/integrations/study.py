@@ -65,6 +65,11 @@ class Task:
     """Exp3.S ε and β (the paper's Appendix B: 0.05 for the pendulum, 0.2 for cart-pole)."""
 
     @property
+    def settings(self) -> list[dict[str, float]]:
+        """The training settings, in the curriculum's index order."""
+        return [{self.variable: v} for v in self.train_values]
+
+    @property
     def setter(self):
         return set_physics if self.env_id.startswith("rgsc/") else set_cartpole_pole_mass
 
@@ -251,6 +256,7 @@ def result_of(record: dict[str, Any]) -> CurriculumResult:
         curriculum_eval_s=h["timings"]["curriculum_eval_s"],
         total_s=h["timings"]["total_s"],
         env_steps=h["env_steps"],
+        settings=TASKS[record["config"]["task"]["name"]].settings,
     )
 
 
@@ -352,9 +358,8 @@ class Study:
 
         panels = []
         for name, task in TASKS.items():
-            settings = [{task.variable: v} for v in task.train_values]
             panels += [
-                (f"{name} ({task.algo}), seed {r.seed}", r, settings, task.env_id)
+                (f"{name} ({task.algo}), seed {r.seed}", r, task.settings, task.env_id)
                 for r in self.results(name)
             ]
         return figures.result_heatmaps(

@@ -193,16 +193,19 @@ def curriculum_heatmaps(name: str, ctx: ReportContext) -> plt.Figure:
 
 
 def history_tidy(history_frame: pd.DataFrame, settings: list[dict[str, float]]) -> pd.DataFrame:
-    """A :meth:`~rgsc.curriculum.CurriculumResult.history_frame` (one ``p_<i>`` column per
-    setting) as :func:`curriculum_frame`'s tidy rows: ``step``, ``setting``, ``probability``."""
-    cols = [f"p_{i}" for i in range(len(settings))]
-    if list(history_frame.filter(like="p_").columns) != cols:
-        raise ValueError(f"the history has columns {list(history_frame.columns)}, not {cols}")
+    """A :meth:`~rgsc.curriculum.CurriculumResult.history_frame` (one column per setting,
+    named by its label) as :func:`curriculum_frame`'s tidy rows: ``step``, ``setting``,
+    ``probability``."""
+    cols = [setting_label(s) for s in settings]
+    missing = [c for c in cols if c not in history_frame.columns]
+    if missing:
+        raise ValueError(
+            f"the history has no column {missing[0]!r} (its columns: {list(history_frame.columns)})"
+        )
     tidy = history_frame.melt(
-        id_vars=["step"], value_vars=cols, var_name="arm", value_name="probability"
+        id_vars=["step"], value_vars=cols, var_name="setting", value_name="probability"
     )
-    labels = {c: setting_label(s) for c, s in zip(cols, settings, strict=True)}
-    return tidy.assign(setting=tidy["arm"].map(labels))[["step", "setting", "probability"]]
+    return tidy[["step", "setting", "probability"]]
 
 
 def result_heatmaps(panels: list[tuple], ctx: ReportContext, stem: str, title: str) -> plt.Figure:
