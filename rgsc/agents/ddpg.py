@@ -235,7 +235,7 @@ class DDPG:
         self.num_updates += 1
         np.abs(td.detach().reshape(-1).cpu().numpy(), out=self._td_np, casting="same_kind")
         if c.prioritized:
-            self.buffer.update_priorities(self.buffer._idx, self._td_np)
+            self.buffer.update_priorities(b.indices, self._td_np)
         return self._td_np
 
     def reference_update(self, b: Batch) -> torch.Tensor:

@@ -412,7 +412,7 @@ def table_figure(report: TableReport, ctx: ReportContext | None = None) -> plt.F
     frames = [("ours", report.ours)]
     if report.paper is not None:
         frames += [("paper", report.paper), ("ours − paper", report.diff)]
-    vmax = report._shared_vmax()
+    vmax = report.shared_vmax()
     width = max(5.0, 0.62 * report.ours.shape[1] + 2.4)
     height = max(2.6, 0.42 * report.ours.shape[0] + 1.6)
     fig, axes = plt.subplots(len(frames), 1, figsize=(width, height * len(frames)), squeeze=False)

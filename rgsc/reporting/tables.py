@@ -284,10 +284,11 @@ class TableReport:
             self.display_frame(frame),
             self.metric,
             diff=which == "diff",
-            vmax=self._shared_vmax(),
+            vmax=self.shared_vmax(),
         )
 
-    def _shared_vmax(self) -> float:
+    def shared_vmax(self) -> float:
+        """The colour scale's top, shared by ours and the paper's: 1, or the larger error."""
         if HIGHER_IS_BETTER[self.metric]:
             return 1.0
         frames = [f for f in (self.ours, self.paper) if f is not None]
