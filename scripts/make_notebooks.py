@@ -422,9 +422,16 @@ def sb3_notebook() -> dict:
             "md",
             "## Pendulum (SAC): success rate per test mass, Table 1's protocol\n\n"
             "The fraction of trials whose policy keeps the pendulum within 15° of upright "
-            "over the last 100 of 300 steps (mean over the test episodes), per test mass.",
+            "over the last 100 of 300 steps (mean over the test episodes), per test mass. "
+            "A task's tables show numbers once all of its runs are finished.",
         ),
         ("code", 'runs.table("pendulum")'),
+        (
+            "md",
+            "Each method's Avg with a bootstrap 95% interval over trials (each trial's "
+            "success rate over the test masses):",
+        ),
+        ("code", 'runs.intervals("pendulum")'),
         ("code", 'runs.table("pendulum", "mean_return")'),
         (
             "md",
@@ -432,6 +439,7 @@ def sb3_notebook() -> dict:
             "every test episode lasts the full 500 steps.",
         ),
         ("code", 'runs.table("cartpole")'),
+        ("code", 'runs.intervals("cartpole")'),
         ("code", 'runs.table("cartpole", "mean_return")'),
         ("md", "## Save (CSV under the results folder)"),
         ("code", "if runs:\n    runs.save()"),
@@ -442,9 +450,9 @@ def sb3_notebook() -> dict:
         ),
         ("code", "if runs:\n    runs.heatmaps()"),
     ]
-    optional = _meta(["sb3_runs", "sb3_pendulum", "sb3_cartpole"]) + [
-        f"{{figures}}/sb3_curricula.{fmt}" for fmt in ("png", "svg")
-    ]
+    tables = ["sb3_runs", "sb3_pendulum", "sb3_pendulum_intervals", "sb3_cartpole",
+              "sb3_cartpole_intervals"]  # fmt: skip
+    optional = _meta(tables) + [f"{{figures}}/sb3_curricula.{fmt}" for fmt in ("png", "svg")]
     return {
         "cells": cells,
         "makes": ["sb3"],

@@ -192,7 +192,8 @@ def test_the_study_trains_once_then_reads_its_records(tmp_path, monkeypatch, cap
     )
     empty = study.sb3_study(ctx, train=False)
     assert not empty and "train=True" in capsys.readouterr().out
-    assert empty.table("pendulum").empty
+    assert empty.table("pendulum").loc["pendulum", "runs"] == "0 of 2 runs finished"
+    assert empty.intervals("pendulum").loc["pendulum", "runs"] == "0 of 2 runs finished"
     trained = study.sb3_study(ctx, train=True)
     assert len(trained.records) == 2 and trained.ctx.runs["done"] == 2
     again = study.sb3_study(ctx, train=False)  # read back, nothing trained
@@ -203,8 +204,16 @@ def test_the_study_trains_once_then_reads_its_records(tmp_path, monkeypatch, cap
     assert table.isin([0.0, 1.0]).all().all()  # one trial: success is 0 or 1
     (rgsc_result,) = again.results("pendulum")
     assert len(rgsc_result.history) == 1 and rgsc_result.history_frame().shape == (1, 9)
+    ci = again.intervals("pendulum")
+    assert list(ci.index) == ["rgsc", "joint"] and (ci["n_trials"] == 1).all()
+    assert (ci["mean"] == table.loc["Avg", ci.index].to_numpy()).all()  # one trial: no spread
+    assert (ci["ci_low"] == ci["mean"]).all() and (ci["ci_high"] == ci["mean"]).all()
+    half = study.Study(again.ctx, again.records[:1], study.runs_of("smoke"))
+    assert half.table("pendulum").loc["pendulum", "runs"] == "1 of 2 runs finished"
+    assert {p.name for p in half.save()} == {"sb3_runs.csv"}  # no numbers until all are in
     paths = again.save()
-    assert {p.name for p in paths} == {"sb3_runs.csv", "sb3_pendulum.csv"}
+    assert {p.name for p in paths} == {"sb3_runs.csv", "sb3_pendulum.csv",
+                                       "sb3_pendulum_intervals.csv"}  # fmt: skip
     again.heatmaps()
     assert (tmp_path / "fig" / "sb3_curricula.png").stat().st_size > 0
 

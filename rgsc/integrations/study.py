@@ -38,6 +38,7 @@ from rgsc.curriculum.loop import CurriculumResult, make_curriculum
 from rgsc.curriculum.samplers import HistoryRow
 from rgsc.evaluation import eval_seeds, evaluate
 from rgsc.experiments.profiles import PENDULUM_TEST, PENDULUM_TRAIN, POLE_MASSES, get_profile
+from rgsc.experiments.results import bootstrap_ci
 from rgsc.experiments.store import atomic_write_text
 from rgsc.integrations.gymnasium import (
     CurriculumWrapper,
@@ -263,8 +264,10 @@ def result_of(record: dict[str, Any]) -> CurriculumResult:
 class Study:
     """The finished runs of one profile, and the tables and figure made from them."""
 
-    def __init__(self, ctx: ReportContext, records: list[dict[str, Any]], total: int):
+    def __init__(self, ctx: ReportContext, records: list[dict[str, Any]], wanted: list[Run]):
         self.records = records
+        self.wanted = wanted
+        total = len(wanted)
         stamps = [r["finished_utc"] for r in records]
         runs = {
             "done": len(records),
@@ -310,13 +313,31 @@ class Study:
         ]
         return pd.DataFrame(rows, columns=cols)
 
+    def progress(self, task: str) -> tuple[int, int]:
+        """(finished, wanted) runs of one task."""
+        wanted = [r for r in self.wanted if r.task == task]
+        return len(self._of(task)), len(wanted)
+
+    def complete(self, task: str) -> bool:
+        done, total = self.progress(task)
+        return total > 0 and done == total
+
+    def _of(self, task: str) -> list[dict[str, Any]]:
+        return [r for r in self.records if r["config"]["task"]["name"] == task]
+
+    def _not_finished(self, task: str) -> pd.DataFrame:
+        """What a table shows until all of its task's runs are in: a count, not numbers."""
+        done, total = self.progress(task)
+        return pd.DataFrame({"runs": [f"{done} of {total} runs finished"]}, index=[task])
+
     def table(self, task: str, metric: str = "success") -> pd.DataFrame:
-        """Test setting × method: ``metric`` averaged over trials (success: a rate), and Avg."""
+        """Test setting × method: ``metric`` averaged over trials (success: a rate), and Avg;
+        until all of the task's runs are finished, how many are."""
+        if not self.complete(task):
+            return self._not_finished(task)
         t = TASKS[task]
         rows = []
-        for r in self.records:
-            if r["config"]["task"]["name"] != task:
-                continue
+        for r in self._of(task):
             for e in r["eval"]:
                 if e["metric"] == metric:
                     rows.append(
@@ -336,13 +357,29 @@ class Study:
         df.columns.name = f"{t.algo} {metric}"
         return df
 
+    def intervals(self, task: str, metric: str = "success") -> pd.DataFrame:
+        """Per method: the mean over trials of each trial's average over test settings, with
+        a percentile-bootstrap 95% interval (as the tables of rgsc's own runs give)."""
+        if not self.complete(task):
+            return self._not_finished(task)
+        per_trial: dict[str, list[float]] = {}
+        for r in self._of(task):
+            vals = [e["value"] for e in r["eval"] if e["metric"] == metric]
+            per_trial.setdefault(r["config"]["method"], []).append(float(np.mean(vals)))
+        rows = []
+        for m in [m for m in METHODS if m in per_trial]:
+            mean, lo, hi = bootstrap_ci(np.asarray(per_trial[m]))
+            rows.append({"method": m, "mean": mean, "ci_low": lo, "ci_high": hi,
+                         "n_trials": len(per_trial[m])})  # fmt: skip
+        return pd.DataFrame(rows).set_index("method")
+
     def save(self) -> list[Path]:
-        """``sb3_runs.csv`` and one table per task that has runs, under the results folder."""
+        """``sb3_runs.csv``, and per task whose runs are all finished its table and intervals."""
         paths = [self.ctx.save_table(self.status(), "sb3_runs", index=False)]
         for task in TASKS:
-            table = self.table(task)
-            if not table.empty:
-                paths.append(self.ctx.save_table(table, f"sb3_{task}"))
+            if self.complete(task):
+                paths.append(self.ctx.save_table(self.table(task), f"sb3_{task}"))
+                paths.append(self.ctx.save_table(self.intervals(task), f"sb3_{task}_intervals"))
         return paths
 
     def results(self, task: str, method: str = "rgsc") -> list[CurriculumResult]:
@@ -399,4 +436,4 @@ def sb3_study(ctx: ReportContext, train: bool = False) -> Study:
         )
     order = {r.key: i for i, r in enumerate(wanted)}
     records.sort(key=lambda r: order[r["key"]])
-    return Study(ctx, records, len(wanted))
+    return Study(ctx, records, wanted)
