@@ -91,37 +91,23 @@ def curriculum_frame(names: list[str] | str, ctx: ReportContext) -> pd.DataFrame
                         f"run {spec.hash}: {len(probs)} probabilities for {len(settings)} settings"
                     )
                 drawn = settings[int(h["index"])]
+                step = {"experiment": name, "run": spec.hash, "method": column_of(spec),
+                        "trial": spec.seed, "step": int(h["step"])}  # fmt: skip
                 for i, p in enumerate(probs):
+                    label, hit = setting_label(settings[i]), i == int(h["index"])
                     rows.append(
-                        {
-                            "experiment": name,
-                            "run": spec.hash,
-                            "method": column_of(spec),
-                            "trial": spec.seed,
-                            "step": int(h["step"]),
-                            "variable": "joint",
-                            "setting": setting_label(settings[i]),
-                            "probability": float(p),
-                            "drawn": i == int(h["index"]),
-                        }
+                        dict(step, variable="joint", setting=label, probability=float(p), drawn=hit)
                     )
                 marg = h.get("marginals") or []
                 if len(var_names) > 1:
                     for k, m in zip(var_names, marg, strict=False):
                         values = dict(spec.variables)[k]
                         for v, p in zip(values, m, strict=True):
+                            label, hit = setting_label({k: v}), drawn[k] == v
                             rows.append(
-                                {
-                                    "experiment": name,
-                                    "run": spec.hash,
-                                    "method": column_of(spec),
-                                    "trial": spec.seed,
-                                    "step": int(h["step"]),
-                                    "variable": k,
-                                    "setting": setting_label({k: v}),
-                                    "probability": float(p),
-                                    "drawn": drawn[k] == v,
-                                }
+                                dict(
+                                    step, variable=k, setting=label, probability=float(p), drawn=hit
+                                )
                             )
     cols = [
         "experiment",
