@@ -6,7 +6,10 @@ compares each new record with the one in a reference store (the committed
 ``data/runs/quick``): ``eval.csv``, ``checkpoints.csv`` and ``curriculum.json`` byte for
 byte, and ``curve.csv`` byte for byte once its ``wall_time`` column is dropped
 (``timings.json`` and that column hold wall clocks). A record that differs means the code
-no longer computes what the store holds.
+no longer computes what the store holds, when both were made on the same CPU: the same code
+gives other bits on another CPU (its matmul kernels sum in another order), so on a new
+machine first make a reference there with the code in question (``--keep DIR`` from its
+checkout), then compare with ``--reference DIR``. The output names both machines.
 Writes ``benchmarks/results/quick_profile_wallclock.json``, which ``benchmarks.bench``
 then quotes instead of its estimate.
 
@@ -31,7 +34,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 from benchmarks.bench.measure import loadavg  # noqa: E402
-from rgsc.machine import machine_info  # noqa: E402
+from rgsc.machine import machine_info, machine_label  # noqa: E402
 
 COMPARED = ("eval.csv", "curve.csv", "checkpoints.csv", "curriculum.json")
 #: Columns that hold wall clocks, dropped before comparing a CSV.
@@ -55,6 +58,18 @@ def compare(new_dir: Path, ref_dir: Path) -> str:
         return "no reference"
     bad = [name for name in COMPARED if _content(new_dir / name) != _content(ref_dir / name)]
     return "same" if not bad else "differs: " + ", ".join(bad)
+
+
+def reference_machines(ref: Path, hashes: list[str]) -> list[str]:
+    """The machines that made the reference records (``unknown`` where a record predates
+    ``timings.json``'s ``machine`` field)."""
+    found = set()
+    for h in hashes:
+        try:
+            found.add(json.loads((ref / h / "timings.json").read_text()).get("machine", "unknown"))
+        except (OSError, json.JSONDecodeError):
+            continue
+    return sorted(found)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -101,6 +116,8 @@ def main(argv: list[str] | None = None) -> int:
         "records_vs_reference": counts,
         "differing": {h: v for h, v in verdicts.items() if v.startswith("differs")},
         "reference": os.path.relpath(ref, ROOT),
+        "reference_machines": reference_machines(ref, [s.hash for s in specs]),
+        "machine": machine_label(),
         "commit": commit,
         "date": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"),
         "cpu": machine_info()["cpu"],

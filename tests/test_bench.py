@@ -95,6 +95,16 @@ def test_quick_wallclock_compares_records_byte_for_byte(tmp_path):
     assert compare(new, ref) == "differs: curve.csv, curriculum.json"
 
 
+def test_quick_wallclock_names_the_machines_that_made_the_reference(tmp_path):
+    """Bits are the same on the same CPU only, so the verdict says which CPUs made the reference."""
+    from benchmarks.quick_wallclock import reference_machines
+
+    for h, timings in [("a", {"machine": "vm (CPU X, 2 cores)"}), ("b", {"total_s": 1.0})]:
+        (tmp_path / h).mkdir()
+        (tmp_path / h / "timings.json").write_text(json.dumps(timings))
+    assert reference_machines(tmp_path, ["a", "b", "missing"]) == ["unknown", "vm (CPU X, 2 cores)"]
+
+
 @pytest.mark.parametrize("grad", ["manual", "autograd"])
 @pytest.mark.parametrize("hidden", [(400, 300), (32, 16, 8)])
 def test_matmul_floor_counts_every_matmul_of_the_update(grad, hidden):
