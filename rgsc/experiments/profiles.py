@@ -59,9 +59,12 @@ class Experiment:
 
 #: Comparison columns that are a method run with non-default curriculum settings. Eq. 2 as
 #: printed has no step size, i.e. η = 1; rgsc's default η is a documented choice
-#: (``docs/decisions.md``), so the algorithm as written runs beside it.
+#: (``docs/decisions.md``), so the algorithm as written runs beside it. The paper gives no K
+#: either: the K ablation runs RGSC with one initial state per bandit step beside the
+#: profile's K, at the same training budget.
 VARIANTS: dict[str, tuple[str, dict[str, Any]]] = {
     "rgsc_eta1": ("rgsc", {"eta": 1.0}),
+    "rgsc_k1": ("rgsc", {"K": 1}),
 }
 
 
@@ -116,6 +119,13 @@ EXPERIMENTS: dict[str, Experiment] = {
                    "rgsc/Pendulum-v0", "curricula", _masses(PENDULUM_TRAIN),
                    _masses(PENDULUM_TEST), "success", methods=("rgsc_eta1",),
                    source="table3"),
+        # Not in the paper: its K column is Table 3's RGSC (the same runs); last, so that
+        # `rgsc run all` trains its new runs after every table and figure of the paper.
+        Experiment("ablation_k", "K ablation: RGSC with one initial state per bandit step "
+                   "against the profile's K (pendulum)",
+                   "rgsc/Pendulum-v0", "methods", _masses(PENDULUM_TRAIN),
+                   _masses(PENDULUM_TEST), "success", methods=("rgsc", "rgsc_k1"),
+                   grid="table1"),
     ]
 }  # fmt: skip
 
@@ -203,7 +213,8 @@ PROFILES: dict[str, Profile] = {
         budget_episodes={k: 4 for k in _EVAL},
         trials={"table1": 1, "table2": 1, "table6": 1, "table7": 1,
                 "table3": {"joint": 1, "per": 1, "td": 1, "rgsc": 3, "rgsc_eta1": 1},
-                "table4": {"joint": 1, "rgsc": 1}, "table5": {"joint": 1, "per": 1, "rgsc": 1}},
+                "table4": {"joint": 1, "rgsc": 1}, "table5": {"joint": 1, "per": 1, "rgsc": 1},
+                "ablation_k": {"rgsc": 1, "rgsc_k1": 1}},
         eval_episodes={"rgsc/Pendulum-v0": 2, "rgsc/PymunkPendulum-v0": 2,
                        "rgsc/CartPoleContinuous-v0": 2, "rgsc/BallPush-v0": 5},
         figure_runs={"fig1": 2, "fig6": 1, "fig_eta1": 1},
@@ -216,7 +227,8 @@ PROFILES: dict[str, Profile] = {
                          "rgsc/CartPoleContinuous-v0": 60, "rgsc/BallPush-v0": 60},
         trials={"table1": 2, "table2": 2, "table6": 2, "table7": 2,
                 "table3": {"joint": 2, "per": 2, "td": 2, "rgsc": 2},
-                "table4": {"joint": 2, "rgsc": 2}, "table5": {"joint": 2, "per": 2, "rgsc": 2}},
+                "table4": {"joint": 2, "rgsc": 2}, "table5": {"joint": 2, "per": 2, "rgsc": 2},
+                "ablation_k": {"rgsc": 2, "rgsc_k1": 2}},
         eval_episodes=_EVAL,
         # its 2 RGSC runs are Figure 1's; Figure 6 shows other runs, so none here
         figure_runs={"fig1": 2},
@@ -230,7 +242,9 @@ PROFILES: dict[str, Profile] = {
                          "rgsc/CartPoleContinuous-v0": 300, "rgsc/BallPush-v0": 300},
         trials={"table1": 8, "table2": 6, "table6": 6, "table7": 6,
                 "table3": {"joint": 14, "per": 14, "td": 13, "rgsc": 14, "rgsc_eta1": 14},
-                "table4": {"joint": 6, "rgsc": 14}, "table5": {"joint": 6, "per": 6, "rgsc": 6}},
+                "table4": {"joint": 6, "rgsc": 14}, "table5": {"joint": 6, "per": 6, "rgsc": 6},
+                # K = 3: Table 3's 14 RGSC runs (the same records); K = 1: 6 new runs
+                "ablation_k": {"rgsc": 14, "rgsc_k1": 6}},
         eval_episodes=_EVAL,
         figure_runs={"fig1": 2, "fig6": 6, "fig_eta1": 4},
         eval_every=50,
