@@ -104,6 +104,15 @@ def _history(spec: RunSpec, rng: np.random.Generator, steps: int) -> list[dict]:
     return out
 
 
+def _bandit_steps(spec: RunSpec) -> list[dict]:
+    """One row per bandit step of the budget (K training episodes each), with K pre- and K
+    post-training returns (cart-pole's: its episode lengths, 20 steps)."""
+    k = spec.curriculum.K
+    ret = 20.0 if spec.env_id == "rgsc/CartPoleContinuous-v0" else -500.0
+    n = -(-spec.budget_episodes // k)
+    return [{"step": t, "return_pre": [ret] * k, "return_post": [ret] * k} for t in range(n)]
+
+
 def fabricate_store(root, profile: str, *, steps: int = 12) -> RunStore:
     """Fill ``root`` with a done, synthetic record of every run of ``profile``."""
     store = RunStore(root)
@@ -112,8 +121,13 @@ def fabricate_store(root, profile: str, *, steps: int = 12) -> RunStore:
         d = store.begin(spec)
         atomic_write_text(d / "eval.csv", pd.DataFrame(_eval_rows(spec, rng)).to_csv(index=False))
         atomic_write_text(d / "curve.csv", _curve(spec, rng).to_csv(index=False))
-        hist = _history(spec, rng, steps) if spec.method in ("rgsc", "td") else []
-        atomic_write_json(d / "curriculum.json", {"method": spec.method, "history": hist})
+        bandit = spec.method in ("rgsc", "td")
+        hist = _history(spec, rng, steps) if bandit else []
+        atomic_write_json(
+            d / "curriculum.json",
+            {"method": spec.method, "env_id": spec.env_id, "history": hist,
+             "bandit_steps": _bandit_steps(spec) if bandit else []},
+        )  # fmt: skip
         train_s = 10.0 + rng.random()
         atomic_write_json(
             d / "timings.json",

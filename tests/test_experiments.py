@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import warnings
 
@@ -118,7 +119,7 @@ def test_profiles_cover_every_experiment_with_the_papers_shapes():
     # Figure 6 shows RGSC runs Figure 1 does not
     assert [s.seed for s in paper["fig1"]] == [0, 1]
     assert [s.seed for s in paper["fig6"]] == [2, 3, 4, 5, 6, 7]
-    assert len(all_specs("paper")) == 265 + 14
+    assert len(all_specs("paper")) == 265 + 14 + 6  # + the K ablation's K = 1 runs
     assert all(dict(s.agent).get("prioritized") for s in t3 if s.method == "per")
     # Table 4's bandit: cart-pole's ε, β (Appendix B) and both variables.
     t4 = [s for s in paper["table4"] if s.method == "rgsc"]
@@ -126,6 +127,32 @@ def test_profiles_cover_every_experiment_with_the_papers_shapes():
     # shared runs are not duplicated
     hashes = [s.hash for s in all_specs("smoke")]
     assert len(hashes) == len(set(hashes))
+
+
+@pytest.mark.parametrize(
+    ("profile", "k", "k3_trials", "k1_trials", "total"),
+    [("smoke", 2, 1, 1, 40), ("quick", 3, 2, 2, 74), ("paper", 3, 14, 6, 285)],
+)
+def test_k_ablation_adds_only_its_k1_runs(profile, k, k3_trials, k1_trials, total):
+    """The ablation's profile-K column is Table 3's RGSC runs (the same hashes); its K = 1
+    column is new runs, seeds 0.., that differ from them in K alone, and come last."""
+    specs = experiment_specs("ablation_k", profile)
+    by_column: dict[str, list[RunSpec]] = {}
+    for s in specs:
+        by_column.setdefault(column_of(s), []).append(s)
+    assert sorted(by_column) == ["fixed", "rgsc", "rgsc_k1"]  # the grid gives the oracle
+    base, k1 = by_column["rgsc"], by_column["rgsc_k1"]
+    assert len(base) == k3_trials and len(k1) == k1_trials
+    assert {s.curriculum.K for s in base} == {k} and {s.curriculum.K for s in k1} == {1}
+    assert [s.seed for s in k1] == list(range(k1_trials))
+    table3 = experiment_specs("table3", profile)
+    assert {s.hash for s in base} <= {s.hash for s in table3 if column_of(s) == "rgsc"}
+    assert {column_of(s) for s in table3} <= {"fixed", "joint", "per", "td", "rgsc", "rgsc_eta1"}
+    for a, b in zip(base, k1, strict=False):  # the same run but for K
+        assert dataclasses.replace(a, curriculum=b.curriculum) == b
+    everything = all_specs(profile)
+    assert len(everything) == total
+    assert everything[-k1_trials:] == k1  # `rgsc run all` trains them after the paper's runs
 
 
 def test_budget_study_trains_light_and_heavy_settings_past_the_budget():
@@ -298,7 +325,7 @@ def test_committed_records_keep_their_hashes(profile):
     """Every committed record's folder is named by the hash the code gives its spec today.
 
     A renamed or re-defaulted config field, or any change to canonical JSON, would orphan
-    these records: ``quick``'s 72 are exactly ``all_specs("quick")``, and each ``paper``
+    these records: ``quick``'s 74 are exactly ``all_specs("quick")``, and each ``paper``
     record is a run of ``all_specs("paper")`` or of the budget study.
     """
     from rgsc.paths import committed_runs

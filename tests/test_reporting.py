@@ -10,6 +10,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from rgsc.envs import ENVS
 from rgsc.experiments import EXPERIMENTS, experiment_specs
 from rgsc.experiments.profiles import PROFILES, VARIANTS
 from rgsc.names import setting_label
@@ -441,3 +442,88 @@ def test_environment_figures_rebuild_byte_for_byte(tmp_path):
     ]
     with pytest.raises(ValueError, match="fig9"):
         env_figures.env_figure("fig9", c)
+
+
+# -- the K ablation ------------------------------------------------------------------------
+def test_k_ablation_report(ctx):
+    """Per K (increasing; smoke's K is 2): success per test mass, Avg with its interval, the
+    difference K = 1 − K = 2 with its interval, and the compute, saved with its meta."""
+    from rgsc.reporting import ablation
+
+    r = ablation.ablation_report(ctx)
+    assert r.finished and r.ks == {"rgsc_k1": 1, "rgsc": 2}
+    assert list(r.success.columns[:3]) == ["oracle", "K = 1", "K = 2"]
+    assert list(r.success.index) == [f"mass={m}" for m in range(1, 11)] + ["Avg"]
+    # the K = 2 column is Table 3's RGSC column, run for run
+    t3 = tables.method_report("table3", ctx)
+    assert r.success["K = 2"].equals(t3.ours["rgsc"].rename("K = 2"))
+    trials = r.table.trials.set_index("method")["value"]
+    diff = r.summary.loc["(K = 1) − (K = 2)"]
+    assert diff["mean"] == pytest.approx(trials["rgsc_k1"].mean() - trials["rgsc"].mean())
+    assert diff["ci_low"] <= diff["mean"] <= diff["ci_high"] and diff["n_trials"] == 3
+    assert r.summary.loc["K = 1", "mean"] == pytest.approx(r.success.loc["Avg", "K = 1"])
+    per_test = r.per_test.loc[1].reindex(r.success.index[:-1])
+    assert np.allclose(per_test["mean"], r.success["K = 1"].iloc[:-1])
+    assert (per_test["ci_low"] <= per_test["mean"]).all() and (per_test["n_trials"] == 3).all()
+    # fabricated: 4 training episodes; K = 1 takes 4 bandit steps, K = 2 two, each evaluating
+    # from K starts before and after: more payoffs from fewer starts, the same env steps
+    length = ENVS["rgsc/Pendulum-v0"][1]
+    assert list(r.compute["bandit_steps"]) == [4.0, 2.0]
+    assert list(r.compute["train_env_steps"]) == [1200.0, 1200.0]
+    assert list(r.compute["eval_env_steps"]) == [4 * 2 * 1 * length, 2 * 2 * 2 * length]
+    assert (r.compute["env_steps"] == 1200.0 + 8 * length).all()
+    assert "profile synthetic-test" in r.title and "K = 1: 3 trials" in r.title
+    assert "K = 1" in r._repr_html_() and "<table" in r._repr_html_()
+    paths = r.save()
+    assert [p.name for p in paths] == [
+        "ablation_k.csv", "ablation_k_intervals.csv", "ablation_k_per_test.csv",
+        "ablation_k_compute.csv",
+    ]  # fmt: skip
+    saved = pd.read_csv(paths[1], index_col=0)
+    assert saved.loc["(K = 1) − (K = 2)", "mean"] == pytest.approx(diff["mean"])
+    meta = json.loads((ctx.results_dir / "ablation_k.meta.json").read_text())
+    assert meta["runs_done"] == meta["runs_total"] == r.runs_total
+    assert meta["K"] == {"K = 1": "rgsc_k1", "K = 2": "rgsc"}
+
+
+def test_k_ablation_figure(ctx):
+    from rgsc.reporting import ablation
+
+    fig = figures.ablation_figure(ablation.ablation_report(ctx))
+    labels = [t.get_text() for t in fig.axes[0].get_legend().get_texts()]
+    assert labels[0].startswith("K = 1 (3 trials): Avg") and labels[1].startswith("K = 2 (3")
+    assert labels[-1] == tables.METHOD_NAMES[tables.CEILING]
+    assert "profile synthetic-test" in fig.axes[0].get_title()
+    assert fig.axes[0].get_xlabel() == "test mass"
+    for fmt in ("png", "svg"):
+        assert (ctx.figures_dir / f"ablation_k.{fmt}").stat().st_size > 1000
+
+
+def test_k_ablation_with_a_run_missing_shows_run_counts_only(tmp_path):
+    """One K = 1 run not finished: the report, its files and the figure say "n of N runs"
+    and carry no numbers."""
+    from rgsc.experiments.profiles import column_of
+    from rgsc.reporting import ablation
+
+    store = fabricate_store(tmp_path / "store", "smoke")
+    specs = experiment_specs("ablation_k", "smoke")
+    missing = next(s for s in specs if column_of(s) == "rgsc_k1")
+    (store.run_dir(missing) / "DONE").unlink()
+    c = ReportContext.create(
+        "smoke", runs_dir=str(tmp_path / "store"), results_dir=str(tmp_path / "res"),
+        figures_dir=str(tmp_path / "fig"),
+    )  # fmt: skip
+    r = ablation.ablation_report(c)
+    n = len(specs)
+    assert not r.finished and r.status.startswith(f"{n - 1} of {n} runs are finished")
+    page = r._repr_html_()
+    assert f"{n - 1} of {n} runs" in page and "<table" not in page
+    assert repr(r).endswith(r.status)
+    for p in r.save():
+        frame = pd.read_csv(p, index_col=0).drop(columns=["test"], errors="ignore")
+        assert len(frame) and frame.isna().all().all(), p.name  # the shape, no numbers
+    meta = json.loads((tmp_path / "res" / "ablation_k_compute.meta.json").read_text())
+    assert (meta["runs_done"], meta["runs_total"]) == (n - 1, n)
+    fig = figures.ablation_figure(r)
+    assert f"{n - 1} of {n} runs" in " ".join(t.get_text() for t in fig.axes[0].texts)
+    assert (tmp_path / "fig" / "ablation_k.png").stat().st_size > 0

@@ -8,6 +8,8 @@
 * :mod:`rgsc.reporting.budgets` — the budget study: test curves against env steps, plateaus,
   and the measured cost of a profile.
 * :mod:`rgsc.reporting.claims` — the paper's claims, each with a verdict and an interval.
+* :mod:`rgsc.reporting.ablation` — the K ablation (not in the paper): K = 1 against the
+  profile's K on the pendulum, at the same training budget.
 * :mod:`rgsc.reporting.pipeline` — runs the notebooks in ``notebooks/`` (papermill) and
   turns them into HTML reports (``rgsc report --profile P``).
 

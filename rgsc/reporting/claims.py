@@ -573,11 +573,15 @@ def curriculum_eval_steps(history: dict) -> int:
     return steps
 
 
-def _rgsc_costs(name: str, ctx: ReportContext) -> pd.DataFrame:
-    """Per RGSC run: training and curriculum-evaluation seconds and env steps."""
+COST_COLUMNS = ["train_s", "eval_s", "train_steps", "eval_steps", "bandit_steps"]
+
+
+def curriculum_costs(name: str, ctx: ReportContext, column: str = "rgsc") -> pd.DataFrame:
+    """Per finished run of comparison column ``column`` of ``name`` (RGSC or a variant of it):
+    training and curriculum-evaluation seconds and env steps, and its bandit steps."""
     rows = []
     for spec in _done_runs(name, ctx, ("rgsc",)):
-        if column_of(spec) != "rgsc":  # a variant (η = 1) would count RGSC twice
+        if column_of(spec) != column:  # a variant (η = 1) would count RGSC twice
             continue
         t = ctx.store.load_json(spec, "timings.json")
         h = ctx.store.load_json(spec, "curriculum.json")
@@ -587,9 +591,10 @@ def _rgsc_costs(name: str, ctx: ReportContext) -> pd.DataFrame:
                 "eval_s": t.get("curriculum_eval_s", 0.0),
                 "train_steps": t["env_steps"],
                 "eval_steps": curriculum_eval_steps(h),
+                "bandit_steps": len(h.get("bandit_steps", [])),
             }
         )
-    return pd.DataFrame(rows, columns=["train_s", "eval_s", "train_steps", "eval_steps"])
+    return pd.DataFrame(rows, columns=COST_COLUMNS)
 
 
 def compute_cost(ctx: ReportContext, *, seed: int = 0) -> pd.DataFrame:
@@ -603,7 +608,7 @@ def compute_cost(ctx: ReportContext, *, seed: int = 0) -> pd.DataFrame:
         grid: dict[str, list[dict]] = {}
         for spec in _done_runs(exp.grid, ctx, ("fixed",)):
             grid.setdefault(spec.train_label, []).append(ctx.store.load_json(spec, "timings.json"))
-        rg = _rgsc_costs(name, ctx)
+        rg = curriculum_costs(name, ctx)
         row = {"task": task, "grid": exp.grid, "methods": name, "policies_in_grid": n_policies,
                "grid_settings_done": len(grid), "rgsc_trials": len(rg)}  # fmt: skip
         if len(rg):

@@ -56,6 +56,7 @@ METHOD_NAMES = {
     "td": "TD-error-guided",
     "rgsc": "RGSC (reward-guided)",
     "rgsc_eta1": "RGSC, η = 1 (as written)",
+    "rgsc_k1": "RGSC, K = 1",
     CEILING: "Ceiling",
     CEILING_MET: "Ceiling, random starts: met",
     CEILING_OPEN: "Ceiling, random starts: not excluded",
