@@ -496,6 +496,60 @@ def environments_notebook() -> dict:
     }
 
 
+def ablation_notebook() -> dict:
+    title = "K ablation — RGSC with one initial state per bandit step (pendulum)"
+    name = "ablation_k"
+    cells = [
+        (
+            "md",
+            f"# {title}\n\nNot in the paper, which gives no K (Algorithm 1's initial states "
+            "per bandit step; `docs/decisions.md`). RGSC with K = 1 beside the profile's K "
+            "(3; smoke's 2) on the gym pendulum, Table 3's training and test masses, at the "
+            "same training budget in episodes: K = 1 takes K times as many bandit steps, each "
+            "payoff measured from one initial state. The profile's-K column is Table 3's RGSC "
+            "runs themselves. Per K: the success rate per test mass and its average, each with "
+            "a bootstrap 95% interval over trials; the difference of the averages with its "
+            "interval; and the compute, in env steps (the curriculum's evaluation episodes "
+            "included) and seconds, from each run's `timings.json` and `curriculum.json`. "
+            "Until every run is finished, the report shows how many are, and no numbers."
+            f"\n\n{PARAMS_MD}",
+        ),
+        ("params", PARAMETERS_CELL),
+        (
+            "code",
+            SETUP.format(
+                imports="experiment_specs", modules="ablation, figures", experiments=[name]
+            ),
+        ),
+        ("md", "## Runs\n\nWith `train`, the sweep trains what is missing from the store."),
+        (
+            "code",
+            f'if train:\n    ctx.sweep(experiment_specs("{name}", ctx.profile))\n'
+            f'ctx.status("{name}")',
+        ),
+        (
+            "md",
+            "## Success per test mass, the averages and their difference, the compute\n\n"
+            "The oracle (our Table 1 grid's best row) and the reference controller's ceiling "
+            "stand beside the two K columns for scale.",
+        ),
+        ("code", "report = ablation.ablation_report(ctx)\nreport"),
+        ("md", "## Save (CSV under the results folder)"),
+        ("code", "report.save()"),
+        ("md", "## Figure (PNG and SVG under the figures folder)"),
+        ("code", "figures.ablation_figure(report)"),
+    ]
+    stems = [name, f"{name}_intervals", f"{name}_per_test", f"{name}_compute"]
+    return {
+        "cells": cells,
+        "makes": [name],
+        "experiments": [name],
+        "outputs": _meta(stems) + [f"{{figures}}/{name}.{fmt}" for fmt in ("png", "svg")],
+        "optional_outputs": [],
+        "title": title,
+    }
+
+
 def definitions() -> list[tuple[str, dict]]:
     """(notebook name, definition), in run order: grids before the comparisons that use them."""
     return [
@@ -555,6 +609,7 @@ def definitions() -> list[tuple[str, dict]]:
         ("09_summary", summary_notebook()),
         ("10_sb3_integration", sb3_notebook()),
         ("11_environments_fig2_5", environments_notebook()),
+        ("12_ablation_k", ablation_notebook()),
     ]
 
 
