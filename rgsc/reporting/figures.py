@@ -554,7 +554,7 @@ def ablation_figure(report: AblationReport) -> plt.Figure:
     ax.set_ylabel(f"{exp.metric} rate over trials")
     ax.set_ylim(-0.05, 1.05)
     ax.legend(handles=handles, title="initial states per bandit step", fontsize=8,
-              loc="lower left")  # fmt: skip
+              loc="upper right")  # fmt: skip
     ax.set_title(textwrap.fill(report.title, 75), fontsize=10)
     fig.tight_layout()
     save_figure(fig, ctx, stem)
