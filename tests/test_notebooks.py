@@ -101,6 +101,7 @@ def test_notebooks_match_their_generator():
 
 def test_manifest_covers_every_table_and_figure_in_order():
     wanted = {f"table{i}" for i in range(1, 8)} | {"fig1", "fig6", "fig_eta1", "budgets"}
+    wanted |= {"ablation_k"}  # not in the paper
     assert wanted <= set(MANIFEST["artifacts"])
     order = [n["name"] for n in MANIFEST["notebooks"]]
     for art, nb in MANIFEST["artifacts"].items():
@@ -286,6 +287,29 @@ def test_one_notebook_on_a_fabricated_store(tmp_path):
     assert '<a href="index.html">← all reports' in html  # back to the landing page
 
 
+def test_the_ablation_notebook_shows_run_counts_until_its_runs_are_in(tmp_path):
+    """Notebook 12 on a fabricated store with one K = 1 run unfinished: every declared output
+    is written, with no numbers, and the report says how many runs are finished."""
+    store = fabricate_store(tmp_path / "store", "smoke")
+    specs = experiment_specs("ablation_k", "smoke")
+    k1 = next(s for s in specs if s.curriculum.K == 1)
+    (store.run_dir(k1) / "DONE").unlink()
+    cfg = pipeline.Config(
+        "smoke", train=False, runs_dir=str(tmp_path / "store"),
+        results_dir=str(tmp_path / "res"), figures_dir=str(tmp_path / "fig"),
+        reports_dir=str(tmp_path / "rep"), executed_dir=str(tmp_path / "exe"), only=["12"],
+    )  # fmt: skip
+    steps, dirs = pipeline.run_pipeline(cfg, log=lambda m: None)
+    assert [s.status for s in steps if s.name == "12_ablation_k"] == ["ok"]
+    for p in pipeline.expected_outputs(MANIFEST, dirs)["12_ablation_k"]:
+        assert p.exists() and p.stat().st_size > 0, p
+    table = pd.read_csv(dirs.results / "ablation_k.csv", index_col=0)
+    assert list(table.columns[:3]) == ["oracle", "K = 1", "K = 2"] and table.isna().all().all()
+    html = (dirs.reports / "12_ablation_k.html").read_text()
+    n = len(specs)
+    assert f"{n - 1} of {n} runs are finished: numbers appear when all are" in html
+
+
 # -- the whole pipeline, training included (minutes) ---------------------------------------
 GRID_SHAPES = {"table1": (5, 11), "table6": (5, 11), "table2": (5, 6), "table7": (12, 13)}
 METHOD_COLS = {
@@ -362,6 +386,9 @@ def test_the_whole_smoke_pipeline(smoke_pipeline):
         "8b",
     } <= set(claims.index)
     assert "9" not in claims.index  # the physics check is a section of its own
+    ablation = pd.read_csv(dirs.results / "ablation_k.csv", index_col=0)
+    assert list(ablation.columns[:3]) == ["oracle", "K = 1", "K = 2"]  # smoke's K is 2
+    assert ablation[["K = 1", "K = 2"]].notna().all().all()
     curricula = pd.read_csv(dirs.results / "curricula.csv")
     assert curricula["run"].nunique() >= 2
     assert set(pd.read_csv(dirs.results / "claims.csv")["eta"].dropna()) == {
