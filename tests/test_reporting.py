@@ -321,7 +321,15 @@ def test_results_page_shows_unfinished_tables_as_run_counts(tmp_path):
     assert cells[4:7] == ["–", "–", "–"]  # ours and its interval
     row1a = next(line for line in text.splitlines() if line.startswith("| 1a |"))
     assert "waiting" not in row1a
+    ablation = text.split("## K ablation (not in the paper)")[1].split("\n## ")[0]
+    assert "runs are finished." in ablation and "| K = 1 |" in ablation
+    assert "| (K = 1) − (K = 2) |" in ablation  # smoke's K is 2
     assert results_page.results_markdown(c, verdicts, compute, ceiling, page) == text
+    # a K = 1 run missing: the section counts runs and shows no numbers
+    (store.run_dir(experiment_specs("ablation_k", "smoke")[-1]) / "DONE").unlink()
+    ablation = results_page.results_markdown(c, verdicts, compute, ceiling, page)
+    ablation = ablation.split("## K ablation (not in the paper)")[1].split("\n## ")[0]
+    assert "numbers appear when all are" in ablation and "|" not in ablation
 
 
 def test_compute_figure_of_a_store_with_no_finished_grid(tmp_path):

@@ -28,6 +28,7 @@ from rgsc.experiments.profiles import (
 from rgsc.experiments.results import HIGHER_IS_BETTER, status_table
 from rgsc.experiments.store import atomic_write_text
 from rgsc.paths import ROOT, output_dirs
+from rgsc.reporting.ablation import ablation_report
 from rgsc.reporting.claims import paper_self_test
 from rgsc.reporting.context import ReportContext
 from rgsc.reporting.paper import PAPER_TABLE_NAMES
@@ -277,6 +278,24 @@ def _heatmap_section(ctx: ReportContext, page: Path) -> list[str]:
     return out
 
 
+def _ablation_section(ctx: ReportContext, page: Path) -> list[str]:
+    """The K ablation (not a paper table): its averages per K and their difference, the figure."""
+    rep = ablation_report(ctx)
+    out = ["## K ablation (not in the paper)", "",
+           f"{rep.title}. The paper does not give Algorithm 1's K; why rgsc uses 3 is in "
+           "`docs/decisions.md`. Notebook `12_ablation_k` has the tables per test mass and the "
+           f"compute. {rep.status}.", ""]  # fmt: skip
+    if not rep.finished:
+        return out
+    summary = rep.summary.astype(object)
+    summary["n_trials"] = rep.summary["n_trials"].astype(int)
+    out += [markdown_table(summary, digits=3), ""]
+    fig = ctx.figures_dir / f"{rep.name}.png"
+    if fig.exists():
+        out += [f"![K ablation]({_rel(fig, page)})", ""]
+    return out
+
+
 def _specs(name: str, ctx: ReportContext):
     return experiment_specs(name, ctx.profile)
 
@@ -378,6 +397,7 @@ def results_markdown(
                 lines += _table_section(report(name, ctx), page)
     lines += _differences_section()
     lines += _heatmap_section(ctx, page)
+    lines += _ablation_section(ctx, page)
     lines += _compute_section(ctx, compute)
     lines += _budget_section(ctx, page)
     return "\n".join(lines).rstrip() + "\n"
