@@ -4,6 +4,7 @@ on a fabricated store (plumbing only: the values are made up with a known struct
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 import json
 
 import numpy as np
@@ -284,6 +285,13 @@ def test_results_page_shows_unfinished_tables_as_run_counts(tmp_path):
     store = fabricate_store(tmp_path / "store", "smoke")
     missing = experiment_specs("table5", "smoke")[-1]
     (store.run_dir(missing) / "DONE").unlink()
+    # one record names its machine and date, the others predate those fields
+    path = store.run_dir(experiment_specs("table1", "smoke")[0]) / "timings.json"
+    path.write_text(json.dumps({**json.loads(path.read_text()), "machine": "vm (CPU X, 2 cores)",
+                                "finished_utc": "2026-01-02T03:04:05+00:00"}))  # fmt: skip
+    done = json.loads((path.parent / "DONE").read_text())  # its checksum, as the store writes it
+    done["files"]["timings.json"] = hashlib.sha256(path.read_bytes()).hexdigest()
+    (path.parent / "DONE").write_text(json.dumps(done))
     c = ReportContext.create(
         "smoke",
         runs_dir=str(tmp_path / "store"),
@@ -295,6 +303,12 @@ def test_results_page_shows_unfinished_tables_as_run_counts(tmp_path):
     page = results_page.write_results(c, verdicts, compute, ceiling)
     assert page == tmp_path / "res" / "RESULTS.md"
     text = page.read_text()
+    older = c.runs["unrecorded"]
+    assert c.runs["machines"] == ["vm (CPU X, 2 cores)"] and older == c.runs["done"] - 1
+    assert f"(and {older} earlier, unrecorded)" in c.label
+    head = next(line for line in text.splitlines() if line.startswith("**"))
+    assert "made on vm (CPU X, 2 cores) between 2026-01-02T03:04:05+00:00" in head
+    assert f"; {older} earlier runs predate recording their machine and date." in head
     n5 = len(experiment_specs("table5", "smoke"))
     section = text.split("### Table 5")[1].split("###")[0]
     assert f"**{n5 - 1} of {n5} runs** are finished" in section and "|" not in section

@@ -44,7 +44,7 @@ def runs_made(profile: str, store: RunStore) -> dict[str, Any]:
     done = store.done_hashes()
     specs = {s.hash: s for s in [*all_specs(profile), *budget_specs(profile)]}
     stamps, machines = [], set()
-    n = 0
+    n = unrecorded = 0
     for h, s in specs.items():
         if h not in done:
             continue
@@ -54,12 +54,15 @@ def runs_made(profile: str, store: RunStore) -> dict[str, Any]:
             stamps.append(tm["finished_utc"])
         if tm.get("machine"):
             machines.add(tm["machine"])
+        else:
+            unrecorded += 1
     return {
         "done": n,
         "total": len(specs),
         "first": min(stamps) if stamps else None,
         "last": max(stamps) if stamps else None,
         "machines": sorted(machines),
+        "unrecorded": unrecorded,
     }
 
 
@@ -114,7 +117,9 @@ class ReportContext:
         machines = "; ".join(self.runs.get("machines", []))
         if not machines:
             return f"profile {self.profile} · machine and dates of the runs not recorded"
-        return f"profile {self.profile} · runs made on {machines} · newest {self.created}"
+        older = self.runs.get("unrecorded", 0)
+        older = f" (and {older} earlier, unrecorded)" if older else ""
+        return f"profile {self.profile} · runs made on {machines}{older} · newest {self.created}"
 
     def provenance(self, **extra: Any) -> dict[str, Any]:
         """What a saved table's ``.meta.json`` says of it: the profile and its runs (not the

@@ -107,6 +107,7 @@ def _provenance(ctx: ReportContext) -> dict[str, object]:
         "first": ctx.runs.get("first"),
         "last": ctx.runs.get("last"),
         "machines": ctx.runs.get("machines", []),
+        "unrecorded": ctx.runs.get("unrecorded", 0),
     }
 
 
@@ -378,7 +379,12 @@ def results_markdown(
         f"{ctx.profile}`. -->",
         "",
         f"**{prov['done']} of {prov['total']} runs** of the `{ctx.profile}` profile are "
-        f"finished, made on {machines} {when}.",
+        f"finished, made on {machines} {when}"
+        + (
+            f"; {prov['unrecorded']} earlier runs predate recording their machine and date."
+            if prov["unrecorded"] and prov["machines"]
+            else "."
+        ),
         "",
         "Commands: `make reproduce PROFILE="
         f"{ctx.profile}` trains what is missing and rebuilds everything; `make figures "
