@@ -308,7 +308,9 @@ def test_results_page_shows_unfinished_tables_as_run_counts(tmp_path):
     assert f"(and {older} earlier, unrecorded)" in c.label
     head = next(line for line in text.splitlines() if line.startswith("**"))
     assert "made on vm (CPU X, 2 cores) between 2026-01-02T03:04:05+00:00" in head
-    assert f"; {older} earlier runs predate recording their machine and date." in head
+    assert c.runs["unrecorded_budget"] == 0  # the synthetic store has no budget study
+    assert f"; {older} of them predate recording their machine and date." in head
+    assert "budget study" not in head
     n5 = len(experiment_specs("table5", "smoke"))
     section = text.split("### Table 5")[1].split("###")[0]
     assert f"**{n5 - 1} of {n5} runs** are finished" in section and "|" not in section
@@ -549,3 +551,20 @@ def test_k_ablation_with_a_run_missing_shows_run_counts_only(tmp_path):
     fig = figures.ablation_figure(r)
     assert f"{n - 1} of {n} runs" in " ".join(t.get_text() for t in fig.axes[0].texts)
     assert (tmp_path / "fig" / "ablation_k.png").stat().st_size > 0
+
+
+def test_results_page_counts_unrecorded_budget_runs_apart_from_the_experiments():
+    """Runs that predate recording their machine are counted where they belong: the
+    experiments' "of them", and the budget study's on their own."""
+    from rgsc.reporting.results_page import _unrecorded
+
+    prov = {"machines": ["vm"], "unrecorded": 0, "unrecorded_budget": 16}
+    assert (
+        _unrecorded(prov)
+        == "; 16 runs of the budget study predate recording their machine and date"
+    )
+    prov = {"machines": ["vm"], "unrecorded": 3, "unrecorded_budget": 2}
+    assert _unrecorded(prov).startswith(
+        "; 3 of them predate"
+    ) and "; 2 runs of the budget" in _unrecorded(prov)
+    assert _unrecorded({"machines": [], "unrecorded": 3, "unrecorded_budget": 2}) == ""

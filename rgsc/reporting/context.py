@@ -40,11 +40,13 @@ def default_profile(experiments: tuple[str, ...] | list[str] = ()) -> str:
 def runs_made(profile: str, store: RunStore) -> dict[str, Any]:
     """The finished runs of ``profile`` (experiments and budget study) in ``store``: their
     number, the first and last ``finished_utc`` and the machines, from each ``timings.json``
-    (records made before those fields existed count, but give no date or machine)."""
+    (records made before those fields existed count, but give no date or machine: how many
+    are ``unrecorded``, and how many of those are the budget study's, ``unrecorded_budget``)."""
     done = store.done_hashes()
     specs = {s.hash: s for s in [*all_specs(profile), *budget_specs(profile)]}
+    budget = {s.hash for s in budget_specs(profile)}
     stamps, machines = [], set()
-    n = unrecorded = 0
+    n = unrecorded = unrecorded_budget = 0
     for h, s in specs.items():
         if h not in done:
             continue
@@ -56,6 +58,7 @@ def runs_made(profile: str, store: RunStore) -> dict[str, Any]:
             machines.add(tm["machine"])
         else:
             unrecorded += 1
+            unrecorded_budget += h in budget
     return {
         "done": n,
         "total": len(specs),
@@ -63,6 +66,7 @@ def runs_made(profile: str, store: RunStore) -> dict[str, Any]:
         "last": max(stamps) if stamps else None,
         "machines": sorted(machines),
         "unrecorded": unrecorded,
+        "unrecorded_budget": unrecorded_budget,
     }
 
 

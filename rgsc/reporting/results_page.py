@@ -107,8 +107,23 @@ def _provenance(ctx: ReportContext) -> dict[str, object]:
         "first": ctx.runs.get("first"),
         "last": ctx.runs.get("last"),
         "machines": ctx.runs.get("machines", []),
-        "unrecorded": ctx.runs.get("unrecorded", 0),
+        "unrecorded": ctx.runs.get("unrecorded", 0) - ctx.runs.get("unrecorded_budget", 0),
+        "unrecorded_budget": ctx.runs.get("unrecorded_budget", 0),
     }
+
+
+def _unrecorded(prov: dict[str, object]) -> str:
+    """The "; N of them predate …" clause: the runs whose records name no machine or date, the
+    experiments' and the budget study's apart (only where some other run names its machine)."""
+    if not prov["machines"]:
+        return ""
+    parts = []
+    if prov["unrecorded"]:
+        parts.append(f"{prov['unrecorded']} of them predate recording their machine and date")
+    if prov["unrecorded_budget"]:
+        parts.append(f"{prov['unrecorded_budget']} runs of the budget study predate recording "
+                     "their machine and date")  # fmt: skip
+    return "".join(f"; {p}" for p in parts)
 
 
 def _table_section(rep: TableReport, page: Path) -> list[str]:
@@ -379,12 +394,7 @@ def results_markdown(
         f"{ctx.profile}`. -->",
         "",
         f"**{prov['done']} of {prov['total']} runs** of the `{ctx.profile}` profile are "
-        f"finished, made on {machines} {when}"
-        + (
-            f"; {prov['unrecorded']} earlier runs predate recording their machine and date."
-            if prov["unrecorded"] and prov["machines"]
-            else "."
-        ),
+        f"finished, made on {machines} {when}{_unrecorded(prov)}.",
         "",
         "Commands: `make reproduce PROFILE="
         f"{ctx.profile}` trains what is missing and rebuilds everything; `make figures "
