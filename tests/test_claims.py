@@ -11,6 +11,7 @@ import pytest
 from rgsc.experiments.profiles import get_experiment
 from rgsc.experiments.runner import setting_label
 from rgsc.reporting import claims
+from rgsc.reporting.claims.curricula import _mean_tv_uniform
 from rgsc.reporting.paper import load_paper_table
 from rgsc.reporting.paper_trials import PaperTrials, error_trials, success_trials, trial_count
 
@@ -207,7 +208,7 @@ def test_the_no_preference_bandit_stays_near_uniform():
               ("multi", True))  # fmt: skip
     null = claims.null_curricula(variables, params, 20, runs=20)
     assert null.shape == (20, 20, 5) and np.allclose(null.sum(-1), 1.0)
-    assert claims._mean_tv_uniform(null).max() < 0.2
+    assert _mean_tv_uniform(null).max() < 0.2
     again = claims.null_curricula.__wrapped__(variables, params, 20, runs=20)
     assert np.array_equal(null, again)  # seeded
 

@@ -16,6 +16,7 @@ from rgsc.experiments import EXPERIMENTS, experiment_specs
 from rgsc.experiments.profiles import PROFILES, VARIANTS
 from rgsc.names import setting_label
 from rgsc.reporting import ReportContext, claims, figures, random_ceiling, results_page, tables
+from rgsc.reporting.claims.statistics import _spearman
 from rgsc.reporting.paper import PAPER_TABLE_NAMES, load_paper_table, paper_tables
 from tests.synthetic_store import (
     fabricate_fixed_ceiling,
@@ -206,7 +207,7 @@ def test_spearman_matches_scipy():
     rng = np.random.default_rng(0)
     x = np.array([1, 2, 2, 3, 5.0])
     ys = rng.integers(0, 3, size=(20, 5)).astype(float)
-    ours = claims._spearman(x, ys)
+    ours = _spearman(x, ys)
     for y, r in zip(ys, ours, strict=True):
         ref = spearmanr(x, y).statistic if np.ptp(y) else np.nan
         assert (np.isnan(r) and np.isnan(ref)) or np.isclose(r, ref)
