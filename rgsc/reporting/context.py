@@ -43,8 +43,9 @@ def runs_made(profile: str, store: RunStore) -> dict[str, Any]:
     (records made before those fields existed count, but give no date or machine: how many
     are ``unrecorded``, and how many of those are the budget study's, ``unrecorded_budget``)."""
     done = store.done_hashes()
-    specs = {s.hash: s for s in [*all_specs(profile), *budget_specs(profile)]}
-    budget = {s.hash for s in budget_specs(profile)}
+    study = budget_specs(profile)
+    specs = {s.hash: s for s in [*all_specs(profile), *study]}
+    budget = {s.hash for s in study}
     stamps, machines = [], set()
     n = unrecorded = unrecorded_budget = 0
     for h, s in specs.items():
