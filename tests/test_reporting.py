@@ -14,6 +14,7 @@ import pytest
 from rgsc.envs import ENVS
 from rgsc.experiments import EXPERIMENTS, experiment_specs
 from rgsc.experiments.profiles import PROFILES, VARIANTS
+from rgsc.experiments.store import RunStore
 from rgsc.names import setting_label
 from rgsc.reporting import ReportContext, claims, figures, random_ceiling, results_page, tables
 from rgsc.reporting.claims.statistics import _spearman
@@ -306,7 +307,7 @@ def test_results_page_shows_unfinished_tables_as_run_counts(tmp_path):
     text = page.read_text()
     older = c.runs["unrecorded"]
     assert c.runs["machines"] == ["vm (CPU X, 2 cores)"] and older == c.runs["done"] - 1
-    assert f"(and {older} earlier, unrecorded)" in c.label
+    assert f"(and {older} earlier runs, unrecorded)" in c.label
     head = next(line for line in text.splitlines() if line.startswith("**"))
     assert "made on vm (CPU X, 2 cores) between 2026-01-02T03:04:05+00:00" in head
     assert c.runs["unrecorded_budget"] == 0  # the synthetic store has no budget study
@@ -569,3 +570,16 @@ def test_results_page_counts_unrecorded_budget_runs_apart_from_the_experiments()
         "; 3 of them predate"
     ) and "; 2 runs of the budget" in _unrecorded(prov)
     assert _unrecorded({"machines": [], "unrecorded": 3, "unrecorded_budget": 2}) == ""
+
+
+def test_output_label_counts_unrecorded_budget_runs_apart(tmp_path):
+    """The footer of every figure and table names the budget study's unrecorded runs as
+    such, as RESULTS.md does, not as "earlier" experiment runs."""
+    c = ReportContext("paper", RunStore(tmp_path), tmp_path, tmp_path)
+    c.runs = {"machines": ["vm"], "last": "t", "unrecorded": 16, "unrecorded_budget": 16}
+    made = "runs made on vm (and 16 budget-study runs, unrecorded)"
+    assert c.label == f"profile paper · {made} · newest t"
+    c.runs.update(unrecorded=19)
+    assert "(and 3 earlier runs and 16 budget-study runs, unrecorded)" in c.label
+    c.runs.update(unrecorded=0, unrecorded_budget=0)
+    assert c.label == "profile paper · runs made on vm · newest t"

@@ -122,9 +122,17 @@ class ReportContext:
         machines = "; ".join(self.runs.get("machines", []))
         if not machines:
             return f"profile {self.profile} · machine and dates of the runs not recorded"
-        older = self.runs.get("unrecorded", 0)
-        older = f" (and {older} earlier, unrecorded)" if older else ""
-        return f"profile {self.profile} · runs made on {machines}{older} · newest {self.created}"
+        made = f"runs made on {machines}{self._older()}"
+        return f"profile {self.profile} · {made} · newest {self.created}"
+
+    def _older(self) -> str:
+        """`` (and N earlier runs and M budget-study runs, unrecorded)``: the records that name
+        no machine, the experiments' and the budget study's apart (as RESULTS.md counts them)."""
+        study = self.runs.get("unrecorded_budget", 0)
+        earlier = self.runs.get("unrecorded", 0) - study
+        parts = [f"{earlier} earlier runs"] if earlier else []
+        parts += [f"{study} budget-study runs"] if study else []
+        return f" (and {' and '.join(parts)}, unrecorded)" if parts else ""
 
     def provenance(self, **extra: Any) -> dict[str, Any]:
         """What a saved table's ``.meta.json`` says of it: the profile and its runs (not the
