@@ -157,8 +157,8 @@ def test_k_ablation_adds_only_its_k1_runs(profile, k, k3_trials, k1_trials, tota
 
 def test_budget_study_trains_light_and_heavy_settings_past_the_budget():
     study = budget_specs("paper")
-    # 4 envs × (light, heavy) × 2 seeds, and cart-pole's longer probe of the same settings
-    assert len(study) == 4 * 2 * 2 + 2 * 2
+    # 4 envs × (light, heavy) × 2 seeds, and cart-pole's two longer probes of the same settings
+    assert len(study) == 4 * 2 * 2 + 2 * 2 * 2
     by_env: dict[str, list[RunSpec]] = {}
     for s in study:
         by_env.setdefault(s.env_id, []).append(s)

@@ -248,15 +248,19 @@ PROFILES: dict[str, Profile] = {
         eval_episodes=_EVAL,
         figure_runs={"fig1": 2, "fig6": 6, "fig_eta1": 4},
         eval_every=50,
-        budget_steps={"rgsc/CartPoleContinuous-v0": 140_000},
+        budget_steps={"rgsc/CartPoleContinuous-v0": 320_000},
         eval_every_steps={"rgsc/CartPoleContinuous-v0": 10_000},
-        # Cart-pole had not plateaued by the study's 120k steps, so it is probed again to
-        # twice its chosen budget; a longer probe of the same setting and seed supersedes the
-        # shorter one once it is finished (rgsc.reporting.budgets).
+        # Cart-pole had not plateaued by the study's 120k steps (the rule gave 140k), so it
+        # was probed again to twice that; a longer probe of the same setting and seed
+        # supersedes the shorter one once it is finished (rgsc.reporting.budgets). The rule
+        # read off the 280k probe gives 320k, so it is probed once more, to twice that: the
+        # last probe (docs/decisions.md, "Budgets", says what its answer then decides).
         budget_study=(
             *_study(episodes=800, every=50, steps=120_000, every_steps=10_000),
             Probe("rgsc/CartPoleContinuous-v0", "table7", _CARTPOLE_PROBES,
                   budget_steps=280_000, every=10_000),
+            Probe("rgsc/CartPoleContinuous-v0", "table7", _CARTPOLE_PROBES,
+                  budget_steps=640_000, every=10_000),
         ),
         save_weights=True,
     ),
