@@ -142,3 +142,21 @@ def test_matmul_floor_counts_every_matmul_of_the_update(grad, hidden):
     )
     assert flops == per_update
     assert len(calls) > 0
+
+
+def test_render_rewrites_the_report_from_its_json_and_names_the_quick_files_machine(tmp_path):
+    """``--render`` rebuilds the markdown from a results JSON without measuring; the quick
+    profile's row names the CPU of `make bench-quick`'s file, which may be another machine's."""
+    from benchmarks.bench.report import to_markdown
+    from benchmarks.bench.run import main
+
+    res = json.loads((ROOT / "benchmarks" / "results" / "bench_full.json").read_text())
+    res["sections"]["quick"] = {"kind": "measured", "wall_s": 1800.0, "data": {"cpu": "CPU Y"}}
+    (tmp_path / "bench_full.json").write_text(json.dumps(res))
+    assert main(["--render", "--out", str(tmp_path)]) == 0
+    md = (tmp_path / "bench_full.md").read_text()
+    assert md == to_markdown(res)
+    assert "| Quick profile wall clock (measured by `make bench-quick` on CPU Y) | 30 min |" in md
+    with pytest.raises(SystemExit) as e:
+        main(["--render", "--out", str(tmp_path / "empty")])
+    assert e.value.code == 2

@@ -106,7 +106,11 @@ def table_rows(res: dict[str, Any]) -> list[dict[str, str]]:
         )
     if "quick" in s:
         q = s["quick"]
-        label = "measured" if q.get("kind") == "measured" else "ESTIMATE"
+        label = "ESTIMATE"
+        if q.get("kind") == "measured":
+            # The file is `make bench-quick`'s, from whichever machine last ran it.
+            cpu = (q.get("data") or {}).get("cpu")
+            label = f"measured by `make bench-quick` on {cpu}" if cpu else "measured"
         w = q.get("wall_s")
         row(f"Quick profile wall clock ({label})",
             "—" if w is None else f"{w / 60:.0f} min", "—", "—", "—", "info")  # fmt: skip

@@ -138,6 +138,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--out", type=Path, default=BENCH_RESULTS, help="results folder")
     ap.add_argument("--sections", default=",".join(SECTIONS), help="comma-separated subset")
     ap.add_argument("--no-sb3", action="store_true", help="skip the SB3 parts")
+    ap.add_argument("--render", action="store_true",
+                    help="only rewrite bench_<size>.md from its JSON (no measuring)")  # fmt: skip
     ap.add_argument("--task", help=argparse.SUPPRESS)
     ap.add_argument("--params", help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
@@ -147,6 +149,12 @@ def main(argv: list[str] | None = None) -> int:
         torch.set_num_threads(1)
         out = TASKS[args.task](json.loads(args.params))
         print(RESULT_TAG + json.dumps(out, default=json_default), flush=True)
+        return 0
+    if args.render:
+        jf = args.out / f"bench_{args.size}.json"
+        if not jf.is_file():
+            ap.error(f"--render: no results file {jf}")
+        (args.out / f"bench_{args.size}.md").write_text(to_markdown(json.loads(jf.read_text())))
         return 0
     if args.repeats < 1:
         ap.error("--repeats must be >= 1")
