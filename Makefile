@@ -19,7 +19,7 @@ RGSC_RUNS ?= runs/$(PROFILE)
 endif
 export RGSC_RUNS
 
-.PHONY: help install browser test test-slow lint format reproduce figures figures-committed lab bench bench-quick clean
+.PHONY: help install browser test test-slow lint format reproduce figures figures-committed check-fresh lab bench bench-quick clean
 
 help: ## Show this help
 	@grep -hE '^[a-zA-Z_-]+:.*?## ' $(MAKEFILE_LIST) | \
@@ -79,6 +79,9 @@ figures-committed: $(STAMP) ## Like figures, from the records committed at HEAD 
 	rm -rf build/committed && mkdir -p build/committed
 	git archive HEAD data/runs/$(PROFILE) | tar -x -C build/committed
 	RGSC_RUNS=build/committed/data/runs/$(PROFILE) $(PY) -m rgsc report --profile $(PROFILE) --no-train
+
+check-fresh: ## Clone HEAD into a temporary folder, run `make figures` there, and compare its outputs with HEAD's byte for byte
+	scripts/check_fresh_clone.sh $(PROFILE)
 
 lab: $(STAMP) ## Open the notebooks in JupyterLab (kernel "rgsc")
 	@# Root (Docker, CI machines) needs --allow-root, which Jupyter refuses to assume.
