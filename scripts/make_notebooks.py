@@ -355,7 +355,9 @@ def budget_notebook() -> dict:
             "md",
             "## The budget the rule gives, beside the profile's\n\n"
             "1.5 × (`MARGIN`) the latest plateau step of the probed settings that learn, rounded "
-            "up to a whole checkpoint spacing (`rgsc.reporting.budgets.suggested_budgets`).",
+            "up to a whole checkpoint spacing (`rgsc.reporting.budgets.suggested_budgets`). "
+            "Where the profile has an affordable cap (`budget_cap`) and the rule asks for "
+            "more, the budget stays at the cap and `settles_within_cap` is False.",
         ),
         ("code", "suggested = budgets.suggested_budgets(plateau, ctx)\nsuggested"),
         ("md", "## Measured cost, and the profile's cost at its budgets"),

@@ -79,6 +79,28 @@ def test_suggested_budget_is_a_margin_over_the_slowest_learning_setting(tmp_path
     assert not table.loc["rgsc/PymunkPendulum-v0", "twice_checked"]
     assert pd.isna(s["rgsc/BallPush-v0"])  # nothing learns: no rule applies
     assert s["rgsc/CartPoleContinuous-v0"] == 40_000  # 31.5k steps, up to whole 10k
+    # within paper's cap (320k cart-pole steps) the rule's budget is taken; no other env has one
+    assert table["settles_within_cap"].tolist() == [True, True, False, True]
+    assert table.loc["rgsc/CartPoleContinuous-v0", "budget"] == 40_000
+    assert table["cap"].isna().tolist() == [True, True, True, False]
+
+
+def test_a_rule_asking_more_than_the_cap_keeps_the_cap_and_says_so(tmp_path):
+    ctx = ReportContext.create(
+        "paper", runs_dir=str(tmp_path / "empty"), results_dir=str(tmp_path / "r"),
+        figures_dir=str(tmp_path / "f"),
+    )  # fmt: skip
+    plateau = pd.DataFrame(
+        [{"env_id": "rgsc/CartPoleContinuous-v0", "plateau_step": 600_000, "learns": True}]
+    )
+    row = (
+        budgets.suggested_budgets(plateau, ctx)
+        .set_index("env_id")
+        .loc["rgsc/CartPoleContinuous-v0"]
+    )
+    cap = PROFILES["paper"].budget_cap["rgsc/CartPoleContinuous-v0"]
+    assert row["suggested"] == 900_000 and row["cap"] == cap
+    assert row["budget"] == cap and not row["settles_within_cap"]
 
 
 def test_the_study_runs_and_reads_back(tmp_path):
@@ -123,7 +145,7 @@ def test_the_paper_profile_uses_the_budgets_its_committed_study_gives(tmp_path):
         pytest.skip("the committed budget study is incomplete")
     table = budgets.suggested_budgets(budgets.plateau_table(budgets.budget_frame(ctx)), ctx)
     assert table["suggested"].notna().all()  # every env has a setting that learns
-    assert (table["suggested"] == table["profile"]).all(), table.to_string()
+    assert (table["budget"] == table["profile"]).all(), table.to_string()
 
 
 def test_a_longer_probe_supersedes_a_shorter_one_once_all_its_runs_are_done(tmp_path, monkeypatch):

@@ -174,6 +174,10 @@ class Profile:
     """Checkpoint spacing in env steps, for the envs of ``budget_steps``."""
     budget_study: tuple[Probe, ...] = ()
     """The runs the budgets were chosen from (``rgsc run budgets``), env by env."""
+    budget_cap: dict[str, int] = field(default_factory=dict)
+    """The longest budget this profile affords per env, in that env's unit (episodes, or env
+    steps for the envs of ``budget_steps``). Where the study's rule asks for more, the env
+    keeps this budget, and the reports say that it did not settle within it."""
     save_weights: bool = False
     """Keep each run's final actor in its record, to re-evaluate without retraining."""
 
@@ -262,6 +266,9 @@ PROFILES: dict[str, Profile] = {
             Probe("rgsc/CartPoleContinuous-v0", "table7", _CARTPOLE_PROBES,
                   budget_steps=640_000, every=10_000),
         ),
+        # Fixed before the 640k probe ran (docs/decisions.md, "Budgets"): cart-pole's 164
+        # table runs at 320k are already ~26 h on 2 workers; no longer budget is affordable.
+        budget_cap={"rgsc/CartPoleContinuous-v0": 320_000},
         save_weights=True,
     ),
 }  # fmt: skip

@@ -39,7 +39,7 @@ TOLERANCE = 0.1
 PLATEAU_COLUMNS = ["env_id", "train", "metric", "seeds", "checkpoints", "last_step", "level",
                    "first_value", "best_value", "plateau_step", "learns"]  # fmt: skip
 SUGGESTED_COLUMNS = ["env_id", "unit", "plateau_step", "suggested", "learning_settings",
-                     "twice_checked", "profile"]  # fmt: skip
+                     "twice_checked", "cap", "settles_within_cap", "budget", "profile"]  # fmt: skip
 #: A budget is this many times the slowest probed setting's plateau step: the probes are fixed
 #: settings, while joint sampling and the curricula spread the same budget over 5–12.
 MARGIN = 1.5
@@ -143,7 +143,10 @@ def suggested_budgets(plateau: pd.DataFrame, ctx: ReportContext) -> pd.DataFrame
     curves are flat from the plateau step to the study's end, but not for twice as long.
 
     ``unit`` says whether the profile counts that env in episodes or env steps; for
-    episodes the steps are divided by the probes' steps per episode.
+    episodes the steps are divided by the probes' steps per episode. ``cap`` is the
+    profile's affordable maximum (:attr:`Profile.budget_cap`, empty where it has none);
+    ``budget`` is what the rule gives within it, and ``settles_within_cap`` is False where
+    the rule asks for more than the cap. ``profile`` is the budget the profile has.
     """
     rows = []
     prof = get_profile(ctx.profile)
@@ -167,6 +170,11 @@ def suggested_budgets(plateau: pd.DataFrame, ctx: ReportContext) -> pd.DataFrame
                      "suggested": suggested, "learning_settings": len(sub),
                      "twice_checked": 2 * suggested <= study})  # fmt: skip
     for row in rows:
+        cap = prof.budget_cap.get(row["env_id"])
+        row["cap"] = cap
+        suggested = row["suggested"]
+        row["settles_within_cap"] = suggested is not None and (cap is None or suggested <= cap)
+        row["budget"] = suggested if suggested is None or cap is None else min(suggested, cap)
         row["profile"] = prof.budget_steps.get(row["env_id"], prof.budget_episodes[row["env_id"]])
     return pd.DataFrame(rows, columns=SUGGESTED_COLUMNS)
 

@@ -345,6 +345,12 @@ def _budget_section(ctx: ReportContext, page: Path) -> list[str]:
             probed = next(len(pr.settings) for pr in prof.budget_study if pr.env_id == env_id)
             row["probed settings that learn"] = f"{int(r['learning_settings'])} of {probed}"
             row["study reaches twice the budget"] = "yes" if r["twice_checked"] else "no"
+            row["the rule's budget"] = _cell(r["suggested"], 0)
+            row["settles within the affordable cap"] = (
+                "no cap" if pd.isna(r["cap"])
+                else f"yes (cap {int(r['cap']):,})" if r["settles_within_cap"]
+                else f"**no**: the budget stays at the cap, {int(r['cap']):,}"
+            )  # fmt: skip
         rows.append(row)
     out += [markdown_table(pd.DataFrame(rows), index=False), ""]
     fig = ctx.figures_dir / "budgets.png"
