@@ -85,7 +85,7 @@ def test_suggested_budget_is_a_margin_over_the_slowest_learning_setting(tmp_path
     assert table["cap"].isna().tolist() == [True, True, True, False]
 
 
-def test_a_rule_asking_more_than_the_cap_keeps_the_cap_and_says_so(tmp_path):
+def test_a_rule_asking_more_than_the_cap_or_the_study_keeps_the_cap_and_says_so(tmp_path):
     ctx = ReportContext.create(
         "paper", runs_dir=str(tmp_path / "empty"), results_dir=str(tmp_path / "r"),
         figures_dir=str(tmp_path / "f"),
@@ -100,6 +100,11 @@ def test_a_rule_asking_more_than_the_cap_keeps_the_cap_and_says_so(tmp_path):
     )
     cap = PROFILES["paper"].budget_cap["rgsc/CartPoleContinuous-v0"]
     assert row["suggested"] == 900_000 and row["cap"] == cap
+    assert row["budget"] == cap and not row["settles_within_cap"]
+    # a setting that learns but leaves its level again at the study's end: no plateau step
+    plateau.loc[0, "plateau_step"] = None
+    row = budgets.suggested_budgets(plateau, ctx).iloc[-1]
+    assert pd.isna(row["suggested"]) and not row["settles_in_study"]
     assert row["budget"] == cap and not row["settles_within_cap"]
 
 
@@ -144,7 +149,7 @@ def test_the_paper_profile_uses_the_budgets_its_committed_study_gives(tmp_path):
     if not {s.hash for s in active} <= ctx.store.done_hashes():
         pytest.skip("the committed budget study is incomplete")
     table = budgets.suggested_budgets(budgets.plateau_table(budgets.budget_frame(ctx)), ctx)
-    assert table["suggested"].notna().all()  # every env has a setting that learns
+    assert (table["learning_settings"] > 0).all()  # every env has a setting that learns
     assert (table["budget"] == table["profile"]).all(), table.to_string()
 
 

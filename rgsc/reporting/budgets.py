@@ -39,7 +39,8 @@ TOLERANCE = 0.1
 PLATEAU_COLUMNS = ["env_id", "train", "metric", "seeds", "checkpoints", "last_step", "level",
                    "first_value", "best_value", "plateau_step", "learns"]  # fmt: skip
 SUGGESTED_COLUMNS = ["env_id", "unit", "plateau_step", "suggested", "learning_settings",
-                     "twice_checked", "cap", "settles_within_cap", "budget", "profile"]  # fmt: skip
+                     "settles_in_study", "twice_checked", "cap", "settles_within_cap", "budget",
+                     "profile"]  # fmt: skip
 #: A budget is this many times the slowest probed setting's plateau step: the probes are fixed
 #: settings, while joint sampling and the curricula spread the same budget over 5–12.
 MARGIN = 1.5
@@ -133,7 +134,7 @@ def plateau_table(frame: pd.DataFrame) -> pd.DataFrame:
                 "learns": bool(np.abs(curve.to_numpy() - curve.iloc[0]).max() > TOLERANCE),
             }
         )
-    return pd.DataFrame(rows, columns=PLATEAU_COLUMNS)
+    return pd.DataFrame(rows, columns=PLATEAU_COLUMNS).astype({"plateau_step": "Int64"})
 
 
 def suggested_budgets(plateau: pd.DataFrame, ctx: ReportContext) -> pd.DataFrame:
@@ -142,41 +143,47 @@ def suggested_budgets(plateau: pd.DataFrame, ctx: ReportContext) -> pd.DataFrame
     says whether the study trained to at least twice that budget; where it did not, the
     curves are flat from the plateau step to the study's end, but not for twice as long.
 
+    ``settles_in_study`` is False where a setting that learns has no plateau step within
+    the study (its smoothed curve leaves the level again at the end): the rule then asks for
+    more than the study, and ``suggested`` is empty.
+
     ``unit`` says whether the profile counts that env in episodes or env steps; for
     episodes the steps are divided by the probes' steps per episode. ``cap`` is the
     profile's affordable maximum (:attr:`Profile.budget_cap`, empty where it has none);
-    ``budget`` is what the rule gives within it, and ``settles_within_cap`` is False where
-    the rule asks for more than the cap. ``profile`` is the budget the profile has.
+    ``budget`` is what the rule gives within it (the cap, where the rule asks for more or
+    for more than the study), and ``settles_within_cap`` is False where it asks for more.
+    ``profile`` is the budget the profile has.
     """
     rows = []
     prof = get_profile(ctx.profile)
     for probe in active_probes(ctx):
         sub = plateau[(plateau["env_id"] == probe.env_id) & plateau["learns"]]
+        unit = "env steps" if probe.budget_steps else "episodes"
+        cap = prof.budget_cap.get(probe.env_id)
+        row = {"env_id": probe.env_id, "unit": unit, "plateau_step": None, "suggested": None,
+               "learning_settings": len(sub), "settles_in_study": False,
+               "twice_checked": False, "cap": cap, "settles_within_cap": False,
+               "budget": None}  # fmt: skip
         if sub.empty:  # nothing learns at any budget the study tried: no rule applies
-            rows.append({"env_id": probe.env_id, "unit": "", "plateau_step": None,
-                         "suggested": None, "learning_settings": 0,
-                         "twice_checked": False})  # fmt: skip
-            continue
-        latest = float(sub["plateau_step"].max())
-        specs = probe_specs(probe, prof)
-        if probe.budget_steps:
-            unit, study = "env steps", probe.budget_steps
-            need = MARGIN * latest
+            row["unit"] = ""
+        elif sub["plateau_step"].isna().any():  # the rule asks for more than the study
+            row["budget"] = cap
         else:
-            unit, study = "episodes", probe.budget_episodes
-            need = MARGIN * latest / _steps_per_episode(specs, ctx)
-        suggested = int(np.ceil(need / probe.every) * probe.every)
-        rows.append({"env_id": probe.env_id, "unit": unit, "plateau_step": int(latest),
-                     "suggested": suggested, "learning_settings": len(sub),
-                     "twice_checked": 2 * suggested <= study})  # fmt: skip
-    for row in rows:
-        cap = prof.budget_cap.get(row["env_id"])
-        row["cap"] = cap
-        suggested = row["suggested"]
-        row["settles_within_cap"] = suggested is not None and (cap is None or suggested <= cap)
-        row["budget"] = suggested if suggested is None or cap is None else min(suggested, cap)
-        row["profile"] = prof.budget_steps.get(row["env_id"], prof.budget_episodes[row["env_id"]])
-    return pd.DataFrame(rows, columns=SUGGESTED_COLUMNS)
+            latest = float(sub["plateau_step"].max())
+            if probe.budget_steps:
+                study, need = probe.budget_steps, MARGIN * latest
+            else:
+                study = probe.budget_episodes
+                need = MARGIN * latest / _steps_per_episode(probe_specs(probe, prof), ctx)
+            suggested = int(np.ceil(need / probe.every) * probe.every)
+            row.update(plateau_step=int(latest), suggested=suggested, settles_in_study=True,
+                       twice_checked=2 * suggested <= study,
+                       settles_within_cap=cap is None or suggested <= cap,
+                       budget=suggested if cap is None else min(suggested, cap))  # fmt: skip
+        row["profile"] = prof.budget_steps.get(probe.env_id, prof.budget_episodes[probe.env_id])
+        rows.append(row)
+    whole = dict.fromkeys(["plateau_step", "suggested", "cap", "budget"], "Int64")
+    return pd.DataFrame(rows, columns=SUGGESTED_COLUMNS).astype(whole)
 
 
 def _steps_per_episode(specs, ctx: ReportContext) -> float:

@@ -77,6 +77,10 @@ def as_html(page: Path, at: Path) -> str:
 
 
 # -- Markdown helpers ----------------------------------------------------------------------------
+def _int(v: object, missing: str) -> str:
+    return missing if pd.isna(v) else f"{int(v):,}"
+
+
 def _cell(v: object, digits: int) -> str:
     if isinstance(v, float | np.floating):
         return "–" if not np.isfinite(v) else f"{v:.{digits}f}"
@@ -341,11 +345,15 @@ def _budget_section(ctx: ReportContext, page: Path) -> list[str]:
         row = {"env": env_id, "budget": budget}
         if env_id in rule.index:
             r = rule.loc[env_id]
-            row["latest plateau (env steps)"] = _cell(r["plateau_step"], 0)
+            learns = r["learning_settings"] > 0
+            none = "none within the study" if learns else "–"
+            row["latest plateau (env steps)"] = _int(r["plateau_step"], none)
             probed = next(len(pr.settings) for pr in prof.budget_study if pr.env_id == env_id)
             row["probed settings that learn"] = f"{int(r['learning_settings'])} of {probed}"
             row["study reaches twice the budget"] = "yes" if r["twice_checked"] else "no"
-            row["the rule's budget"] = _cell(r["suggested"], 0)
+            row["the rule's budget"] = _int(
+                r["suggested"], "more than the study" if learns else "–"
+            )
             row["settles within the affordable cap"] = (
                 "no cap" if pd.isna(r["cap"])
                 else f"yes (cap {int(r['cap']):,})" if r["settles_within_cap"]
@@ -368,7 +376,8 @@ def _differences_section() -> list[str]:
         "know can do under the same protocol: see the physics check above.",
         "- **Budget.** The paper does not say how long it trains. Ours come from the budget "
         "study below, not from the paper; where the study does not reach twice a budget, "
-        "or a probed setting never learns, its table says so.",
+        "a probed setting never learns, or an env's curves do not settle within the "
+        "longest budget the profile affords, its table says so.",
         "- **Stand-in engines.** The paper's Unity pendulum and ball-push are replaced by "
         "pymunk versions (`docs/decisions.md`); their absolute numbers are not the paper's "
         "engine's.",
