@@ -34,6 +34,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 from benchmarks.bench.measure import loadavg  # noqa: E402
+from rgsc.experiments.store import read_record_text  # noqa: E402
 from rgsc.machine import machine_info, machine_label  # noqa: E402
 
 COMPARED = ("eval.csv", "curve.csv", "checkpoints.csv", "curriculum.json")
@@ -42,12 +43,15 @@ WALL_CLOCK_COLUMNS = ("wall_time",)
 
 
 def _content(path: Path) -> bytes | None:
-    """A record file's bytes, CSVs without their wall-clock columns; None when missing."""
-    if not path.exists():
+    """A record file's text (plain or stored compressed), CSVs without their wall-clock
+    columns; None when missing."""
+    try:
+        text = read_record_text(path)
+    except FileNotFoundError:
         return None
     if path.suffix != ".csv":
-        return path.read_bytes()
-    rows = list(csv.reader(io.StringIO(path.read_text())))
+        return text.encode()
+    rows = list(csv.reader(io.StringIO(text)))
     keep = [i for i, name in enumerate(rows[0] if rows else []) if name not in WALL_CLOCK_COLUMNS]
     return "\n".join(",".join(r[i] for i in keep) for r in rows).encode()
 

@@ -55,11 +55,16 @@ def test_plateau_of_an_error_curve_counts_downwards():
     assert row["plateau_step"] == 400
 
 
-def test_suggested_budget_is_a_margin_over_the_slowest_learning_setting(tmp_path):
-    ctx = ReportContext.create(
+def _empty_paper_ctx(tmp_path) -> ReportContext:
+    """The paper profile's report context over an empty store in ``tmp_path``."""
+    return ReportContext.create(
         "paper", runs_dir=str(tmp_path / "empty"), results_dir=str(tmp_path / "r"),
         figures_dir=str(tmp_path / "f"),
     )  # fmt: skip
+
+
+def test_suggested_budget_is_a_margin_over_the_slowest_learning_setting(tmp_path):
+    ctx = _empty_paper_ctx(tmp_path)
     plateau = pd.DataFrame(
         [
             {"env_id": "rgsc/Pendulum-v0", "plateau_step": 30_000, "learns": True},
@@ -86,10 +91,7 @@ def test_suggested_budget_is_a_margin_over_the_slowest_learning_setting(tmp_path
 
 
 def test_a_rule_asking_more_than_the_cap_or_the_study_keeps_the_cap_and_says_so(tmp_path):
-    ctx = ReportContext.create(
-        "paper", runs_dir=str(tmp_path / "empty"), results_dir=str(tmp_path / "r"),
-        figures_dir=str(tmp_path / "f"),
-    )  # fmt: skip
+    ctx = _empty_paper_ctx(tmp_path)
     plateau = pd.DataFrame(
         [{"env_id": "rgsc/CartPoleContinuous-v0", "plateau_step": 600_000, "learns": True}]
     )

@@ -342,3 +342,37 @@ def test_committed_records_keep_their_hashes(profile):
     if profile == "quick":
         assert dirs == {s.hash for s in all_specs("quick")}
     assert dirs <= known
+
+
+def test_large_record_files_are_stored_compressed_and_read_back(tmp_path, monkeypatch):
+    """Text over COMPRESS_OVER bytes goes to ``<name>.gz`` (same bytes every time, covered
+    by DONE's checksums); the readers give the same text and frames for either form."""
+    import rgsc.experiments.store as store_mod
+
+    monkeypatch.setattr(store_mod, "COMPRESS_OVER", 100)
+    store, spec = RunStore(tmp_path), _spec()
+    store.begin(spec)
+    small = "a,b\n1,2\n"
+    large = "episode,return\n" + "".join(f"{i},{i / 7!r}\n" for i in range(50))
+    assert store.write_text(spec, "eval.csv", small).name == "eval.csv"
+    first = store.write_text(spec, "curve.csv", large)
+    assert first.name == "curve.csv.gz" and not (first.parent / "curve.csv").exists()
+    packed = first.read_bytes()
+    store.write_text(spec, "curve.csv", large)
+    assert first.read_bytes() == packed  # no time stamp in the header: same text, same bytes
+    history = {"history": [{"step": i, "probabilities": [0.5, 0.5]} for i in range(20)]}
+    store.write_json(spec, "curriculum.json", history)
+    atomic_write_text(store.run_dir(spec) / "timings.json", '{"total_s": 1.0}')
+    store.finish(spec)
+    assert store.is_done(spec)
+    assert "curve.csv.gz" in json.loads((store.run_dir(spec) / "DONE").read_text())["files"]
+    assert store.read_text(spec, "curve.csv") == large
+    assert store.load_curve(spec)["return"].tolist() == [i / 7 for i in range(50)]
+    assert store.load_json(spec, "curriculum.json") == history
+    assert store.load_eval(spec).to_dict("list") == {"a": [1], "b": [2]}
+    assert store.has(spec, "curve.csv") and not store.has(spec, "checkpoints.csv")
+    with pytest.raises(FileNotFoundError, match="checkpoints.csv"):
+        store.read_text(spec, "checkpoints.csv")
+    first.write_bytes(packed[:-4])  # a truncated archive is a corrupted run, redone
+    with pytest.warns(UserWarning, match="curve.csv.gz does not match"):
+        assert not store.is_done(spec)

@@ -181,3 +181,24 @@ def test_a_script_without_the_main_guard_is_told_to_add_it(tmp_path):
     assert r.stderr.strip().splitlines()[-1] == f"RuntimeError: {UNGUARDED_MAIN}"
     assert 'if __name__ == "__main__":' in UNGUARDED_MAIN and "died" not in r.stderr
     assert not RunStore(tmp_path / "store").done_hashes()
+
+
+def test_compressed_records_hold_the_same_content_as_plain_ones(tmp_path, monkeypatch):
+    """A run whose files are all stored compressed (the threshold forced to 0) has the same
+    content as the plain run: the record comparison of ``make bench-quick`` says so, and
+    the reports read it."""
+    import rgsc.experiments.store as store_mod
+    from benchmarks.quick_wallclock import compare
+    from rgsc.experiments.runner import execute
+
+    spec = _specs()[1]
+    plain, packed = RunStore(tmp_path / "plain"), RunStore(tmp_path / "packed")
+    execute(spec, plain)
+    monkeypatch.setattr(store_mod, "COMPRESS_OVER", 0)
+    execute(spec, packed)
+    names = sorted(p.name for p in packed.run_dir(spec).iterdir())
+    assert {"curve.csv.gz", "eval.csv.gz", "curriculum.json.gz"} <= set(names), names
+    assert packed.is_done(spec)
+    assert compare(packed.run_dir(spec), plain.run_dir(spec)) == "same"
+    pd.testing.assert_frame_equal(packed.load_eval(spec), plain.load_eval(spec))
+    assert packed.load_json(spec, "curriculum.json") == plain.load_json(spec, "curriculum.json")

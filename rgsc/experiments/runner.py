@@ -19,7 +19,7 @@ import pandas as pd
 
 from rgsc.curriculum import make_curriculum, product_settings, train_with_curriculum
 from rgsc.experiments.spec import RunSpec
-from rgsc.experiments.store import RunStore, StoreError, atomic_write_json, atomic_write_text
+from rgsc.experiments.store import RunStore, StoreError, atomic_write_json
 from rgsc.machine import machine_label
 from rgsc.names import setting_label
 
@@ -193,17 +193,17 @@ def _train_and_record(spec: RunSpec, store: RunStore, d, save_weights: bool) -> 
     if any(not math.isfinite(r["value"]) for r in rows):
         raise NonFiniteError("non-finite evaluation metric", env_step=int(agent.global_step))
 
-    atomic_write_text(d / "curve.csv", curve.to_csv(index=False))
-    atomic_write_text(d / "eval.csv", pd.DataFrame(_tidy(spec, rows)).to_csv(index=False))
+    store.write_text(spec, "curve.csv", curve.to_csv(index=False))
+    store.write_text(spec, "eval.csv", pd.DataFrame(_tidy(spec, rows)).to_csv(index=False))
     if checkpoints:
-        atomic_write_text(d / "checkpoints.csv", pd.DataFrame(checkpoints).to_csv(index=False))
+        store.write_text(spec, "checkpoints.csv", pd.DataFrame(checkpoints).to_csv(index=False))
     history = result.history_dict()
     # Wall-clock numbers live in timings.json only, so the history is deterministic.
     history.pop("timings", None)
     for step in history.get("bandit_steps", []):
         for key in [k for k in step if k.endswith("_s")]:
             del step[key]
-    atomic_write_json(d / "curriculum.json", history)
+    store.write_json(spec, "curriculum.json", history)
     timings = {
         "train_s": train_s,
         "curriculum_eval_s": float(result.curriculum_eval_s),

@@ -12,6 +12,11 @@ Layout of ``<store>/<hash>/``::
     policy/           the actor weights + config JSON (optional)
     DONE              completion marker: JSON with the SHA-256 of every file above
 
+A record file whose text is over :data:`COMPRESS_OVER` bytes when it is written (the
+per-episode ``curve.csv`` and ``curriculum.json`` of a long cart-pole run, where every
+episode is a few dozen steps) is stored gzip-compressed as ``<name>.gz`` instead. The
+``load_*`` readers accept either form, so a caller never needs to know which one a run has.
+
 Promises:
 
 * Every file is written atomically: a temp file in the same directory, fsync, ``os.replace``.
@@ -27,7 +32,9 @@ from __future__ import annotations
 
 import contextlib
 import fcntl
+import gzip
 import hashlib
+import io
 import json
 import os
 import shutil
@@ -43,6 +50,10 @@ from rgsc.experiments.spec import RunSpec
 from rgsc.paths import runs_dir
 
 MARKER = "DONE"
+
+#: Record text longer than this many bytes is written gzip-compressed (``<name>.gz``).
+#: Every quick record and nearly every paper record is far below it, so those stay plain text.
+COMPRESS_OVER = 1 << 20
 
 
 class StoreError(RuntimeError):
@@ -70,8 +81,13 @@ def atomic_write_text(path: Path, text: str) -> None:
     atomic_write_bytes(path, text.encode())
 
 
+def to_json(obj: Any) -> str:
+    """The store's JSON form: sorted keys, one-space indent, NumPy scalars and arrays allowed."""
+    return json.dumps(obj, indent=1, sort_keys=True, default=_json_default)
+
+
 def atomic_write_json(path: Path, obj: Any) -> None:
-    atomic_write_text(path, json.dumps(obj, indent=1, sort_keys=True, default=_json_default))
+    atomic_write_text(path, to_json(obj))
 
 
 def _json_default(o: Any) -> Any:
@@ -200,12 +216,56 @@ class RunStore:
         }
         atomic_write_json(d / MARKER, {"hash": spec.hash, "files": files})
 
+    def write_text(self, spec: RunSpec, name: str, text: str) -> Path:
+        """Write one record file atomically, compressed when it is large (see the module
+        docstring). Returns the path written."""
+        return write_record_text(self.run_dir(spec) / name, text)
+
+    def write_json(self, spec: RunSpec, name: str, obj: Any) -> Path:
+        return self.write_text(spec, name, to_json(obj))
+
     # -- reading ----------------------------------------------------------------------------
+    def has(self, spec: RunSpec, name: str) -> bool:
+        """Whether the run holds record file ``name`` (in either form)."""
+        d = self.run_dir(spec)
+        return (d / name).is_file() or (d / f"{name}.gz").is_file()
+
+    def read_text(self, spec: RunSpec, name: str) -> str:
+        """The text of record file ``name``, whichever form it was stored in."""
+        return read_record_text(self.run_dir(spec) / name)
+
+    def load_csv(self, spec: RunSpec, name: str) -> pd.DataFrame:
+        return pd.read_csv(io.StringIO(self.read_text(spec, name)))
+
     def load_eval(self, spec: RunSpec) -> pd.DataFrame:
-        return pd.read_csv(self.run_dir(spec) / "eval.csv")
+        return self.load_csv(spec, "eval.csv")
 
     def load_curve(self, spec: RunSpec) -> pd.DataFrame:
-        return pd.read_csv(self.run_dir(spec) / "curve.csv")
+        return self.load_csv(spec, "curve.csv")
 
     def load_json(self, spec: RunSpec, name: str) -> Any:
-        return json.loads((self.run_dir(spec) / name).read_text())
+        return json.loads(self.read_text(spec, name))
+
+
+def write_record_text(path: Path, text: str) -> Path:
+    """Write ``text`` to ``path`` atomically, or gzip-compressed to ``<path>.gz`` when it is
+    over :data:`COMPRESS_OVER` bytes. The gzip header carries no time stamp or file name, so
+    the same text gives the same bytes (and the same checksum in ``DONE``)."""
+    data = text.encode()
+    path = Path(path)
+    if len(data) > COMPRESS_OVER:
+        path = path.with_name(f"{path.name}.gz")
+        data = gzip.compress(data, compresslevel=6, mtime=0)
+    atomic_write_bytes(path, data)
+    return path
+
+
+def read_record_text(path: Path) -> str:
+    """The text of a record file written by :func:`write_record_text`, in either form."""
+    path = Path(path)
+    if path.is_file():
+        return path.read_text()
+    packed = path.with_name(f"{path.name}.gz")
+    if packed.is_file():
+        return gzip.decompress(packed.read_bytes()).decode()
+    raise FileNotFoundError(f"no record file {path} (nor {packed.name})")

@@ -76,10 +76,9 @@ def budget_frame(ctx: ReportContext) -> pd.DataFrame:
     prof = get_profile(ctx.profile)
     frames = []
     for spec in (s for p in active_probes(ctx) for s in probe_specs(p, prof)):
-        path = ctx.store.run_dir(spec) / "checkpoints.csv"
-        if spec.hash not in done or not path.exists():
+        if spec.hash not in done or not ctx.store.has(spec, "checkpoints.csv"):
             continue
-        ck = pd.read_csv(path)
+        ck = ctx.store.load_csv(spec, "checkpoints.csv")
         every = spec.eval.every_steps
         # Steps-spaced checkpoints fire after the episode that crosses the mark.
         ck["step"] = (ck["env_step"] // every) * every if every else ck["env_step"]

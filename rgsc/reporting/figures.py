@@ -341,9 +341,9 @@ def checkpoint_frame(name: str, ctx: ReportContext) -> pd.DataFrame:
     done = ctx.store.done_hashes()
     frames = []
     for spec in experiment_specs(name, ctx.profile):
-        p = ctx.store.run_dir(spec) / "checkpoints.csv"
-        if spec.hash in done and p.exists():
-            frames.append(pd.read_csv(p).assign(method=column_of(spec)))
+        if spec.hash in done and ctx.store.has(spec, "checkpoints.csv"):
+            ck = ctx.store.load_csv(spec, "checkpoints.csv")
+            frames.append(ck.assign(method=column_of(spec)))
     return pd.concat(frames, ignore_index=True) if frames else pd.DataFrame()
 
 
