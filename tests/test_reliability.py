@@ -156,6 +156,33 @@ def test_two_concurrent_sweeps_never_train_a_run_twice(tmp_path):
     assert len(pids) <= 2
 
 
+def test_a_sweep_passes_over_a_run_another_process_holds_and_comes_back_to_it(tmp_path):
+    """One fault: a claim held by another process. With one worker and the held run first,
+    a sweep that waited for claims in order would train nothing while the claim is held."""
+    import threading
+
+    store = RunStore(tmp_path)
+    held, free = _tiny(seed=1), _tiny(seed=2)
+    out: dict = {}
+    with store.claim(held) as ok:
+        assert ok
+        sweep = threading.Thread(
+            target=lambda: out.update(res=run_sweep([held, free], store, workers=1, progress=False))
+        )
+        sweep.start()
+        deadline = time.monotonic() + 300
+        while not store.is_done(free, warn=False):
+            assert sweep.is_alive() and time.monotonic() < deadline
+            time.sleep(0.2)
+        assert not store.run_dir(held).exists()  # passed over, not started
+        time.sleep(1.0)
+        assert sweep.is_alive()  # now waiting for the claim
+    sweep.join(timeout=600)  # the claim is released: the sweep trains the run it passed over
+    res = out["res"]
+    assert res.ok and sorted(res.completed) == sorted([held.hash, free.hash])
+    assert res.skipped == 0 and store.done_hashes() == {held.hash, free.hash}
+
+
 # -- 6. bad input, fuzzed -------------------------------------------------------------------
 _text = st.text(alphabet=st.characters(blacklist_categories=("Cs",)), max_size=12)
 

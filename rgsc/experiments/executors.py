@@ -13,6 +13,11 @@ the sweep: failures are collected with their spec and traceback and returned. A 
 killed by the OS (e.g. out of memory) is retried once in a fresh pool, then reported as
 failed. Ctrl-C cancels what is queued, stops the workers, and
 keeps every finished run (each is marked done only after all its files are written).
+
+Two sweeps on one store share the work: a run that another sweep is training is passed
+over, not waited for, and only once every other run has been tried does the sweep wait for
+those claims (then it skips each such run, finished by the other sweep, or trains it if the
+other sweep stopped before its end).
 """
 
 from __future__ import annotations
@@ -84,14 +89,20 @@ def _exit_now() -> None:
     os._exit(0)
 
 
-def _run_one(spec_json: dict[str, Any], store_root: str, save_weights: bool) -> tuple:
-    """Worker entry point. Returns ("ok", hash, timings) or ("failed", hash, error, tb)."""
+def _run_one(
+    spec_json: dict[str, Any], store_root: str, save_weights: bool, wait: bool = True
+) -> tuple:
+    """Worker entry point. Returns ("ok", hash, timings), ("skipped", hash, timings),
+    ("busy", hash) when ``wait`` is False and another process holds the run's claim, or
+    ("failed", hash, error, tb)."""
     from rgsc.experiments.runner import execute
 
     spec = RunSpec.from_json_dict(spec_json)
     try:
         store = RunStore(store_root)
-        timings = execute(spec, store, save_weights=save_weights)
+        timings = execute(spec, store, save_weights=save_weights, wait=wait)
+        if timings is None:
+            return ("busy", spec.hash)
         # "skipped": another sweep finished this run while we waited for its claim.
         return ("skipped" if timings.get("skipped") else "ok", spec.hash, timings)
     except Exception as e:  # noqa: BLE001 - a run's failure must not stop the sweep
@@ -137,7 +148,12 @@ def run_sweep(
     try:
         if todo:
             runner = _run_local if executor == "local" else _run_ray
-            runner(todo, store, workers or default_workers(), save_weights, result, bar)
+            n = workers or default_workers()
+            # First pass: pass over runs another sweep holds; then wait for those claims.
+            held: list[RunSpec] = []
+            runner(todo, store, n, save_weights, result, bar, held)
+            if held:
+                runner(held, store, n, save_weights, result, bar, None)
     except KeyboardInterrupt:
         result.interrupted = True
     finally:
@@ -145,7 +161,10 @@ def run_sweep(
     return result
 
 
-def _record(result: SweepResult, spec: RunSpec, out: tuple, bar) -> None:
+def _record(result: SweepResult, spec: RunSpec, out: tuple, bar, held) -> None:
+    if out[0] == "busy":
+        held.append(spec)  # counted when the second pass settles it
+        return
     if out[0] == "ok":
         result.completed.append(spec.hash)
     elif out[0] == "skipped":
@@ -155,7 +174,9 @@ def _record(result: SweepResult, spec: RunSpec, out: tuple, bar) -> None:
     bar.update(1)
 
 
-def _run_local(specs, store, workers, save_weights, result, bar) -> None:
+def _run_local(specs, store, workers, save_weights, result, bar, held) -> None:
+    """Run ``specs`` in a local pool. With a ``held`` list, runs another process has
+    claimed are not waited for but appended to it; with None, their claims are waited for."""
     queue = deque(specs)
     suspects: deque[RunSpec] = deque()
     while queue or suspects:
@@ -163,15 +184,15 @@ def _run_local(specs, store, workers, save_weights, result, bar) -> None:
             # A pool broke: rerun each run that was in flight alone, so only the run that
             # really kills its worker is reported, not its innocent neighbours.
             spec = suspects.popleft()
-            if _pool_round(deque([spec]), 1, store, save_weights, result, bar):
+            if _pool_round(deque([spec]), 1, store, save_weights, result, bar, held):
                 err = "worker process died (killed by a signal, or out of memory)"
                 result.failures.append(Failure(spec, err, "(no traceback: the process died)"))
                 bar.update(1)
         else:
-            suspects.extend(_pool_round(queue, workers, store, save_weights, result, bar))
+            suspects.extend(_pool_round(queue, workers, store, save_weights, result, bar, held))
 
 
-def _pool_round(queue, workers, store, save_weights, result, bar) -> list[RunSpec]:
+def _pool_round(queue, workers, store, save_weights, result, bar, held) -> list[RunSpec]:
     """Run the specs in ``queue`` in one pool until empty; if the pool breaks, return the
     runs in flight."""
     ctx = mp.get_context("spawn")  # fresh interpreters: no forked torch or RNG state
@@ -182,12 +203,14 @@ def _pool_round(queue, workers, store, save_weights, result, bar) -> list[RunSpe
         while queue or running:
             while queue and len(running) < workers:
                 spec = queue.popleft()
-                fut = pool.submit(_run_one, spec.to_json_dict(), str(store.root), save_weights)
+                fut = pool.submit(
+                    _run_one, spec.to_json_dict(), str(store.root), save_weights, held is None
+                )
                 running[fut] = spec
             finished, _ = wait(running, return_when=FIRST_COMPLETED)
             for fut in finished:
                 out = fut.result()  # raises BrokenProcessPool if a worker died
-                _record(result, running.pop(fut), out, bar)
+                _record(result, running.pop(fut), out, bar, held)
         return []
     except BrokenProcessPool:
         pool.shutdown(wait=True)  # joins the workers, so that their exit codes are known
@@ -202,7 +225,7 @@ def _pool_round(queue, workers, store, save_weights, result, bar) -> list[RunSpe
         pool.shutdown(wait=True, cancel_futures=True)
 
 
-def _run_ray(specs, store, workers, save_weights, result, bar) -> None:
+def _run_ray(specs, store, workers, save_weights, result, bar, held) -> None:
     try:
         import ray
     except ImportError:
@@ -214,7 +237,8 @@ def _run_ray(specs, store, workers, save_weights, result, bar) -> None:
         ray.init(include_dashboard=False, log_to_driver=False, **kw)
     try:
         remote = ray.remote(num_cpus=1, max_retries=0)(_ray_task)
-        refs = {remote.remote(s.to_json_dict(), str(store.root), save_weights): s for s in specs}
+        root, wait_claims = str(store.root), held is None
+        refs = {remote.remote(s.to_json_dict(), root, save_weights, wait_claims): s for s in specs}
         pending = list(refs)
         while pending:
             ready, pending = ray.wait(pending, num_returns=1)
@@ -224,7 +248,7 @@ def _run_ray(specs, store, workers, save_weights, result, bar) -> None:
                     out = ray.get(ref)
                 except Exception as e:  # noqa: BLE001 - e.g. the worker process crashed
                     out = ("failed", spec.hash, f"{type(e).__name__}: {e}", traceback.format_exc())
-                _record(result, spec, out, bar)
+                _record(result, spec, out, bar, held)
     except KeyboardInterrupt:
         for ref in list(refs):
             ray.cancel(ref, force=True)
@@ -234,6 +258,6 @@ def _run_ray(specs, store, workers, save_weights, result, bar) -> None:
             ray.shutdown()
 
 
-def _ray_task(spec_json: dict[str, Any], store_root: str, save_weights: bool) -> tuple:
+def _ray_task(spec_json: dict[str, Any], store_root: str, save_weights: bool, wait: bool) -> tuple:
     _init_worker()
-    return _run_one(spec_json, store_root, save_weights)
+    return _run_one(spec_json, store_root, save_weights, wait)

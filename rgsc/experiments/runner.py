@@ -98,14 +98,19 @@ def _fault(spec: RunSpec) -> str | None:
     return None
 
 
-def execute(spec: RunSpec, store: RunStore, *, save_weights: bool = False) -> dict[str, Any]:
+def execute(
+    spec: RunSpec, store: RunStore, *, save_weights: bool = False, wait: bool = True
+) -> dict[str, Any] | None:
     """Train and evaluate ``spec`` into ``store``; return its timings. Skips a done run.
 
     The run is claimed (an exclusive lock) for its whole duration. A second process that
     wants the same run waits for the claim, then finds it done and skips it, so two sweeps
-    on one store never train or write the same run twice.
+    on one store never train or write the same run twice. With ``wait=False`` it does not
+    wait but returns None at once (the sweep tries its other runs first).
     """
-    with store.claim(spec, blocking=True):
+    with store.claim(spec, blocking=wait) as claimed:
+        if not claimed:
+            return None
         if store.is_done(spec, warn=False):
             return {**store.load_json(spec, "timings.json"), "skipped": True}
         d = store.begin(spec)

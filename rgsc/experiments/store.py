@@ -171,8 +171,9 @@ class RunStore:
         """Raise :class:`StoreError` with a clear message unless the store can be written."""
         try:
             self.root.mkdir(parents=True, exist_ok=True)
-            atomic_write_bytes(self.root / ".write-test", b"ok")
-            os.unlink(self.root / ".write-test")
+            probe = self.root / f".write-test.{os.getpid()}"  # per process: sweeps share stores
+            atomic_write_bytes(probe, b"ok")
+            os.unlink(probe)
         except OSError as e:
             raise StoreError(f"cannot write to run store {self.root}: {e.strerror}") from None
 
