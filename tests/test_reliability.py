@@ -183,6 +183,29 @@ def test_a_sweep_passes_over_a_run_another_process_holds_and_comes_back_to_it(tm
     assert res.skipped == 0 and store.done_hashes() == {held.hash, free.hash}
 
 
+def test_two_sweeps_checking_one_store_at_once_do_not_break_each_others_probe(
+    tmp_path, monkeypatch
+):
+    """The write probe of a second process lands between the first's write and unlink.
+    With one probe name for all processes the first's unlink would find nothing and report
+    a writable store as unwritable."""
+    store, real_write = RunStore(tmp_path), store_mod.atomic_write_bytes
+    state = {"nested": False}
+
+    def write_then_other_process_checks(path, data):
+        real_write(path, data)
+        if not state["nested"]:
+            state["nested"] = True
+            with monkeypatch.context() as m:
+                other = os.getpid() + 1
+                m.setattr(store_mod.os, "getpid", lambda: other)
+                RunStore(tmp_path).check_writable()
+
+    monkeypatch.setattr(store_mod, "atomic_write_bytes", write_then_other_process_checks)
+    store.check_writable()
+    assert state["nested"] and not list(tmp_path.glob(".write-test*"))
+
+
 # -- 6. bad input, fuzzed -------------------------------------------------------------------
 _text = st.text(alphabet=st.characters(blacklist_categories=("Cs",)), max_size=12)
 

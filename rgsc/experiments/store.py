@@ -228,8 +228,7 @@ class RunStore:
     # -- reading ----------------------------------------------------------------------------
     def has(self, spec: RunSpec, name: str) -> bool:
         """Whether the run holds record file ``name`` (in either form)."""
-        d = self.run_dir(spec)
-        return (d / name).is_file() or (d / f"{name}.gz").is_file()
+        return record_path(self.run_dir(spec) / name) is not None
 
     def read_text(self, spec: RunSpec, name: str) -> str:
         """The text of record file ``name``, whichever form it was stored in."""
@@ -261,12 +260,20 @@ def write_record_text(path: Path, text: str) -> Path:
     return path
 
 
+def record_path(path: Path) -> Path | None:
+    """Where record file ``path`` is stored: itself, ``<path>.gz``, or None when neither is."""
+    path = Path(path)
+    for p in (path, path.with_name(f"{path.name}.gz")):
+        if p.is_file():
+            return p
+    return None
+
+
 def read_record_text(path: Path) -> str:
     """The text of a record file written by :func:`write_record_text`, in either form."""
-    path = Path(path)
-    if path.is_file():
-        return path.read_text()
-    packed = path.with_name(f"{path.name}.gz")
-    if packed.is_file():
-        return gzip.decompress(packed.read_bytes()).decode()
-    raise FileNotFoundError(f"no record file {path} (nor {packed.name})")
+    found = record_path(path)
+    if found is None:
+        raise FileNotFoundError(f"no record file {path} (nor {Path(path).name}.gz)")
+    if found != Path(path):  # the compressed form
+        return gzip.decompress(found.read_bytes()).decode()
+    return found.read_text()
