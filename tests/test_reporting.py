@@ -256,6 +256,90 @@ def test_compute_cost(ctx):
     assert cc.loc["cart-pole", "ratio"] == pytest.approx(11.5 / (12 * 10.5), rel=0.1)
 
 
+def _amend_timings(store: RunStore, spec, **fields) -> None:
+    """Add ``fields`` to a finished run's ``timings.json``, with its checksum in ``DONE``
+    updated as the store writes it."""
+    path = store.run_dir(spec) / "timings.json"
+    path.write_text(json.dumps({**json.loads(path.read_text()), **fields}))
+    done = json.loads((path.parent / "DONE").read_text())
+    done["files"]["timings.json"] = hashlib.sha256(path.read_bytes()).hexdigest()
+    (path.parent / "DONE").write_text(json.dumps(done))
+
+
+def test_compute_sets_seconds_against_each_other_only_on_one_machine(tmp_path):
+    """The grid's runs on one CPU and RGSC's on another: their seconds are not compared and
+    the verdict rests on env steps; once one CPU has run the whole grid and an RGSC run,
+    the seconds compared are that CPU's alone."""
+    from rgsc.reporting.claims.verdicts import verdict_at_most
+
+    store = fabricate_store(tmp_path / "store", "smoke")
+    grid = [s for s in experiment_specs("table1", "smoke") if s.method == "fixed"]
+    rgsc = [s for s in experiment_specs("table3", "smoke") if s.method == "rgsc"]
+    for spec in grid:
+        _amend_timings(store, spec, machine="cpu A", train_s=10.0)
+    for spec in rgsc:
+        _amend_timings(store, spec, machine="cpu B", train_s=1000.0)
+    c = ReportContext.create(
+        "smoke",
+        runs_dir=str(tmp_path / "store"),
+        results_dir=str(tmp_path / "res"),
+        figures_dir=str(tmp_path / "fig"),
+    )
+    row = claims.compute_cost(c).loc["pendulum"]
+    assert pd.isna(row.get("ratio", np.nan)) and row["steps_ratio"] < 1
+    claim = next(v for v in claims.compute_claims(claims.compute_cost(c)) if v.id == "7a")
+    assert claim.ours == pytest.approx(row["steps_ratio"]) and "env steps" in claim.statistic
+    assert claim.verdict == verdict_at_most(
+        row["steps_ratio_ci_low"], row["steps_ratio_ci_high"], 1.0, int(row["n_trials"])
+    )
+    assert "seconds not compared" in claim.note and "cpu A" in claim.note
+    figures.compute_figure(claims.compute_cost(c), c)  # draws the steps, says why not seconds
+
+    _amend_timings(store, rgsc[0], machine="cpu A", train_s=1000.0)  # 1 of 2 RGSC runs on A
+    row = claims.compute_cost(c).loc["pendulum"]
+    assert row["seconds_on"] == "cpu A"
+    assert row["rgsc_s"] == pytest.approx(1001.0)  # the cpu-B run is left out
+    assert row["oracle_train_s"] == pytest.approx(10.0 * len({s.train_label for s in grid}))
+
+
+def test_differences_give_each_contradicted_claim_the_reasons_its_records_show():
+    verdicts = pd.DataFrame(
+        [
+            ("5a", "RGSC within 1% of the oracle", "table3", 0.007, 0.08, 0.04, 0.13,
+             "contradicted", "0.03 (default)"),
+            ("5a′", "RGSC η = 1 within 1%", "table3", 0.007, 0.07, 0.03, 0.12, "contradicted",
+             "1 (as printed)"),
+            ("8", "curricula not uniform", "table3 (fig1, fig6)", np.nan, 0.06, 0.05, 0.07,
+             "inconclusive", "0.03 (default)"),
+            ("1b", "pymunk: heavier generalise", "table6", 0.97, -0.5, -0.9, -0.1,
+             "contradicted", ""),
+            ("1a", "gym: heavier generalise", "table1", 1.0, 0.3, 0.05, 0.8, "supported", ""),
+        ],
+        columns=["id", "claim", "source", "paper", "ours", "ci_low", "ci_high", "verdict", "eta"],
+    ).set_index("id")  # fmt: skip
+    ceiling = pd.DataFrame(
+        {"table": ["table3", "table3", "table1", "table6"],
+         "status": ["success above ceiling"] * 3 + ["ceiling not available: no controller"]}
+    )  # fmt: skip
+    rule = pd.DataFrame(
+        {"settles_within_cap": [True, True], "plateau_step": [60000, 150000],
+         "twice_checked": [True, False]},
+        index=["rgsc/Pendulum-v0", "rgsc/PymunkPendulum-v0"],
+    )  # fmt: skip
+    text = "\n".join(results_page._differences_section(verdicts, ceiling, rule))
+    assert "3 claims are contradicted" in text and "**1a**" not in text
+    five = text.split("- **5a**")[1].split("- **")[0]
+    assert "the paper reports 2 cells (2 in table3)" in five
+    assert "with η = 1 (claim 5a′) the verdict is contradicted, so η is not the reason" in five
+    assert "claim 8: inconclusive" in five and "budget" not in five and "stand-in" not in five
+    pymunk = text.split("- **1b**")[1].split("\n\n")[0]
+    assert "did not reach twice rgsc/PymunkPendulum-v0's budget" in pymunk
+    assert "stand-in" in pymunk and "ceiling" not in pymunk and "η" not in pymunk
+    none = results_page._differences_section(verdicts[verdicts["verdict"] != "contradicted"],
+                                              ceiling, rule)  # fmt: skip
+    assert "No claim is contradicted by the finished tables." in none
+
+
 def test_checkpoint_legend_follows_the_experiments_order(tmp_path):
     """Train masses in the legend read 2, 4, …, 10 (not sorted as strings: 10, 2, 4, …)."""
     import pandas as pd
@@ -288,12 +372,8 @@ def test_results_page_shows_unfinished_tables_as_run_counts(tmp_path):
     missing = experiment_specs("table5", "smoke")[-1]
     (store.run_dir(missing) / "DONE").unlink()
     # one record names its machine and date, the others predate those fields
-    path = store.run_dir(experiment_specs("table1", "smoke")[0]) / "timings.json"
-    path.write_text(json.dumps({**json.loads(path.read_text()), "machine": "vm (CPU X, 2 cores)",
-                                "finished_utc": "2026-01-02T03:04:05+00:00"}))  # fmt: skip
-    done = json.loads((path.parent / "DONE").read_text())  # its checksum, as the store writes it
-    done["files"]["timings.json"] = hashlib.sha256(path.read_bytes()).hexdigest()
-    (path.parent / "DONE").write_text(json.dumps(done))
+    _amend_timings(store, experiment_specs("table1", "smoke")[0], machine="vm (CPU X, 2 cores)",
+                   finished_utc="2026-01-02T03:04:05+00:00")  # fmt: skip
     c = ReportContext.create(
         "smoke",
         runs_dir=str(tmp_path / "store"),

@@ -19,6 +19,7 @@ from __future__ import annotations
 import textwrap
 from pathlib import Path
 
+import matplotlib as mpl
 import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
@@ -131,6 +132,17 @@ def _span(probabilities: pd.Series, n: int) -> float:
     return max(float((probabilities - 1.0 / n).abs().max()), 1e-3)
 
 
+def _centred_cmap(name: str, vmin: float, vmax: float, centre: float) -> mpl.colors.Colormap:
+    """Colormap ``name`` cut to [vmin, vmax] so that ``centre`` takes its middle colour: what
+    seaborn's ``center=`` builds, made here because seaborn builds it with the deprecated
+    ``Colormap.set_bad``."""
+    base = mpl.colormaps[name]
+    half = max(vmax - centre, centre - vmin)
+    lo, hi = (np.array([vmin, vmax]) - (centre - half)) / (2 * half)
+    bad = base(np.ma.masked_invalid([np.nan]))[0]
+    return mpl.colors.ListedColormap(base(np.linspace(lo, hi, 256))).with_extremes(bad=bad)
+
+
 def _heat(ax, sub: pd.DataFrame, order: list[str], env_id: str, cbar: bool, span: float) -> None:
     """Probability per setting × bandit step, on a diverging scale centred on uniform (1/N):
     red is favoured, blue neglected, white the joint sampler's probability."""
@@ -138,13 +150,13 @@ def _heat(ax, sub: pd.DataFrame, order: list[str], env_id: str, cbar: bool, span
     mat = mat.reindex([o for o in order if o in mat.index])
     mat.index = [pretty_label(i, env_id) for i in mat.index]
     uniform = 1.0 / len(mat)
+    vmin, vmax = max(0.0, uniform - span), uniform + span
     sns.heatmap(
         mat,
         ax=ax,
-        cmap="RdBu_r",
-        center=uniform,
-        vmin=max(0.0, uniform - span),
-        vmax=uniform + span,
+        cmap=_centred_cmap("RdBu_r", vmin, vmax, centre=uniform),
+        vmin=vmin,
+        vmax=vmax,
         cbar=cbar,
         cbar_kws={"label": f"probability (white: uniform, 1/{len(mat)})"} if cbar else None,
         xticklabels="auto",
@@ -483,26 +495,39 @@ def _heading_columns(ax, index: pd.MultiIndex) -> None:
 
 
 def compute_figure(compute: pd.DataFrame, ctx: ReportContext, stem: str = "compute") -> plt.Figure:
-    """Training seconds: RGSC (one policy) vs the oracle's grid (∏N policies), per task."""
-    # A store without a finished grid and RGSC run (a sweep under way) has no timing columns.
-    if compute.empty or compute.get("oracle_train_s", pd.Series(dtype=float)).isna().all():
+    """RGSC (one policy and its curriculum) against the oracle's grid (∏N policies), per task:
+    env steps, and seconds where one machine ran both (``seconds_on``)."""
+    # A store without a finished grid and RGSC pair (a sweep under way) has no such columns.
+    if compute.empty or compute.get("oracle_env_steps", pd.Series(dtype=float)).isna().all():
         return _empty(ctx, stem, "compute cost", "no finished runs in the store")
-    data = compute.reset_index().melt(
-        id_vars=["task"],
-        value_vars=["oracle_train_s", "rgsc_s"],
-        var_name="what",
-        value_name="seconds",
+    df = compute.reset_index()
+    df["rgsc_steps"] = df["rgsc_env_steps"] + df["rgsc_eval_env_steps"]
+    for col in ("oracle_train_s", "rgsc_s"):
+        if col not in df:
+            df[col] = np.nan
+    names = {"oracle": "oracle grid (∏N policies)", "rgsc": "RGSC (1 policy + curriculum)"}
+    fig, axes = plt.subplots(1, 2, figsize=(10, 3.4))
+    panels = (
+        ("env steps per trial", {"oracle_env_steps": "oracle", "rgsc_steps": "rgsc"}),
+        ("seconds per trial, on one machine", {"oracle_train_s": "oracle", "rgsc_s": "rgsc"}),
     )
-    data["what"] = data["what"].map(
-        {
-            "oracle_train_s": "oracle grid (∏N policies)",
-            "rgsc_s": "RGSC (1 policy + curriculum)",
-        }
-    )
-    fig, ax = plt.subplots(figsize=(6.5, 3.4))
-    sns.barplot(data=data, x="task", y="seconds", hue="what", ax=ax)
-    ax.set_ylabel("seconds per trial (timings.json)")
-    ax.set_title("Compute: RGSC vs the oracle's grid search")
+    for ax, (label, cols) in zip(axes, panels, strict=True):
+        data = df.melt(id_vars=["task"], value_vars=list(cols), var_name="what", value_name="v")
+        data["what"] = data["what"].map(lambda c, cols=cols: names[cols[c]])
+        sns.barplot(data=data, x="task", y="v", hue="what", hue_order=list(names.values()), ax=ax)
+        ax.set_ylabel(label)
+        ax.set_xlabel("")
+    for ax in axes:
+        ax.set_ylim(bottom=0)
+        for i, row in df.iterrows():
+            why = ("runs not finished" if pd.isna(row["oracle_env_steps"]) else
+                   "not compared:\nthe grid and RGSC\nran on different\nmachines"
+                   if ax is axes[1] and pd.isna(row["oracle_train_s"]) else "")  # fmt: skip
+            ax.text(i, 0.5, why, ha="center", va="center", fontsize=8, color="#a00",
+                    transform=ax.get_xaxis_transform())  # fmt: skip
+    axes[0].get_legend().set_title(None)
+    axes[1].get_legend().remove()
+    fig.suptitle("Compute: RGSC vs the oracle's grid search")
     fig.tight_layout()
     save_figure(fig, ctx, stem)
     return fig

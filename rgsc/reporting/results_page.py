@@ -29,7 +29,7 @@ from rgsc.experiments.results import HIGHER_IS_BETTER, status_table
 from rgsc.experiments.store import atomic_write_text
 from rgsc.paths import ROOT, output_dirs
 from rgsc.reporting.ablation import ablation_report
-from rgsc.reporting.claims import paper_self_test
+from rgsc.reporting.claims import CONTRADICTED, SUPPORTED, paper_self_test
 from rgsc.reporting.context import ReportContext
 from rgsc.reporting.paper import PAPER_TABLE_NAMES
 from rgsc.reporting.tables import METHOD_NAMES, TableReport, report
@@ -266,15 +266,18 @@ def _compute_section(ctx: ReportContext, compute: pd.DataFrame) -> list[str]:
     out = ["## Compute", "", "Hours each experiment's finished runs took (a run shared between "
            "experiments counts in each):", ""]  # fmt: skip
     out += [markdown_table(status, digits=2, index=False), ""]
-    cols = ["oracle_train_s", "rgsc_s", "rgsc_curriculum_eval_s", "ratio", "ratio_ci_low",
-            "ratio_ci_high", "oracle_env_steps", "rgsc_env_steps", "rgsc_eval_env_steps",
-            "steps_ratio", "overhead_s", "n_trials"]  # fmt: skip
+    cols = ["oracle_env_steps", "rgsc_env_steps", "rgsc_eval_env_steps", "steps_ratio",
+            "steps_ratio_ci_low", "steps_ratio_ci_high", "seconds_on", "oracle_train_s",
+            "rgsc_s", "rgsc_curriculum_eval_s", "ratio", "ratio_ci_low", "ratio_ci_high",
+            "overhead_s", "n_trials"]  # fmt: skip
     have = [c for c in cols if c in compute.columns]
     if have:
-        out += ["One RGSC run against the oracle's whole grid, per trial: seconds and env "
-                "steps of training and, for RGSC, of its curriculum evaluations (pre- and "
-                "post-training, K episodes each per bandit step); `overhead_s` is RGSC's "
-                "evaluation seconds over its training seconds:", "",
+        out += ["One RGSC run against the oracle's whole grid, per trial: env steps and seconds "
+                "of training and, for RGSC, of its curriculum evaluations (pre- and "
+                "post-training, K episodes each per bandit step). Seconds are compared only on "
+                "a machine (`seconds_on`) that ran the whole grid and RGSC runs, since CPUs "
+                "differ in speed; `overhead_s` is RGSC's evaluation seconds over its training "
+                "seconds, within each run:", "",
                 markdown_table(compute[have], digits=3), ""]  # fmt: skip
     cost = ctx.results_dir / "budget_cost.csv"
     if cost.exists():
@@ -320,22 +323,14 @@ def _specs(name: str, ctx: ReportContext):
     return experiment_specs(name, ctx.profile)
 
 
-def _budget_section(ctx: ReportContext, page: Path) -> list[str]:
+def _budget_section(ctx: ReportContext, page: Path, rule: pd.DataFrame) -> list[str]:
     study = budget_specs(ctx.profile)
     if not study:
         return []
     done = len({s.hash for s in study} & ctx.store.done_hashes())
     out = ["## Budgets", "", f"Chosen from the budget study ({done} of {len(study)} runs; "
            "reasoning in `docs/decisions.md`):", ""]  # fmt: skip
-    from rgsc.reporting import budgets
-
     prof = get_profile(ctx.profile)
-    frame = budgets.budget_frame(ctx)
-    rule = (
-        budgets.suggested_budgets(budgets.plateau_table(frame), ctx).set_index("env_id")
-        if len(frame)
-        else pd.DataFrame()
-    )
     rows = []
     for env_id in dict.fromkeys(e.env_id for e in EXPERIMENTS.values()):
         if env_id in prof.budget_steps:
@@ -367,10 +362,100 @@ def _budget_section(ctx: ReportContext, page: Path) -> list[str]:
     return out
 
 
-def _differences_section() -> list[str]:
-    """Why our numbers may differ from the paper's."""
-    return [
-        "## Where the paper may not reproduce, and why",
+#: Envs that stand in for the paper's Unity tasks (``docs/decisions.md``).
+STAND_INS = ("rgsc/PymunkPendulum-v0", "rgsc/BallPush-v0")
+
+
+def _budget_rule(ctx: ReportContext) -> pd.DataFrame:
+    """The budget study's rule per env (``budgets.suggested_budgets``), indexed by env id;
+    empty without a finished study."""
+    from rgsc.reporting import budgets
+
+    frame = budgets.budget_frame(ctx) if budget_specs(ctx.profile) else pd.DataFrame()
+    if not len(frame):
+        return pd.DataFrame()
+    return budgets.suggested_budgets(budgets.plateau_table(frame), ctx).set_index("env_id")
+
+
+def _reasons(
+    claim: pd.Series, verdicts: pd.DataFrame, ceiling: pd.DataFrame, rule: pd.DataFrame
+) -> list[str]:
+    """What the records say about why one claim did not reproduce."""
+    tables = str(claim["source"]).split("+")
+    envs = list(dict.fromkeys(EXPERIMENTS[t].env_id for t in tables if t in EXPERIMENTS))
+    out = []
+    hits = ~ceiling["status"].str.startswith("ceiling not available")
+    over = ceiling[hits & ceiling["table"].isin(tables)]
+    if len(over):
+        per = ", ".join(f"{n} in {t}" for t, n in over.groupby("table").size().items())
+        out.append(
+            f"*physics ceiling*: the paper reports {len(over)} cells ({per}) better than "
+            "the reference controller does on the same protocol (physics check)"
+        )
+    for env in envs:
+        if env in rule.index:
+            r = rule.loc[env]
+            if not r["settles_within_cap"] or pd.isna(r["plateau_step"]):
+                out.append(
+                    f"*budget*: {env}'s curves do not settle within the budget this "
+                    "profile affords (Budgets)"
+                )
+            elif not r["twice_checked"]:
+                out.append(
+                    f"*budget*: the budget study did not reach twice {env}'s budget, so "
+                    "its plateau is not confirmed (Budgets)"
+                )
+        if env in STAND_INS:
+            out.append(f"*stand-in engine*: {env} is a pymunk stand-in for the paper's Unity task")
+    cid = str(claim["id"])
+    if claim.get("eta") and "8" in verdicts.index and cid != "8":
+        uniform = verdicts.loc["8"]
+        if uniform["verdict"] != SUPPORTED and str(uniform["source"]).split()[0] in tables:
+            out.append(
+                "*curriculum*: RGSC's curricula are no further from uniform than a "
+                f"no-preference bandit's (claim 8: {uniform['verdict']}), so RGSC draws "
+                "the settings much as the joint sampler does"
+            )
+    if claim.get("eta"):
+        base = cid.rstrip("′")
+        for other in (base, f"{base}′"):
+            if other != cid and other in verdicts.index:
+                o = verdicts.loc[other]
+                same = o["verdict"] == claim["verdict"]
+                out.append(
+                    f"*η*: with η = {str(o['eta']).split()[0]} (claim {other}) the verdict "
+                    f"is {o['verdict']}{', so η is not the reason' if same else ''}"
+                )
+    return out
+
+
+def _differences_section(
+    verdicts: pd.DataFrame, ceiling: pd.DataFrame, rule: pd.DataFrame
+) -> list[str]:
+    """The claims that did not reproduce, each with what the records say about why; then the
+    reasons that hold for every table."""
+    out = ["## Where the paper does not reproduce, and why", ""]
+    missed = verdicts[verdicts["verdict"] == CONTRADICTED]
+    if len(missed):
+        out += [
+            f"{len(missed)} claims are contradicted by our runs. For each, what the "
+            "records say about why:",
+            "",
+        ]
+    else:
+        out += ["No claim is contradicted by the finished tables.", ""]
+    for cid, c in missed.iterrows():
+        row = pd.Series({**c.to_dict(), "id": cid})
+        ours = f"ours {c['ours']:.3f} [{c['ci_low']:.3f}, {c['ci_high']:.3f}]"
+        paper = f"the paper's {c['paper']:.3f}" if pd.notna(c["paper"]) else "no paper number"
+        reasons = _reasons(row, verdicts, ceiling, rule) or [
+            "nothing in the records accounts for it"
+        ]
+        out.append(f"- **{cid}** ({c['claim']}): {ours} against {paper}.")
+        out += [f"  - {r}" for r in reasons]
+    out += [
+        "",
+        "Reasons that hold for every table:",
         "",
         "- **Physics ceiling.** Some of the paper's cells are better than any controller we "
         "know can do under the same protocol: see the physics check above.",
@@ -385,6 +470,7 @@ def _differences_section() -> list[str]:
         "Table 3 runs both, and each claim names the η it used.",
         "",
     ]
+    return out
 
 
 def results_markdown(
@@ -418,7 +504,9 @@ def results_markdown(
         f"`reports/{ctx.profile}/index.html`.",
         "",
     ]
-    lines += _claims_section(_withhold_unfinished(verdicts, ctx))
+    shown = _withhold_unfinished(verdicts, ctx)
+    rule = _budget_rule(ctx)
+    lines += _claims_section(shown)
     lines += _self_test_section(paper_self_test())
     lines += _physics_section(ceiling)
     for title, names in GROUPS:
@@ -426,11 +514,11 @@ def results_markdown(
         for name in names:
             if name in PAPER_TABLE_NAMES:
                 lines += _table_section(report(name, ctx), page)
-    lines += _differences_section()
+    lines += _differences_section(shown, ceiling, rule)
     lines += _heatmap_section(ctx, page)
     lines += _ablation_section(ctx, page)
     lines += _compute_section(ctx, compute)
-    lines += _budget_section(ctx, page)
+    lines += _budget_section(ctx, page, rule)
     return "\n".join(lines).rstrip() + "\n"
 
 

@@ -1,6 +1,12 @@
 """The compute claims: the training and curriculum-evaluation cost of each RGSC run, in
 seconds and env steps (:func:`curriculum_costs`), RGSC against the oracle's grid of ∏N fixed
-policies (:func:`compute_cost`), and the claims on that table (:func:`compute_claims`)."""
+policies (:func:`compute_cost`), and the claims on that table (:func:`compute_claims`).
+
+Env steps are the same on any machine; seconds are not. A store can hold runs made on more
+than one CPU (the paper sweep's span several machines), and one CPU model can be several
+times faster than another at DDPG's update, so RGSC's seconds are set against the grid's only
+on a CPU that ran the whole grid and RGSC runs (:func:`_shared_machine`); where none did, the
+seconds are not compared and the verdict rests on env steps."""
 
 from __future__ import annotations
 
@@ -48,7 +54,14 @@ def curriculum_eval_steps(history: dict) -> int:
     return steps
 
 
-COST_COLUMNS = ["train_s", "eval_s", "train_steps", "eval_steps", "bandit_steps"]
+COST_COLUMNS = ["train_s", "eval_s", "train_steps", "eval_steps", "bandit_steps", "machine"]
+#: The machine of a record made before ``timings.json`` named it.
+UNRECORDED = "unrecorded"
+
+
+def machine_of(timings: dict) -> str:
+    """The machine a run's seconds were measured on, as ``timings.json`` names it."""
+    return timings.get("machine") or UNRECORDED
 
 
 def curriculum_costs(name: str, ctx: ReportContext, column: str = "rgsc") -> pd.DataFrame:
@@ -67,6 +80,7 @@ def curriculum_costs(name: str, ctx: ReportContext, column: str = "rgsc") -> pd.
                 "train_steps": t["env_steps"],
                 "eval_steps": curriculum_eval_steps(h),
                 "bandit_steps": len(h.get("bandit_steps", [])),
+                "machine": machine_of(t),
             }
         )
     return pd.DataFrame(rows, columns=COST_COLUMNS)
@@ -74,8 +88,9 @@ def curriculum_costs(name: str, ctx: ReportContext, column: str = "rgsc") -> pd.
 
 def compute_cost(ctx: ReportContext, *, seed: int = 0) -> pd.DataFrame:
     """Per task and trial: RGSC (training + curriculum evaluations) against the oracle's grid
-    of ∏N fixed policies (training), in seconds (``timings.json``) and env steps (training
-    from ``timings.json``, evaluations from ``curriculum.json``); bootstrap intervals."""
+    of ∏N fixed policies (training), in env steps (training from ``timings.json``, evaluations
+    from ``curriculum.json``) and, on one machine (``seconds_on``), in seconds
+    (``timings.json``); bootstrap intervals."""
     rows = []
     for task, name in TASKS:
         exp = get_experiment(name)
@@ -108,32 +123,57 @@ def _overhead(rg: pd.DataFrame, seed: int) -> dict[str, float]:
     }
 
 
+def _shared_machine(grid: dict[str, list[dict]], rg: pd.DataFrame) -> str | None:
+    """The machine whose seconds can be set against each other: one that ran every grid
+    setting and at least one RGSC run (the one with the most RGSC runs), or None."""
+    shared = [
+        m
+        for m in sorted(set(rg["machine"]))
+        if all(any(machine_of(t) == m for t in runs) for runs in grid.values())
+    ]
+    return max(shared, key=lambda m: int((rg["machine"] == m).sum())) if shared else None
+
+
+def _ratio(rgsc: np.ndarray, cells: list[np.ndarray], seed: int) -> tuple[float, float, float]:
+    """RGSC's mean over the grid's summed cell means, with a bootstrap interval."""
+    rng = np.random.default_rng(seed)
+    grid_b = np.sum([_boot_means(rng, v) for v in cells], axis=0)
+    lo, hi = _quantiles(_boot_means(rng, rgsc) / grid_b)
+    return float(rgsc.mean() / sum(v.mean() for v in cells)), lo, hi
+
+
 def _against_grid(grid: dict[str, list[dict]], rg: pd.DataFrame, seed: int) -> dict:
-    g_s = [np.array([t["train_s"] for t in v]) for v in grid.values()]
     g_steps = [np.array([t["env_steps"] for t in v], dtype=float) for v in grid.values()]
-    r_s = (rg["train_s"] + rg["eval_s"]).to_numpy()
     r_steps = (rg["train_steps"] + rg["eval_steps"]).to_numpy(dtype=float)
-
-    def ratio(rgsc: np.ndarray, cells: list[np.ndarray], s: int) -> tuple[float, float, float]:
-        rng = np.random.default_rng(s)
-        grid_b = np.sum([_boot_means(rng, v) for v in cells], axis=0)
-        lo, hi = _quantiles(_boot_means(rng, rgsc) / grid_b)
-        return float(rgsc.mean() / sum(v.mean() for v in cells)), lo, hi
-
-    sec, sec_lo, sec_hi = ratio(r_s, g_s, seed)
-    st, st_lo, st_hi = ratio(r_steps, g_steps, seed + 1)
-    return {
-        "oracle_train_s": float(sum(v.mean() for v in g_s)),
-        "rgsc_s": float(r_s.mean()),
-        "ratio": sec,
-        "ratio_ci_low": sec_lo,
-        "ratio_ci_high": sec_hi,
+    st, st_lo, st_hi = _ratio(r_steps, g_steps, seed + 1)
+    out = {
         "oracle_env_steps": float(sum(v.mean() for v in g_steps)),
         "steps_ratio": st,
         "steps_ratio_ci_low": st_lo,
         "steps_ratio_ci_high": st_hi,
-        "n_trials": int(min(r_s.size, *(v.size for v in g_s))),
+        "n_trials": int(min(r_steps.size, *(v.size for v in g_steps))),
+        "grid_machines": "; ".join(sorted({machine_of(t) for v in grid.values() for t in v})),
+        "rgsc_machines": "; ".join(sorted(set(rg["machine"]))),
     }
+    machine = _shared_machine(grid, rg)
+    if machine is None:
+        return out
+    g_s = [np.array([t["train_s"] for t in v if machine_of(t) == machine]) for v in grid.values()]
+    on = rg[rg["machine"] == machine]
+    r_s = (on["train_s"] + on["eval_s"]).to_numpy()
+    sec, sec_lo, sec_hi = _ratio(r_s, g_s, seed)
+    out.update(
+        {
+            "seconds_on": machine,
+            "oracle_train_s": float(sum(v.mean() for v in g_s)),
+            "rgsc_s": float(r_s.mean()),
+            "ratio": sec,
+            "ratio_ci_low": sec_lo,
+            "ratio_ci_high": sec_hi,
+            "n_trials_s": int(min(r_s.size, *(v.size for v in g_s))),
+        }
+    )
+    return out
 
 
 def _variable_values(settings: list[dict[str, float]]) -> dict[str, list[float]]:
@@ -156,33 +196,49 @@ def compute_claims(compute: pd.DataFrame) -> list[Claim]:
 def _grid_cost_claim(cid: str, task: str, row: pd.Series) -> Claim:
     text = f"RGSC needs less compute than the oracle's ∏N = {row['policies_in_grid']} " \
            f"policies ({task})"  # fmt: skip
-    stat = "RGSC (training + curriculum evaluations) / oracle grid (training), seconds"
+    stat = "RGSC (training + curriculum evaluations) / oracle grid (training)"
+    threshold = "< 1 in env steps, and in seconds on one machine"
     source = f"{row['grid']}+{row['methods']}"
-    if pd.isna(row.get("ratio", np.nan)):
+    if pd.isna(row.get("steps_ratio", np.nan)):
         return _insufficient(
             cid,
             text,
             source,
             stat,
-            "< 1 in seconds and env steps",
+            threshold,
             "needs every grid setting and at least one RGSC run finished",
         )
     n = int(row["n_trials"])
-    secs = verdict_at_most(row["ratio_ci_low"], row["ratio_ci_high"], 1.0, n)
     steps = verdict_at_most(row["steps_ratio_ci_low"], row["steps_ratio_ci_high"], 1.0, n)
-    verdict = secs if secs == steps else (CONTRADICTED if CONTRADICTED in (secs, steps)
-                                          else INCONCLUSIVE)  # fmt: skip
     note = (
-        f"seconds: oracle grid {row['oracle_train_s']:.1f} vs RGSC {row['rgsc_s']:.1f} (of "
-        f"which curriculum evaluations {row['rgsc_curriculum_eval_s']:.1f}); env steps: "
-        f"{row['oracle_env_steps']:.0f} vs {row['rgsc_env_steps'] + row['rgsc_eval_env_steps']:.0f}"
-        f" (of which evaluations {row['rgsc_eval_env_steps']:.0f}), ratio "
-        f"{row['steps_ratio']:.3f} [{row['steps_ratio_ci_low']:.3f}, "
-        f"{row['steps_ratio_ci_high']:.3f}]; paper column: 1/∏N (one policy instead of ∏N)"
+        f"env steps: oracle grid {row['oracle_env_steps']:.0f} vs RGSC "
+        f"{row['rgsc_env_steps'] + row['rgsc_eval_env_steps']:.0f} (of which evaluations "
+        f"{row['rgsc_eval_env_steps']:.0f}); "
     )
-    return Claim(cid, text, source, stat, "< 1 in seconds and env steps",
-                 1.0 / row["policies_in_grid"], row["ratio"], row["ratio_ci_low"],
-                 row["ratio_ci_high"], n, verdict, note)  # fmt: skip
+    if pd.isna(row.get("ratio", np.nan)):
+        verdict, value, lo, hi = steps, row["steps_ratio"], row["steps_ratio_ci_low"], \
+            row["steps_ratio_ci_high"]  # fmt: skip
+        stat += ", env steps"
+        note += (
+            f"seconds not compared: no machine ran both (grid: {row['grid_machines']}; RGSC: "
+            f"{row['rgsc_machines']}); "
+        )
+    else:
+        secs = verdict_at_most(row["ratio_ci_low"], row["ratio_ci_high"], 1.0,
+                               int(row["n_trials_s"]))  # fmt: skip
+        verdict = secs if secs == steps else (CONTRADICTED if CONTRADICTED in (secs, steps)
+                                              else INCONCLUSIVE)  # fmt: skip
+        value, lo, hi = row["ratio"], row["ratio_ci_low"], row["ratio_ci_high"]
+        stat += f", seconds on {row['seconds_on']}"
+        note += (
+            f"env steps ratio {row['steps_ratio']:.3f} [{row['steps_ratio_ci_low']:.3f}, "
+            f"{row['steps_ratio_ci_high']:.3f}]; seconds on {row['seconds_on']}: oracle grid "
+            f"{row['oracle_train_s']:.1f} vs RGSC {row['rgsc_s']:.1f} (of which curriculum "
+            f"evaluations {row['rgsc_curriculum_eval_s']:.1f}); "
+        )
+    note += "paper column: 1/∏N (one policy instead of ∏N)"
+    return Claim(cid, text, source, stat, threshold, 1.0 / row["policies_in_grid"], value, lo,
+                 hi, n, verdict, note)  # fmt: skip
 
 
 def _overhead_claim(cid: str, task: str, row: pd.Series) -> Claim:
