@@ -3,10 +3,10 @@ seconds and env steps (:func:`curriculum_costs`), RGSC against the oracle's grid
 policies (:func:`compute_cost`), and the claims on that table (:func:`compute_claims`).
 
 Env steps are the same on any machine; seconds are not. A store can hold runs made on more
-than one CPU (the paper sweep's span several machines), and one CPU model can be several
-times faster than another at DDPG's update, so RGSC's seconds are set against the grid's only
-on a CPU that ran the whole grid and RGSC runs (:func:`_shared_machine`); where none did, the
-seconds are not compared and the verdict rests on env steps."""
+than one machine (the paper sweep's runs span several VMs), whose CPUs and loads give like
+work very different seconds, so RGSC's seconds are set against the grid's only on a machine
+that ran the whole grid and RGSC runs (:func:`_shared_machine`); where none did, the seconds
+are not compared and the verdict rests on env steps."""
 
 from __future__ import annotations
 
