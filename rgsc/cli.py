@@ -4,7 +4,7 @@
     rgsc run table1 --profile quick          # one experiment of the paper
     rgsc run all --profile smoke             # all of them
     rgsc run budgets --profile paper         # the budget study (docs/decisions.md)
-    rgsc status --profile quick              # done / total per experiment, time spent
+    rgsc status --profile quick              # done / total per experiment, time spent and left
     rgsc export --profile quick --out DIR    # tidy CSVs
     rgsc report --profile quick --no-train   # every notebook, HTML report and RESULTS.md
 
@@ -125,7 +125,10 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--no-progress", action="store_true")
 
     store_help = "$RGSC_RUNS if set, else the profile's committed records (data/runs/<profile>)"
-    s = sub.add_parser("status", help=f"done / total runs per experiment; the store: {store_help}")
+    s = sub.add_parser(
+        "status",
+        help=f"done / total runs per experiment, hours spent and left; the store: {store_help}",
+    )
     s.add_argument("--profile", default="paper")
 
     e = sub.add_parser(

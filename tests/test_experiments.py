@@ -191,6 +191,31 @@ def _fake_run(store: RunStore, spec: RunSpec) -> None:
     store.finish(spec)
 
 
+def test_status_estimates_missing_runs_from_finished_runs_like_them():
+    """`rgsc status`'s hours_left: a missing run costs the median finished run of the same
+    method and budget (any method where its own has none), and is blank where none is like
+    it: an estimate never borrows from another budget."""
+    from rgsc.experiments.results import _cost_estimates, _status_row
+
+    rgsc = {"method": "rgsc", "variables": {"mass": [1.0, 10.0]}}
+    done = [(_spec(variables={"mass": [m]}, seed=i), 3600.0 * (i + 1))
+            for i, m in enumerate((2.0, 4.0, 6.0))]  # fmt: skip
+    estimate = _cost_estimates(done)
+    assert estimate(_spec(variables={"mass": [8.0]}, seed=3)) == 7200.0
+    assert estimate(_spec(**rgsc, seed=5)) == 7200.0  # no RGSC run yet: any method
+    assert estimate(_spec(budget_episodes=20)) is None
+    with_rgsc = _cost_estimates([*done, (_spec(**rgsc, seed=0), 100.0)])
+    assert with_rgsc(_spec(**rgsc, seed=5)) == 100.0
+    missing = [_spec(variables={"mass": [8.0]}, seed=3), _spec(**rgsc, seed=5)]
+    specs = [s for s, _ in done] + missing
+    row = _status_row("t", "title", specs, {s.hash: t for s, t in done}, with_rgsc)
+    assert (row["done"], row["total"], row["hours"]) == (3, 5, 6.0)
+    assert row["hours_left"] == round((7200 + 100) / 3600, 3)
+    row = _status_row("t", "title", [*specs, _spec(budget_episodes=20)],
+                      {s.hash: t for s, t in done}, with_rgsc)  # fmt: skip
+    assert row["hours_left"] != row["hours_left"]  # NaN: one missing run has nothing like it
+
+
 def test_store_detects_partial_and_corrupted_runs(tmp_path):
     store = RunStore(tmp_path)
     spec = _spec()

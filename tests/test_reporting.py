@@ -13,7 +13,7 @@ import pytest
 
 from rgsc.envs import ENVS
 from rgsc.experiments import EXPERIMENTS, experiment_specs
-from rgsc.experiments.profiles import PROFILES, VARIANTS
+from rgsc.experiments.profiles import PROFILES, VARIANTS, budget_specs
 from rgsc.experiments.store import RunStore
 from rgsc.names import setting_label
 from rgsc.reporting import ReportContext, claims, figures, random_ceiling, results_page, tables
@@ -329,7 +329,12 @@ def test_differences_give_each_contradicted_claim_the_reasons_its_records_show()
     text = "\n".join(results_page._differences_section(verdicts, ceiling, rule))
     assert "3 claims are contradicted" in text and "**1a**" not in text
     five = text.split("- **5a**")[1].split("- **")[0]
-    assert "the paper reports 2 cells (2 in table3)" in five
+    assert "the paper reports 2 cells of table3 better" in five
+    both = pd.Series({"id": "7x", "source": "table1+table3", "verdict": "contradicted"})
+    assert (
+        "3 cells (1 in table1, 2 in table3) better"
+        in results_page._reasons(both, verdicts, ceiling, rule)[0]
+    )
     assert "with η = 1 (claim 5a′) the verdict is contradicted, so η is not the reason" in five
     assert "claim 8: inconclusive" in five and "budget" not in five and "stand-in" not in five
     pymunk = text.split("- **1b**")[1].split("\n\n")[0]
@@ -389,10 +394,11 @@ def test_results_page_shows_unfinished_tables_as_run_counts(tmp_path):
     assert c.runs["machines"] == ["vm (CPU X, 2 cores)"] and older == c.runs["done"] - 1
     assert f"(and {older} earlier runs, unrecorded)" in c.label
     head = next(line for line in text.splitlines() if line.startswith("**"))
-    assert "made on vm (CPU X, 2 cores) between 2026-01-02T03:04:05+00:00" in head
+    assert "made between 2026-01-02T03:04:05+00:00 and " in head
+    assert "(UTC) on vm (CPU X, 2 cores); " in head
     assert c.runs["unrecorded_budget"] == 0  # the synthetic store has no budget study
-    assert f"; {older} of them predate recording their machine and date." in head
-    assert "budget study" not in head
+    assert f"; {older} experiment runs predate recording their machine and date." in head
+    assert f"finished, and 0 of {len(budget_specs('smoke'))} of the budget study." in head
     n5 = len(experiment_specs("table5", "smoke"))
     section = text.split("### Table 5")[1].split("###")[0]
     assert f"**{n5 - 1} of {n5} runs** are finished" in section and "|" not in section
@@ -635,21 +641,35 @@ def test_k_ablation_with_a_run_missing_shows_run_counts_only(tmp_path):
     assert (tmp_path / "fig" / "ablation_k.png").stat().st_size > 0
 
 
-def test_results_page_counts_unrecorded_budget_runs_apart_from_the_experiments():
-    """Runs that predate recording their machine are counted where they belong: the
-    experiments' "of them", and the budget study's on their own."""
-    from rgsc.reporting.results_page import _unrecorded
+def test_results_page_counts_runs_per_machine_and_unrecorded_budget_runs_apart():
+    """The first line says how many runs each machine made, and counts the runs that predate
+    recording their machine where they belong: the experiments' and the budget study's."""
+    from rgsc.reporting.results_page import _runs_sentence, _unrecorded
 
-    prov = {"machines": ["vm"], "unrecorded": 0, "unrecorded_budget": 16}
+    prov = {"per_machine": {"vm": 1}, "unrecorded": 0, "unrecorded_budget": 16}
     assert (
         _unrecorded(prov)
         == "; 16 runs of the budget study predate recording their machine and date"
     )
-    prov = {"machines": ["vm"], "unrecorded": 3, "unrecorded_budget": 2}
-    assert _unrecorded(prov).startswith(
-        "; 3 of them predate"
-    ) and "; 2 runs of the budget" in _unrecorded(prov)
-    assert _unrecorded({"machines": [], "unrecorded": 3, "unrecorded_budget": 2}) == ""
+    prov = {"per_machine": {"vm": 1}, "unrecorded": 3, "unrecorded_budget": 2}
+    assert _unrecorded(prov) == (
+        "; 3 experiment runs and 2 runs of the budget study predate recording their machine "
+        "and date"
+    )
+    assert _unrecorded({"per_machine": {}, "unrecorded": 3, "unrecorded_budget": 2}) == ""
+    prov = {"done": 5, "total": 9, "budget_done": 2, "budget_total": 4, "first": "t0",
+            "last": "t1", "per_machine": {"A": 4, "B": 2}, "unrecorded": 0,
+            "unrecorded_budget": 1}  # fmt: skip
+    assert _runs_sentence(prov, "paper") == (
+        "**5 of 9 runs** of the `paper` profile are finished, and 2 of 4 of the budget study. "
+        "They were made between t0 and t1 (UTC): 4 on A, 2 on B; 1 run of the budget study "
+        "predates recording their machine and date."
+    )
+    prov.update(per_machine={}, budget_total=0)
+    assert _runs_sentence(prov, "paper") == (
+        "**5 of 9 runs** of the `paper` profile are finished. Their records do not name their "
+        "machine or date."
+    )
 
 
 def test_output_label_counts_unrecorded_budget_runs_apart(tmp_path):

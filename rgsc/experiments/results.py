@@ -116,10 +116,15 @@ def bootstrap_ci(
 
 
 def status_table(profile: str, store: RunStore | None = None) -> pd.DataFrame:
-    """Done / total runs per experiment, and the training time spent on the done ones; then
-    the budget study, where the profile has one, and a total that counts each run once (a
-    grid shared with its comparison, or Table 3's runs drawn by the figures, are counted in
-    each experiment above)."""
+    """Done / total runs per experiment, the training time spent on the done ones, and an
+    estimate of the time the missing ones need; then the budget study, where the profile has
+    one, and a total that counts each run once (a grid shared with its comparison, or Table
+    3's runs drawn by the figures, are counted in each experiment above).
+
+    ``hours_left`` is one worker's hours: each missing run costs the median finished run like
+    it (same env, method, budget and protocol; failing that, any method on the same env and
+    budget), as measured on whatever machines made those. It is blank where a missing run
+    has nothing like it yet, and 0 when all are done."""
     get_profile(profile)
     store = store or RunStore()
     done = store.done_hashes()
@@ -129,21 +134,55 @@ def status_table(profile: str, store: RunStore | None = None) -> pd.DataFrame:
     groups.append(("budgets", "Budget study (the runs the budgets were chosen from)",
                    budget_specs(profile)))  # fmt: skip
     unique: dict[str, RunSpec] = {}
+    for _, _, specs in groups:
+        unique.update((s.hash, s) for s in specs)
+    seconds = {
+        h: store.load_json(s, "timings.json")["total_s"] for h, s in unique.items() if h in done
+    }
+    estimate = _cost_estimates([(unique[h], t) for h, t in seconds.items()])
     rows = []
     for name, title, specs in groups:
         if not specs:  # a column this profile leaves out (quick has no η = 1 runs)
             continue
-        unique.update((s.hash, s) for s in specs)
-        rows.append(_status_row(name, title, specs, done, store))
-    rows.append(_status_row("total", "every run once", list(unique.values()), done, store))
+        rows.append(_status_row(name, title, specs, seconds, estimate))
+    rows.append(_status_row("total", "every run once", list(unique.values()), seconds, estimate))
     return pd.DataFrame(rows)
 
 
-def _status_row(name: str, title: str, specs: list[RunSpec], done: set[str], store: RunStore):
-    finished = [s for s in specs if s.hash in done]
-    secs = sum(store.load_json(s, "timings.json")["total_s"] for s in finished)
-    return {"experiment": name, "done": len(finished), "total": len(specs),
-            "hours": round(secs / 3600, 3), "title": title}  # fmt: skip
+def _like(spec: RunSpec, *, method: bool) -> str:
+    """What a run's cost depends on: its spec less the seed and the training setting (and,
+    with ``method=False``, less the method and its curriculum)."""
+    d = spec.to_json_dict()
+    drop = ("seed", "variables") if method else ("seed", "variables", "method", "curriculum")
+    return json.dumps({k: v for k, v in d.items() if k not in drop}, sort_keys=True)
+
+
+def _cost_estimates(finished: list[tuple[RunSpec, float]]):
+    """``estimate(spec)``: the median seconds of the finished runs like ``spec`` (see
+    :func:`status_table`), or None where none is."""
+    by: dict[tuple[bool, str], list[float]] = {}
+    for spec, secs in finished:
+        for method in (True, False):
+            by.setdefault((method, _like(spec, method=method)), []).append(secs)
+
+    def estimate(spec: RunSpec) -> float | None:
+        for method in (True, False):
+            like = by.get((method, _like(spec, method=method)))
+            if like:
+                return float(np.median(like))
+        return None
+
+    return estimate
+
+
+def _status_row(name: str, title: str, specs: list[RunSpec], seconds: dict[str, float],
+                estimate) -> dict[str, object]:  # fmt: skip
+    secs = sum(seconds[s.hash] for s in specs if s.hash in seconds)
+    left = [estimate(s) for s in specs if s.hash not in seconds]
+    hours_left = np.nan if None in left else round(sum(left) / 3600, 3)
+    return {"experiment": name, "done": sum(s.hash in seconds for s in specs),
+            "total": len(specs), "hours": round(secs / 3600, 3), "hours_left": hours_left,
+            "title": title}  # fmt: skip
 
 
 def export(profile: str, out: str | Path, store: RunStore | None = None) -> list[Path]:

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import html
 import json
+from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -39,14 +40,15 @@ def default_profile(experiments: tuple[str, ...] | list[str] = ()) -> str:
 
 def runs_made(profile: str, store: RunStore) -> dict[str, Any]:
     """The finished runs of ``profile`` (experiments and budget study) in ``store``: their
-    number, the first and last ``finished_utc`` and the machines, from each ``timings.json``
-    (records made before those fields existed count, but give no date or machine: how many
-    are ``unrecorded``, and how many of those are the budget study's, ``unrecorded_budget``)."""
+    number, the first and last ``finished_utc`` and the machines with how many runs each made
+    (``per_machine``), from each ``timings.json`` (records made before those fields existed
+    count, but give no date or machine: how many are ``unrecorded``, and how many of those are
+    the budget study's, ``unrecorded_budget``)."""
     done = store.done_hashes()
     study = budget_specs(profile)
     specs = {s.hash: s for s in [*all_specs(profile), *study]}
     budget = {s.hash for s in study}
-    stamps, machines = [], set()
+    stamps, machines = [], Counter()
     n = unrecorded = unrecorded_budget = 0
     for h, s in specs.items():
         if h not in done:
@@ -56,7 +58,7 @@ def runs_made(profile: str, store: RunStore) -> dict[str, Any]:
         if tm.get("finished_utc"):
             stamps.append(tm["finished_utc"])
         if tm.get("machine"):
-            machines.add(tm["machine"])
+            machines[tm["machine"]] += 1
         else:
             unrecorded += 1
             unrecorded_budget += h in budget
@@ -66,6 +68,7 @@ def runs_made(profile: str, store: RunStore) -> dict[str, Any]:
         "first": min(stamps) if stamps else None,
         "last": max(stamps) if stamps else None,
         "machines": sorted(machines),
+        "per_machine": dict(sorted(machines.items())),
         "unrecorded": unrecorded,
         "unrecorded_budget": unrecorded_budget,
     }

@@ -102,32 +102,56 @@ def _rel(path: Path, page: Path) -> str:
 
 # -- sections ------------------------------------------------------------------------------------
 def _provenance(ctx: ReportContext) -> dict[str, object]:
-    """The experiments' runs done, and their machines and dates (the records' own)."""
+    """The experiments' runs done, the budget study's, and the machines and dates of both
+    (the records' own)."""
     done = ctx.store.done_hashes()
     specs = all_specs(ctx.profile)
+    n_done = sum(s.hash in done for s in specs)
     return {
-        "done": sum(s.hash in done for s in specs),
+        "done": n_done,
         "total": len(specs),
+        "budget_done": ctx.runs.get("done", n_done) - n_done,
+        "budget_total": ctx.runs.get("total", len(specs)) - len(specs),
         "first": ctx.runs.get("first"),
         "last": ctx.runs.get("last"),
-        "machines": ctx.runs.get("machines", []),
+        "per_machine": ctx.runs.get("per_machine", {}),
         "unrecorded": ctx.runs.get("unrecorded", 0) - ctx.runs.get("unrecorded_budget", 0),
         "unrecorded_budget": ctx.runs.get("unrecorded_budget", 0),
     }
 
 
+def _runs_sentence(prov: dict[str, object], profile: str) -> str:
+    """The page's first line: runs done, and which machines made how many of them, when.
+
+    A machine's count spans the experiments and the budget study (a compute comparison needs
+    to know whether two runs shared a machine, not which table they belong to)."""
+    out = f"**{prov['done']} of {prov['total']} runs** of the `{profile}` profile are finished"
+    if prov["budget_total"]:
+        out += f", and {prov['budget_done']} of {prov['budget_total']} of the budget study"
+    out += "."
+    per = prov["per_machine"]
+    if not per:
+        return out + " Their records do not name their machine or date."
+    when = f" between {prov['first']} and {prov['last']} (UTC)" if prov["first"] else ""
+    if len(per) == 1:
+        made = f" on {next(iter(per))}"
+    else:
+        made = ": " + ", ".join(f"{n} on {m}" for m, n in per.items())
+    return f"{out} They were made{when}{made}{_unrecorded(prov)}."
+
+
 def _unrecorded(prov: dict[str, object]) -> str:
-    """The "; N of them predate …" clause: the runs whose records name no machine or date, the
+    """The "; N runs … predate …" clause: the runs whose records name no machine or date, the
     experiments' and the budget study's apart (only where some other run names its machine)."""
-    if not prov["machines"]:
+    if not prov["per_machine"]:
         return ""
-    parts = []
-    if prov["unrecorded"]:
-        parts.append(f"{prov['unrecorded']} of them predate recording their machine and date")
-    if prov["unrecorded_budget"]:
-        parts.append(f"{prov['unrecorded_budget']} runs of the budget study predate recording "
-                     "their machine and date")  # fmt: skip
-    return "".join(f"; {p}" for p in parts)
+    n, b = int(prov["unrecorded"]), int(prov["unrecorded_budget"])
+    parts = [f"{n} experiment run{'s' * (n != 1)}"] if n else []
+    parts += [f"{b} run{'s' * (b != 1)} of the budget study"] if b else []
+    if not parts:
+        return ""
+    verb = "predates" if n + b == 1 else "predate"
+    return f"; {' and '.join(parts)} {verb} recording their machine and date"
 
 
 def _table_section(rep: TableReport, page: Path) -> list[str]:
@@ -260,11 +284,15 @@ def _physics_section(ceiling: pd.DataFrame) -> list[str]:
 
 def _compute_section(ctx: ReportContext, compute: pd.DataFrame) -> list[str]:
     status = status_table(ctx.profile, ctx.store)
-    status = status[["experiment", "done", "total", "hours"]].rename(
-        columns={"hours": "training hours (1 worker)"}
+    status = status[["experiment", "done", "total", "hours", "hours_left"]].rename(
+        columns={"hours": "training hours (1 worker)", "hours_left": "hours left (estimated)"}
     )
     out = ["## Compute", "", "Hours each experiment's finished runs took (a run shared between "
-           "experiments counts in each):", ""]  # fmt: skip
+           "experiments counts in each), and an estimate of the hours its missing runs need: "
+           "each costs the median finished run like it (same env, method, budget and "
+           "protocol; failing that, any method on the same env and budget), on whatever "
+           "machines made those, so a curriculum method estimated from fixed runs is "
+           "undercounted by its curriculum evaluations:", ""]  # fmt: skip
     out += [markdown_table(status, digits=2, index=False), ""]
     cols = ["oracle_env_steps", "rgsc_env_steps", "rgsc_eval_env_steps", "steps_ratio",
             "steps_ratio_ci_low", "steps_ratio_ci_high", "seconds_on", "oracle_train_s",
@@ -387,9 +415,14 @@ def _reasons(
     hits = ~ceiling["status"].str.startswith("ceiling not available")
     over = ceiling[hits & ceiling["table"].isin(tables)]
     if len(over):
-        per = ", ".join(f"{n} in {t}" for t, n in over.groupby("table").size().items())
+        sizes = over.groupby("table").size()
+        where = (
+            f"of {sizes.index[0]}"
+            if len(sizes) == 1
+            else "(" + ", ".join(f"{n} in {t}" for t, n in sizes.items()) + ")"
+        )
         out.append(
-            f"*physics ceiling*: the paper reports {len(over)} cells ({per}) better than "
+            f"*physics ceiling*: the paper reports {len(over)} cells {where} better than "
             "the reference controller does on the same protocol (physics check)"
         )
     for env in envs:
@@ -483,10 +516,6 @@ def results_markdown(
     """The whole page as text (see the module docstring)."""
     page = page or results_path(ctx)
     prov = _provenance(ctx)
-    when = (
-        f"between {prov['first']} and {prov['last']} (UTC)" if prov["first"] else "(dates unknown)"
-    )
-    machines = "; ".join(prov["machines"]) or "unrecorded machines"
     lines = [
         f"# Results: the `{ctx.profile}` profile",
         "",
@@ -494,8 +523,7 @@ def results_markdown(
         "run store. Do not edit: rebuild with `make figures PROFILE="
         f"{ctx.profile}`. -->",
         "",
-        f"**{prov['done']} of {prov['total']} runs** of the `{ctx.profile}` profile are "
-        f"finished, made on {machines} {when}{_unrecorded(prov)}.",
+        _runs_sentence(prov, ctx.profile),
         "",
         "Commands: `make reproduce PROFILE="
         f"{ctx.profile}` trains what is missing and rebuilds everything; `make figures "
