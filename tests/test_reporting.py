@@ -252,8 +252,14 @@ def test_compute_cost(ctx):
     cc = claims.compute_cost(ctx)
     assert list(cc.index) == ["pendulum", "cart-pole", "ball-push"]
     assert list(cc["policies_in_grid"]) == [5, 12, 5]
-    # fabricated: every run ~10.5 s training (+1 s curriculum for RGSC)
-    assert cc.loc["cart-pole", "ratio"] == pytest.approx(11.5 / (12 * 10.5), rel=0.1)
+    # fabricated: 300 env steps per training episode; the records name no machine, so no
+    # seconds are compared (test_compute_sets_seconds_against_each_other_only_on_one_machine)
+    row = cc.loc["cart-pole"]
+    budget = experiment_specs("table7", ctx.profile)[0].budget_episodes
+    assert row["oracle_env_steps"] == 12 * 300 * budget
+    rgsc_steps = row["rgsc_env_steps"] + row["rgsc_eval_env_steps"]
+    assert row["steps_ratio"] == pytest.approx(rgsc_steps / row["oracle_env_steps"])
+    assert pd.isna(row.get("ratio", np.nan))
 
 
 def _amend_timings(store: RunStore, spec, **fields) -> None:
@@ -267,24 +273,27 @@ def _amend_timings(store: RunStore, spec, **fields) -> None:
 
 
 def test_compute_sets_seconds_against_each_other_only_on_one_machine(tmp_path):
-    """The grid's runs on one CPU and RGSC's on another: their seconds are not compared and
-    the verdict rests on env steps; once one CPU has run the whole grid and an RGSC run,
-    the seconds compared are that CPU's alone."""
+    """Records that name no machine, or the grid's runs on one CPU and RGSC's on another:
+    their seconds are not compared and the verdict rests on env steps; once one CPU has run
+    the whole grid and an RGSC run, the seconds compared are that CPU's alone."""
     from rgsc.reporting.claims.verdicts import verdict_at_most
 
     store = fabricate_store(tmp_path / "store", "smoke")
     grid = [s for s in experiment_specs("table1", "smoke") if s.method == "fixed"]
     rgsc = [s for s in experiment_specs("table3", "smoke") if s.method == "rgsc"]
-    for spec in grid:
-        _amend_timings(store, spec, machine="cpu A", train_s=10.0)
-    for spec in rgsc:
-        _amend_timings(store, spec, machine="cpu B", train_s=1000.0)
     c = ReportContext.create(
         "smoke",
         runs_dir=str(tmp_path / "store"),
         results_dir=str(tmp_path / "res"),
         figures_dir=str(tmp_path / "fig"),
     )
+    # records that do not name their machine are not known to share one
+    row = claims.compute_cost(c).loc["pendulum"]
+    assert pd.isna(row.get("ratio", np.nan)) and row["rgsc_machines"] == "unrecorded"
+    for spec in grid:
+        _amend_timings(store, spec, machine="cpu A", train_s=10.0)
+    for spec in rgsc:
+        _amend_timings(store, spec, machine="cpu B", train_s=1000.0)
     row = claims.compute_cost(c).loc["pendulum"]
     assert pd.isna(row.get("ratio", np.nan)) and row["steps_ratio"] < 1
     claim = next(v for v in claims.compute_claims(claims.compute_cost(c)) if v.id == "7a")
@@ -300,6 +309,7 @@ def test_compute_sets_seconds_against_each_other_only_on_one_machine(tmp_path):
     assert row["seconds_on"] == "cpu A"
     assert row["rgsc_s"] == pytest.approx(1001.0)  # the cpu-B run is left out
     assert row["oracle_train_s"] == pytest.approx(10.0 * len({s.train_label for s in grid}))
+    assert row["ratio"] == pytest.approx(row["rgsc_s"] / row["oracle_train_s"])
 
 
 def test_differences_give_each_contradicted_claim_the_reasons_its_records_show():

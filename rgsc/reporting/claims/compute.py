@@ -5,8 +5,9 @@ policies (:func:`compute_cost`), and the claims on that table (:func:`compute_cl
 Env steps are the same on any machine; seconds are not. A store can hold runs made on more
 than one machine (the paper sweep's runs span several VMs), whose CPUs and loads give like
 work very different seconds, so RGSC's seconds are set against the grid's only on a machine
-that ran the whole grid and RGSC runs (:func:`_shared_machine`); where none did, the seconds
-are not compared and the verdict rests on env steps."""
+that ran the whole grid and RGSC runs (:func:`_shared_machine`); where none did, or the
+records do not name their machine, the seconds are not compared and the verdict rests on env
+steps."""
 
 from __future__ import annotations
 
@@ -55,7 +56,7 @@ def curriculum_eval_steps(history: dict) -> int:
 
 
 COST_COLUMNS = ["train_s", "eval_s", "train_steps", "eval_steps", "bandit_steps", "machine"]
-#: The machine of a record made before ``timings.json`` named it.
+#: The machine of a record made before ``timings.json`` named it (unknown: never "shared").
 UNRECORDED = "unrecorded"
 
 
@@ -125,10 +126,11 @@ def _overhead(rg: pd.DataFrame, seed: int) -> dict[str, float]:
 
 def _shared_machine(grid: dict[str, list[dict]], rg: pd.DataFrame) -> str | None:
     """The machine whose seconds can be set against each other: one that ran every grid
-    setting and at least one RGSC run (the one with the most RGSC runs), or None."""
+    setting and at least one RGSC run (the one with the most RGSC runs), or None. Records
+    that do not name their machine are not known to share one, so they never do."""
     shared = [
         m
-        for m in sorted(set(rg["machine"]))
+        for m in sorted(set(rg["machine"]) - {UNRECORDED})
         if all(any(machine_of(t) == m for t in runs) for runs in grid.values())
     ]
     return max(shared, key=lambda m: int((rg["machine"] == m).sum())) if shared else None
@@ -220,8 +222,8 @@ def _grid_cost_claim(cid: str, task: str, row: pd.Series) -> Claim:
             row["steps_ratio_ci_high"]  # fmt: skip
         stat += ", env steps"
         note += (
-            f"seconds not compared: no machine ran both (grid: {row['grid_machines']}; RGSC: "
-            f"{row['rgsc_machines']}); "
+            f"seconds not compared: no machine is known to have run both (grid: "
+            f"{row['grid_machines']}; RGSC: {row['rgsc_machines']}); "
         )
     else:
         secs = verdict_at_most(row["ratio_ci_low"], row["ratio_ci_high"], 1.0,
