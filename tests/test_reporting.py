@@ -401,7 +401,7 @@ def test_results_page_shows_unfinished_tables_as_run_counts(tmp_path):
     assert page == tmp_path / "res" / "RESULTS.md"
     text = page.read_text()
     older = c.runs["unrecorded"]
-    assert c.runs["machines"] == ["vm (CPU X, 2 cores)"] and older == c.runs["done"] - 1
+    assert list(c.runs["per_machine"]) == ["vm (CPU X, 2 cores)"] and older == c.runs["done"] - 1
     assert f"(and {older} earlier runs, unrecorded)" in c.label
     head = next(line for line in text.splitlines() if line.startswith("**"))
     assert "made between 2026-01-02T03:04:05+00:00 and " in head
@@ -686,7 +686,7 @@ def test_output_label_counts_unrecorded_budget_runs_apart(tmp_path):
     """The footer of every figure and table names the budget study's unrecorded runs as
     such, as RESULTS.md does, not as "earlier" experiment runs."""
     c = ReportContext("paper", RunStore(tmp_path), tmp_path, tmp_path)
-    c.runs = {"machines": ["vm"], "last": "t", "unrecorded": 16, "unrecorded_budget": 16}
+    c.runs = {"per_machine": {"vm": 140}, "last": "t", "unrecorded": 16, "unrecorded_budget": 16}
     made = "runs made on vm (and 16 budget-study runs, unrecorded)"
     assert c.label == f"profile paper · {made} · newest t"
     c.runs.update(unrecorded=19)

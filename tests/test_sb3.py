@@ -196,6 +196,9 @@ def test_the_study_trains_once_then_reads_its_records(tmp_path, monkeypatch, cap
     assert empty.intervals("pendulum").loc["pendulum", "runs"] == "0 of 2 runs finished"
     trained = study.sb3_study(ctx, train=True)
     assert len(trained.records) == 2 and trained.ctx.runs["done"] == 2
+    # the study's outputs are labelled with its own runs' machine, as the tables' are
+    assert trained.ctx.runs["per_machine"] == {trained.records[0]["machine"]: 2}
+    assert f"runs made on {trained.records[0]['machine']} · newest " in trained.ctx.label
     again = study.sb3_study(ctx, train=False)  # read back, nothing trained
     assert again.records == json_roundtrip(trained.records)
     table = again.table("pendulum")

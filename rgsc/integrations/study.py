@@ -24,6 +24,7 @@ import datetime as _dt
 import hashlib
 import importlib.util
 import json
+from collections import Counter
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -274,7 +275,7 @@ class Study:
             "total": total,
             "first": min(stamps, default=None),
             "last": max(stamps, default=None),
-            "machines": sorted({r["machine"] for r in records}),
+            "per_machine": dict(sorted(Counter(r["machine"] for r in records).items())),
         }
         # Outputs describe these runs, not the run store's (the label on every figure).
         self.ctx = dataclasses.replace(ctx, runs=runs)

@@ -67,7 +67,6 @@ def runs_made(profile: str, store: RunStore) -> dict[str, Any]:
         "total": len(specs),
         "first": min(stamps) if stamps else None,
         "last": max(stamps) if stamps else None,
-        "machines": sorted(machines),
         "per_machine": dict(sorted(machines.items())),
         "unrecorded": unrecorded,
         "unrecorded_budget": unrecorded_budget,
@@ -122,7 +121,7 @@ class ReportContext:
     @property
     def label(self) -> str:
         """``profile paper · runs made on <machine> · newest <time>``: on every output."""
-        machines = "; ".join(self.runs.get("machines", []))
+        machines = "; ".join(self.runs.get("per_machine", {}))
         if not machines:
             return f"profile {self.profile} · machine and dates of the runs not recorded"
         made = f"runs made on {machines}{self._older()}"
