@@ -230,3 +230,41 @@ def test_each_table_notebook_gets_the_claims_read_off_its_table(tmp_path):
         pd.testing.assert_frame_equal(mine, every.loc[ids])
     t3 = claims.claims_for("table3", ctx)
     assert {"4a", "4d", "5a", "4a′", "5a′"} <= set(t3.index) and set(t3["source"]) == {"table3"}
+
+
+def test_claims_on_an_unfinished_table_wait_in_every_output(tmp_path):
+    """A run of Table 7 missing: its claims, and the compute claim reading it beside Table 4,
+    are "waiting (n of N runs)" with no numbers, in ``check_claims`` (claims.csv) and in
+    ``claims_for`` (the table's notebook); claims on finished tables keep their verdicts."""
+    from rgsc.experiments.profiles import experiment_specs
+    from rgsc.reporting import ReportContext
+    from tests.synthetic_store import fabricate_store
+
+    store = fabricate_store(tmp_path / "store", "smoke")
+    ctx = ReportContext.create(
+        "smoke", runs_dir=str(tmp_path / "store"), results_dir=str(tmp_path / "r"),
+        figures_dir=str(tmp_path / "f"),
+    )  # fmt: skip
+    before = claims.check_claims(ctx)
+    assert not before["verdict"].str.startswith("waiting").any()
+    specs = experiment_specs("table7", "smoke")
+    (store.run_dir(specs[0]) / "DONE").unlink()
+    after = claims.check_claims(ctx)
+    n7, n4 = len(specs), len(experiment_specs("table4", "smoke"))
+    waiting = after["verdict"].str.startswith("waiting")
+    assert set(after.index[waiting]) == {"2a", "2b", "2c", "5b", "6a", "7b", "7e"}
+    assert after.loc["2a", "verdict"] == f"waiting (table7: {n7 - 1} of {n7} runs)"
+    # table4 holds table7's grid (its oracle), so it waits for the same run
+    assert after.loc["7b", "verdict"] == (
+        f"waiting (table4: {n4 - 1} of {n4} runs; table7: {n7 - 1} of {n7} runs)"
+    )
+    assert after.loc[waiting, ["ours", "ci_low", "ci_high"]].isna().all().all()
+    assert (after.loc[waiting, "n_trials"] == 0).all() and (after.loc[waiting, "note"] == "").all()
+    table_ids = ["2a", "2b", "2c", "5b", "6a"]  # the paper's own statistic stays
+    pd.testing.assert_series_equal(after.loc[table_ids, "paper"], before.loc[table_ids, "paper"])
+    pd.testing.assert_frame_equal(after.loc[~waiting], before.loc[~waiting])
+    pd.testing.assert_frame_equal(claims.claims_for("table7", ctx), after.loc[["2a", "2b", "2c"]])
+    # partial: the claims read the runs finished so far
+    pd.testing.assert_frame_equal(claims.check_claims(ctx, partial=True).loc[~waiting],
+                                  before.loc[~waiting])  # fmt: skip
+    assert not claims.claims_for("table7", ctx, partial=True)["ours"].isna().all()

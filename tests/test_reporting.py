@@ -184,7 +184,9 @@ def test_claims_on_an_empty_store(tmp_path):
         figures_dir=str(tmp_path / "f"),
     )
     c = claims.check_claims(c0)
-    assert (c["verdict"] == claims.INSUFFICIENT).all()
+    assert c["verdict"].str.fullmatch(r"waiting \((table\d|fig\d): 0 of \d+ runs.*\)").all()
+    # read anyway, the claims have no data
+    assert (claims.check_claims(c0, partial=True)["verdict"] == claims.INSUFFICIENT).all()
     r = tables.grid_report("table1", c0)
     assert (
         r.runs_done == 0

@@ -184,26 +184,6 @@ def _table_section(rep: TableReport, page: Path) -> list[str]:
     return [*out, ""]
 
 
-def _withhold_unfinished(verdicts: pd.DataFrame, ctx: ReportContext) -> pd.DataFrame:
-    """Claims whose tables have unfinished runs get no numbers and no verdict: "n of N runs"
-    of those tables instead (a verdict on part of a table would change as runs land)."""
-    done = ctx.store.done_hashes()
-    out = verdicts.copy()
-    for cid, row in verdicts.iterrows():
-        names = sorted(set(re.findall(r"table\d", str(row["source"]))))
-        counts = []
-        for name in names:
-            hashes = {s.hash for s in experiment_specs(name, ctx.profile)}
-            if not hashes <= done:
-                counts.append(f"{name}: {len(hashes & done)} of {len(hashes)} runs")
-        if counts:
-            out.loc[cid, ["ours", "ci_low", "ci_high"]] = np.nan
-            out.loc[cid, "n_trials"] = 0
-            out.loc[cid, "verdict"] = "waiting (" + "; ".join(counts) + ")"
-            out.loc[cid, "note"] = ""
-    return out
-
-
 def _claims_section(verdicts: pd.DataFrame) -> list[str]:
     v = verdicts.reset_index()
     cols = ["id", "claim", "eta", "verdict", "ours", "ci_low", "ci_high", "paper", "n_trials",
@@ -532,9 +512,8 @@ def results_markdown(
         f"`reports/{ctx.profile}/index.html`.",
         "",
     ]
-    shown = _withhold_unfinished(verdicts, ctx)
     rule = _budget_rule(ctx)
-    lines += _claims_section(shown)
+    lines += _claims_section(verdicts)
     lines += _self_test_section(paper_self_test())
     lines += _physics_section(ceiling)
     for title, names in GROUPS:
@@ -542,7 +521,7 @@ def results_markdown(
         for name in names:
             if name in PAPER_TABLE_NAMES:
                 lines += _table_section(report(name, ctx), page)
-    lines += _differences_section(shown, ceiling, rule)
+    lines += _differences_section(verdicts, ceiling, rule)
     lines += _heatmap_section(ctx, page)
     lines += _ablation_section(ctx, page)
     lines += _compute_section(ctx, compute)

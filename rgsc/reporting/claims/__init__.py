@@ -32,11 +32,20 @@ physics check); this one holds the whole table.
 
 from __future__ import annotations
 
+import re
 from functools import cache
 
+import numpy as np
 import pandas as pd
 
-from rgsc.experiments.profiles import VARIANTS, columns, get_experiment, get_profile
+from rgsc.experiments.profiles import (
+    EXPERIMENTS,
+    VARIANTS,
+    columns,
+    experiment_specs,
+    get_experiment,
+    get_profile,
+)
 from rgsc.reporting.claims.ceiling import RANDOM_START_ENGINES, ceiling_check
 from rgsc.reporting.claims.compute import (
     COST_COLUMNS,
@@ -90,6 +99,7 @@ __all__ = [
     "claims_for",
     "paper_self_test",
     "style_claims",
+    "withhold_unfinished",
     # verdicts
     "COLUMNS",
     "CONTRADICTED",
@@ -153,10 +163,38 @@ def _with_paper(frame: pd.DataFrame) -> pd.DataFrame:
     return frame
 
 
-def check_claims(ctx: ReportContext, *, compute: pd.DataFrame | None = None) -> pd.DataFrame:
+def withhold_unfinished(verdicts: pd.DataFrame, ctx: ReportContext) -> pd.DataFrame:
+    """``verdicts`` with every claim whose experiments (named in its ``source``) have
+    unfinished runs in ``ctx``'s store emptied: no numbers, no note, and the verdict
+    ``waiting (<name>: n of N runs; ...)``. A verdict on part of a table would change as its
+    runs land, so none is given; ``paper`` (the paper's own statistic) stays."""
+    done = ctx.store.done_hashes()
+    counts: dict[str, str] = {}
+    out = verdicts.copy()
+    for cid, source in verdicts["source"].items():
+        names = sorted(set(re.findall(r"\w+", str(source))) & set(EXPERIMENTS))
+        for name in names:
+            if name not in counts:
+                hashes = {s.hash for s in experiment_specs(name, ctx.profile)}
+                n = len(hashes & done)
+                counts[name] = "" if n == len(hashes) else f"{name}: {n} of {len(hashes)} runs"
+        waiting = [counts[name] for name in names if counts[name]]
+        if waiting:
+            out.loc[cid, ["ours", "ci_low", "ci_high"]] = np.nan
+            out.loc[cid, "n_trials"] = 0
+            out.loc[cid, "verdict"] = "waiting (" + "; ".join(waiting) + ")"
+            out.loc[cid, "note"] = ""
+    return out
+
+
+def check_claims(
+    ctx: ReportContext, *, compute: pd.DataFrame | None = None, partial: bool = False
+) -> pd.DataFrame:
     """Every claim on ``ctx``'s store, one row each, in the order of the list below: the one
     registry of the claims (the functions in it define them); ``paper`` is the same statistic
-    on the paper's own tables (:func:`paper_self_test`)."""
+    on the paper's own tables (:func:`paper_self_test`). Claims on experiments with unfinished
+    runs are *waiting* (:func:`withhold_unfinished`), unless ``partial``: then they read the
+    runs finished so far (a look at a sweep under way, never a result)."""
     source = StoreTrials(ctx)
     compute = compute_cost(ctx) if compute is None else compute
     claims = [
@@ -165,22 +203,25 @@ def check_claims(ctx: ReportContext, *, compute: pd.DataFrame | None = None) -> 
         uniformity_claim(ctx),
         adapted_curricula_claim(ctx, source),
     ]
-    return _with_paper(_frame(claims))
+    frame = _with_paper(_frame(claims))
+    return frame if partial else withhold_unfinished(frame, ctx)
 
 
 #: The experiments whose notebook shows the curricula's claims (8, 8b).
 CURRICULUM_FIGURES = ("fig1", "fig6", "fig_eta1")
 
 
-def claims_for(name: str, ctx: ReportContext) -> pd.DataFrame:
+def claims_for(name: str, ctx: ReportContext, *, partial: bool = False) -> pd.DataFrame:
     """The claims read off experiment ``name`` (a table, or a curriculum figure), as
-    :func:`check_claims` gives them: the verdicts a table's own notebook shows."""
+    :func:`check_claims` gives them (``partial`` likewise): the verdicts a table's own
+    notebook shows."""
     source = StoreTrials(ctx)
     if name in CURRICULUM_FIGURES:
         claims = [uniformity_claim(ctx), adapted_curricula_claim(ctx, source)]
     else:
         claims = [c for c in table_claims(source, _variants(ctx)) if c.source == name]
-    return _with_paper(_frame(claims))
+    frame = _with_paper(_frame(claims))
+    return frame if partial else withhold_unfinished(frame, ctx)
 
 
 SELF_TEST_VARIANTS = {
