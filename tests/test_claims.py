@@ -260,8 +260,10 @@ def test_claims_on_an_unfinished_table_wait_in_every_output(tmp_path):
     )
     assert after.loc[waiting, ["ours", "ci_low", "ci_high"]].isna().all().all()
     assert (after.loc[waiting, "n_trials"] == 0).all() and (after.loc[waiting, "note"] == "").all()
-    table_ids = ["2a", "2b", "2c", "5b", "6a"]  # the paper's own statistic stays
-    pd.testing.assert_series_equal(after.loc[table_ids, "paper"], before.loc[table_ids, "paper"])
+    # the paper's own statistic stays (7b's: one policy instead of the grid's 12)
+    keep = ["2a", "2b", "2c", "5b", "6a", "7b"]
+    pd.testing.assert_series_equal(after.loc[keep, "paper"], before.loc[keep, "paper"])
+    assert after.loc["7b", "paper"] == pytest.approx(1 / 12)
     pd.testing.assert_frame_equal(after.loc[~waiting], before.loc[~waiting])
     pd.testing.assert_frame_equal(claims.claims_for("table7", ctx), after.loc[["2a", "2b", "2c"]])
     # partial: the claims read the runs finished so far

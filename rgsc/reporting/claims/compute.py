@@ -11,6 +11,7 @@ steps."""
 
 from __future__ import annotations
 
+from dataclasses import replace
 from math import prod
 
 import numpy as np
@@ -201,15 +202,10 @@ def _grid_cost_claim(cid: str, task: str, row: pd.Series) -> Claim:
     stat = "RGSC (training + curriculum evaluations) / oracle grid (training)"
     threshold = "< 1 in env steps, and in seconds on one machine"
     source = f"{row['grid']}+{row['methods']}"
+    paper = 1.0 / row["policies_in_grid"]  # the paper's claim: one policy instead of ∏N
     if pd.isna(row.get("steps_ratio", np.nan)):
-        return _insufficient(
-            cid,
-            text,
-            source,
-            stat,
-            threshold,
-            "needs every grid setting and at least one RGSC run finished",
-        )
+        needs = "needs every grid setting and at least one RGSC run finished"
+        return replace(_insufficient(cid, text, source, stat, threshold, needs), paper=paper)
     n = int(row["n_trials"])
     steps = verdict_at_most(row["steps_ratio_ci_low"], row["steps_ratio_ci_high"], 1.0, n)
     note = (
@@ -239,8 +235,7 @@ def _grid_cost_claim(cid: str, task: str, row: pd.Series) -> Claim:
             f"evaluations {row['rgsc_curriculum_eval_s']:.1f}); "
         )
     note += "paper column: 1/∏N (one policy instead of ∏N)"
-    return Claim(cid, text, source, stat, threshold, 1.0 / row["policies_in_grid"], value, lo,
-                 hi, n, verdict, note)  # fmt: skip
+    return Claim(cid, text, source, stat, threshold, paper, value, lo, hi, n, verdict, note)
 
 
 def _overhead_claim(cid: str, task: str, row: pd.Series) -> Claim:
