@@ -493,7 +493,9 @@ def results_markdown(
     ceiling: pd.DataFrame,
     page: Path | None = None,
 ) -> str:
-    """The whole page as text (see the module docstring)."""
+    """The whole page as text (see the module docstring). ``verdicts`` as
+    :func:`~rgsc.reporting.claims.check_claims` gives them by default: claims on unfinished
+    experiments already waiting, which the page shows as they are."""
     page = page or results_path(ctx)
     prov = _provenance(ctx)
     lines = [
