@@ -19,7 +19,7 @@ RGSC_RUNS ?= runs/$(PROFILE)
 endif
 export RGSC_RUNS
 
-.PHONY: help install browser test test-slow lint format reproduce figures figures-committed check-fresh lab bench bench-quick clean
+.PHONY: help install browser test test-slow lint format reproduce figures figures-committed check-fresh lab bench bench-quick check-records clean
 
 help: ## Show this help
 	@grep -hE '^[a-zA-Z_-]+:.*?## ' $(MAKEFILE_LIST) | \
@@ -93,6 +93,9 @@ bench: $(STAMP) ## Benchmark against Stable-Baselines3 (installs the bench extra
 
 bench-quick: $(STAMP) ## Time the whole quick profile from an empty store, check records (24–40 min here)
 	$(PY) benchmarks/quick_wallclock.py
+
+check-records: $(STAMP) ## Replay the start of one committed record of each kind made on this CPU, bit for bit (~5 min)
+	$(PY) benchmarks/replay_records.py --reference data/runs/$(PROFILE)
 
 clean: ## Remove build outputs (keeps the run store)
 	rm -rf build reports .pytest_cache .ruff_cache

@@ -42,18 +42,28 @@ COMPARED = ("eval.csv", "curve.csv", "checkpoints.csv", "curriculum.json")
 WALL_CLOCK_COLUMNS = ("wall_time",)
 
 
-def _content(path: Path) -> bytes | None:
-    """A record file's text (plain or stored compressed), CSVs without their wall-clock
-    columns; None when missing."""
+def csv_rows(path: Path) -> list[str] | None:
+    """A record CSV's rows (plain or stored compressed) without its wall-clock columns, each
+    row as one string; None when missing."""
     try:
         text = read_record_text(path)
     except FileNotFoundError:
         return None
-    if path.suffix != ".csv":
-        return text.encode()
     rows = list(csv.reader(io.StringIO(text)))
     keep = [i for i, name in enumerate(rows[0] if rows else []) if name not in WALL_CLOCK_COLUMNS]
-    return "\n".join(",".join(r[i] for i in keep) for r in rows).encode()
+    return [",".join(r[i] for i in keep) for r in rows]
+
+
+def _content(path: Path) -> bytes | None:
+    """A record file's text (plain or stored compressed), CSVs without their wall-clock
+    columns; None when missing."""
+    if path.suffix == ".csv":
+        rows = csv_rows(path)
+        return None if rows is None else "\n".join(rows).encode()
+    try:
+        return read_record_text(path).encode()
+    except FileNotFoundError:
+        return None
 
 
 def compare(new_dir: Path, ref_dir: Path) -> str:

@@ -105,6 +105,77 @@ def test_quick_wallclock_names_the_machines_that_made_the_reference(tmp_path):
     assert reference_machines(tmp_path, ["a", "b", "missing"]) == ["unknown", "vm (CPU X, 2 cores)"]
 
 
+def _short_record(tmp_path: Path, method: str):
+    """A finished record (a cart-pole run of 400 env steps) in a store of its own."""
+    from rgsc.experiments import RunSpec, RunStore
+    from rgsc.experiments.runner import execute
+
+    tests = [{"cart_mass": 1.0, "pole_mass": 0.1}]
+    variables = {"cart_mass": [1.0], "pole_mass": [0.1]}
+    if method != "fixed":
+        variables = {"cart_mass": [1.0, 3.0], "pole_mass": [0.1]}
+    spec = RunSpec.make("rgsc/CartPoleContinuous-v0", method, variables, 0, 1, tests,
+                        budget_steps=400, n_episodes=1)  # fmt: skip
+    store = RunStore(tmp_path / "ref")
+    execute(spec, store)
+    return spec, store
+
+
+@pytest.mark.parametrize("method", ["fixed", "rgsc"])
+def test_replay_records_checks_the_start_of_each_record(tmp_path, method, capsys, monkeypatch):
+    """A shorter run of a record's spec is the record's start, bit for bit; a run that is
+    not (here: another seed) fails the check, and a store with no record made on this CPU
+    compares nothing and says so."""
+    import dataclasses
+
+    import pandas as pd
+
+    from benchmarks import replay_records as rr
+
+    spec, store = _short_record(tmp_path, method)
+    args = ["--reference", str(store.root), "--steps", "150"]
+    assert rr.main(args) == 0
+    out = capsys.readouterr().out
+    assert f"same     {spec.hash}" in out and "1 of 1 records replayed the same" in out
+
+    ref, new = store.run_dir(spec), tmp_path / "new"
+    new.mkdir()
+    curve = pd.read_csv(ref / "curve.csv")
+    curve.head(2).to_csv(new / "curve.csv", index=False)
+    (new / "curriculum.json").write_text((ref / "curriculum.json").read_text())
+    assert rr.compare_prefix(new, ref) == "same"
+    curve.loc[1, "return"] += 1.0
+    curve.head(2).to_csv(new / "curve.csv", index=False)
+    assert rr.compare_prefix(new, ref) == "differs: curve.csv (from row 2)"
+
+    short = rr.shortened
+    monkeypatch.setattr(rr, "shortened", lambda s, episodes, steps: dataclasses.replace(
+        short(s, episodes, steps), seed=s.seed + 1))  # fmt: skip
+    assert rr.main(args) == 1
+    assert "differs: curve.csv" in capsys.readouterr().out
+
+    monkeypatch.setattr(rr, "machine_label", lambda: "another machine")
+    assert rr.main(args) == 2
+    assert "nothing compared" in capsys.readouterr().out
+
+
+def test_replay_records_keeps_bandit_steps_whole():
+    """A replay in episodes is rounded up to whole bandit steps (a cut step would evaluate
+    after fewer episodes than the record's) and never exceeds the record's budget."""
+    from benchmarks.replay_records import shortened
+    from rgsc.experiments import RunSpec
+
+    tests = [{"mass": 2.0}]
+    rgsc = RunSpec.make("rgsc/Pendulum-v0", "rgsc", {"mass": [2.0, 4.0]}, 300, 0, tests)
+    assert shortened(rgsc, 10, 3000).budget_episodes == 12
+    fixed = RunSpec.make("rgsc/Pendulum-v0", "fixed", {"mass": [2.0]}, 8, 0, tests)
+    assert shortened(fixed, 10, 3000).budget_episodes == 8
+    steps = RunSpec.make("rgsc/CartPoleContinuous-v0", "fixed",
+                         {"cart_mass": [1.0], "pole_mass": [0.1]}, 0, 0,
+                         [{"cart_mass": 1.0, "pole_mass": 0.1}], budget_steps=320_000)  # fmt: skip
+    assert shortened(steps, 10, 3000).budget_steps == 3000
+
+
 @pytest.mark.parametrize("grad", ["manual", "autograd"])
 @pytest.mark.parametrize("hidden", [(400, 300), (32, 16, 8)])
 def test_matmul_floor_counts_every_matmul_of_the_update(grad, hidden):

@@ -44,8 +44,11 @@ Training initial-state seeds (every method) come from the loop's own generator, 
 
 from __future__ import annotations
 
+import functools
 import time
-from collections.abc import Callable, Sequence
+from collections import defaultdict
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -224,6 +227,68 @@ def _transitions(ro) -> tuple[np.ndarray, ...]:
     )
 
 
+class Stopwatch:
+    """Seconds spent per kind of work (``with clock("eval"): ...``), so that the algorithm's
+    code does not time itself."""
+
+    def __init__(self) -> None:
+        self.seconds: dict[str, float] = defaultdict(float)
+
+    @contextmanager
+    def __call__(self, kind: str) -> Iterator[None]:
+        t0 = time.perf_counter()
+        try:
+            yield
+        finally:
+            self.seconds[kind] += time.perf_counter() - t0
+
+
+def _mean_abs_td(agent: Any, transitions: tuple[np.ndarray, ...]) -> float:
+    return float(np.mean(np.abs(agent.td_errors(*transitions))))
+
+
+def payoff_step(
+    agent: Any,
+    env_id: str,
+    method: str,
+    setting: dict[str, float],
+    seeds: list[int],
+    train: Callable[[], None],
+    clock: Stopwatch | None = None,
+) -> dict[str, Any]:
+    """Algorithm 1's bandit step on the drawn ``setting`` and its K initial-state ``seeds``
+    (steps 3-5 of the module docstring, and step 6's raw payoff): evaluate, ``train()`` (the
+    step's training episodes), evaluate again.
+
+    ``rgsc``: ``R_pre`` and ``R_post``, the noise-free actor's returns from the K initial
+    states before and after training, and ``payoff = mean_k(R_post[k] − R_pre[k])``. ``td``:
+    the mean |TD error| of the pre-training rollout's transitions before and after, and
+    ``payoff = mean|TD|_pre − mean|TD|_post``. Returns the step's record (``return_pre``,
+    ``return_post``, ``td_pre``, ``td_post``, ``payoff``); ``clock`` gets the evaluations'
+    seconds as ``eval`` and the training's as ``train``.
+    """
+    clock = clock or Stopwatch()
+    K = len(seeds)
+    with clock("eval"):
+        pre = rollout(agent.policy(), env_id, [setting] * K, seeds)
+        if method == "td":
+            transitions = _transitions(pre)
+            td_pre = _mean_abs_td(agent, transitions)
+    with clock("train"):
+        train()
+    record: dict[str, Any] = {"return_pre": pre.returns.tolist()}
+    with clock("eval"):
+        if method == "rgsc":
+            post = rollout(agent.policy(), env_id, [setting] * K, seeds)
+            record.update(return_post=post.returns.tolist(), td_pre=None, td_post=None)
+            record["payoff"] = float(np.mean(post.returns - pre.returns))
+        else:
+            td_post = _mean_abs_td(agent, transitions)
+            record.update(return_post=None, td_pre=td_pre, td_post=td_post)
+            record["payoff"] = td_pre - td_post
+    return record
+
+
 def _check_positive_int(name: str, value: Any) -> int:
     if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < 1:
         raise ValueError(f"{name} must be an integer >= 1, got {value!r}")
@@ -389,43 +454,23 @@ def train_with_curriculum(
             seeds = draw_seeds(K)
             n_train = K * per_step if steps_budget else min(K * per_step, budget - done)
             schedule = (seeds * per_step)[:n_train]
+            clock = Stopwatch()
             row: dict[str, Any] = {"step": step, "index": index, "setting": dict(setting)}
             row["seeds"] = seeds
-            t0 = time.perf_counter()
-            pre = rollout(agent.policy(), env_id, [setting] * K, seeds)
-            row["return_pre"] = pre.returns.tolist()
-            if method == "td":
-                trans = _transitions(pre)
-                td_pre = float(np.mean(np.abs(agent.td_errors(*trans))))
-            eval_s = time.perf_counter() - t0
-
-            t1 = time.perf_counter()
-            train(index, setting, schedule, step)
-            train_s = time.perf_counter() - t1
-
-            t0 = time.perf_counter()
-            if method == "rgsc":
-                post = rollout(agent.policy(), env_id, [setting] * K, seeds)
-                row["return_post"] = post.returns.tolist()
-                payoff = float(np.mean(post.returns - pre.returns))
-                row["td_pre"] = row["td_post"] = None
-            else:
-                td_post = float(np.mean(np.abs(agent.td_errors(*trans))))
-                row["return_post"] = None
-                row["td_pre"], row["td_post"] = td_pre, td_post
-                payoff = td_pre - td_post
-            eval_s += time.perf_counter() - t0
-            result.curriculum_eval_s += eval_s
+            train_step = functools.partial(train, index, setting, schedule, step)
+            row.update(payoff_step(agent, env_id, method, setting, seeds, train_step, clock))
+            payoff = row["payoff"]
             if not np.isfinite(payoff):
                 raise FloatingPointError(
                     f"non-finite {method} payoff {payoff!r} at bandit step {step}"
                 )
             curriculum.feedback(index, payoff)
+            eval_s = clock.seconds["eval"]
+            result.curriculum_eval_s += eval_s
             row.update(
-                payoff=payoff,
                 train_episodes=n_train,
                 eval_s=eval_s,
-                train_s=train_s,
+                train_s=clock.seconds["train"],
                 episodes_done=done,
             )
             result.bandit_steps.append(row)
