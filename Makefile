@@ -94,8 +94,8 @@ bench: $(STAMP) ## Benchmark against Stable-Baselines3 (installs the bench extra
 bench-quick: $(STAMP) ## Time the whole quick profile from an empty store, check records (24–40 min here)
 	$(PY) benchmarks/quick_wallclock.py
 
-check-records: $(STAMP) ## Replay the start of one committed record of each kind made on this CPU, bit for bit (~5 min)
-	$(PY) benchmarks/replay_records.py --reference data/runs/$(PROFILE)
+check-records: $(STAMP) ## Replay the start of one committed record of each kind made on this CPU (or MACHINE=<label>), bit for bit (~5 min)
+	$(PY) benchmarks/replay_records.py --reference data/runs/$(PROFILE) $(if $(MACHINE),--machine "$(MACHINE)")
 
 clean: ## Remove build outputs (keeps the run store)
 	rm -rf build reports .pytest_cache .ruff_cache

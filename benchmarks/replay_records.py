@@ -3,12 +3,12 @@
 A run's first episodes do not depend on its budget: training a copy of a committed spec with
 a short budget must give, bit for bit, the first rows of the committed ``curve.csv`` (less
 its ``wall_time`` column) and the first rows of ``curriculum.json``'s ``history`` and
-``bandit_steps``. This replays one record of every kind (env, method, curriculum, agent
-settings, budget unit) in a store, a few seconds each, where ``make bench-quick`` retrains
-the whole quick profile. The same code gives other bits on another CPU (its matmul kernels
-sum in another order), so only records made on this machine's CPU (``timings.json``'s
-``machine``) are replayed; where the store has none, the check says so and fails, since it
-compared nothing.
+``bandit_steps``. This replays one record of every kind (its spec less the seed and the
+training setting: :func:`rgsc.experiments.results.spec_kind`) in a store, a few seconds
+each, where ``make bench-quick`` retrains the whole quick profile. The same code gives other
+bits on another CPU (its matmul kernels sum in another order), so only records made on this
+machine's CPU (``timings.json``'s ``machine``; ``--machine`` names another) are replayed;
+where the store has none, the check says so and fails, since it compared nothing.
 
     python benchmarks/replay_records.py                       # data/runs/paper, ~3 min
     python benchmarks/replay_records.py --reference data/runs/quick --per-kind 2
@@ -27,6 +27,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 from benchmarks.quick_wallclock import csv_rows  # noqa: E402
+from rgsc.experiments.results import spec_kind  # noqa: E402
 from rgsc.experiments.runner import execute  # noqa: E402
 from rgsc.experiments.spec import RunSpec  # noqa: E402
 from rgsc.experiments.store import RunStore, read_record_text  # noqa: E402
@@ -66,17 +67,6 @@ def compare_prefix(new: Path, ref: Path) -> str:
     return "same" if not bad else "differs: " + ", ".join(bad)
 
 
-def kind(spec: RunSpec) -> str:
-    """What a record replays as: its spec less the seed and the training setting."""
-    d = spec.to_json_dict()
-    d.pop("seed")
-    d.pop("variables")
-    d.pop("eval")
-    d["budget"] = "steps" if d.pop("budget_steps", 0) else "episodes"
-    d.pop("budget_episodes", None)
-    return json.dumps(d, sort_keys=True)
-
-
 def made_here(store: RunStore, machine: str) -> list[RunSpec]:
     """The store's complete records made on ``machine``, in hash order."""
     specs = []
@@ -100,6 +90,12 @@ def main(argv: list[str] | None = None) -> int:
         default=str(ROOT / "data" / "runs" / "paper"),
         help="the store whose records are replayed (default: data/runs/paper)",
     )
+    ap.add_argument(
+        "--machine",
+        help="replay the records labelled so in timings.json (default: this machine's label); "
+        "use it where you know which CPU made them, e.g. records older than the label's "
+        "CPU generation",
+    )
     ap.add_argument("--per-kind", type=int, default=1, help="records replayed per kind")
     ap.add_argument("--episodes", type=int, default=12, help="the replay's episode budget")
     ap.add_argument("--steps", type=int, default=3000, help="its budget where runs count steps")
@@ -110,10 +106,11 @@ def main(argv: list[str] | None = None) -> int:
     ref = RunStore(args.reference)
     if not ref.root.is_dir():
         ap.error(f"no store at {args.reference!r}")
-    machine = machine_label()
+    here = machine_label()
+    machine = args.machine or here
     chosen: dict[str, list[RunSpec]] = {}
     for spec in made_here(ref, machine):
-        group = chosen.setdefault(kind(spec), [])
+        group = chosen.setdefault(spec_kind(spec), [])
         if len(group) < args.per_kind:
             group.append(spec)
     specs = [s for group in chosen.values() for s in group]
@@ -136,7 +133,8 @@ def main(argv: list[str] | None = None) -> int:
                 f"curriculum={curriculum} ({seconds:.0f} s)",
                 flush=True,
             )
-    print(f"{len(specs) - failed} of {len(specs)} records replayed the same on {machine}")
+    made = "" if machine == here else f" (records made on {machine})"
+    print(f"{len(specs) - failed} of {len(specs)} records replayed the same on {here}{made}")
     return 1 if failed else 0
 
 

@@ -8,24 +8,38 @@ from functools import cache
 from pathlib import Path
 from typing import Any
 
+CPUINFO = Path("/proc/cpuinfo")
+
 
 def _cpuinfo(field: str) -> str | None:
-    """The first ``field : value`` of ``/proc/cpuinfo`` (Linux), else None."""
+    """The value of the first ``field : value`` line of ``/proc/cpuinfo`` (Linux), else None."""
     try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.lower().startswith(field):
-                return line.split(":", 1)[1].strip()
+        for line in CPUINFO.read_text().splitlines():
+            key, sep, value = line.partition(":")
+            if sep and key.strip().lower() == field:
+                return value.strip()
     except OSError:
         pass
     return None
 
 
+def cpu_generation() -> str | None:
+    """``family F model M`` of the CPU (Linux), else None. A virtual machine's model name can
+    be as vague as "AMD EPYC", which covers CPU generations whose vector kernels round
+    differently (a record made on one EPYC VM replays on another, AVX-512 one with its bandit
+    probabilities 1 ulp apart), so the label names the generation too."""
+    family, model = _cpuinfo("cpu family"), _cpuinfo("model")
+    return f"family {family} model {model}" if family and model else None
+
+
 @cache
 def machine_info() -> dict[str, Any]:
-    """The machine running this process: host name, CPU model, core count, OS, Python."""
+    """The machine running this process: host name, CPU model and generation, core count,
+    OS, Python."""
     return {
         "node": platform.node(),
         "cpu": _cpuinfo("model name") or platform.processor() or platform.machine(),
+        "cpu_generation": cpu_generation(),
         "cores": os.cpu_count() or 1,
         "os": f"{platform.system()} {platform.release()}",
         "python": platform.python_version(),
@@ -38,5 +52,9 @@ def cpu_flags() -> set[str]:
 
 
 def machine_label() -> str:
+    """How records and reports name this machine: ``node (CPU, generation, N cores)``; the
+    same bits are promised only between runs of one label. Records made before the label
+    named the generation read ``node (CPU, N cores)``."""
     m = machine_info()
-    return f"{m['node']} ({m['cpu']}, {m['cores']} cores)"
+    cpu = ", ".join(x for x in (m["cpu"], m["cpu_generation"]) if x)
+    return f"{m['node']} ({cpu}, {m['cores']} cores)"

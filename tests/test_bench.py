@@ -154,9 +154,13 @@ def test_replay_records_checks_the_start_of_each_record(tmp_path, method, capsys
     assert rr.main(args) == 1
     assert "differs: curve.csv" in capsys.readouterr().out
 
+    made_on = json.loads((store.run_dir(spec) / "timings.json").read_text())["machine"]
     monkeypatch.setattr(rr, "machine_label", lambda: "another machine")
     assert rr.main(args) == 2
     assert "nothing compared" in capsys.readouterr().out
+    # --machine names the records to replay where this machine's label is not theirs
+    assert rr.main([*args, "--machine", made_on]) == 1  # the seed is still another
+    assert f"on another machine (records made on {made_on})" in capsys.readouterr().out
 
 
 def test_replay_records_keeps_bandit_steps_whole():

@@ -366,6 +366,26 @@ def test_loop_td_payoff():
         assert row["return_post"] is None and len(row["return_pre"]) == K
 
 
+def test_payoff_step_on_its_own():
+    """Algorithm 1's bandit step called directly: R_pre, train, R_post and their mean
+    difference; each phase timed; a method with no payoff is refused before any work."""
+    from rgsc.curriculum.loop import Stopwatch, payoff_step
+
+    agent, setting, seeds = FakeAgent(), {"mass": 6.0}, [3, 4]
+    env = gym.make(PENDULUM, mass=6.0)
+    clock = Stopwatch()
+    rec = payoff_step(agent, PENDULUM, "rgsc", setting, seeds,
+                      lambda: agent.train_episodes(env, 2, seeds), clock)  # fmt: skip
+    before = rollout(FakeAgent().policy(), PENDULUM, [setting] * 2, seeds).returns
+    after = rollout(agent.policy(), PENDULUM, [setting] * 2, seeds).returns
+    np.testing.assert_allclose(rec["return_pre"], before)
+    np.testing.assert_allclose(rec["return_post"], after)
+    assert rec["payoff"] == pytest.approx(float(np.mean(after - before))) != 0.0
+    assert len(agent.trained) == 2 and clock.seconds["eval"] > 0 and clock.seconds["train"] > 0
+    with pytest.raises(ValueError, match="'fixed'"):
+        payoff_step(FakeAgent(), PENDULUM, "fixed", setting, seeds, lambda: None)
+
+
 def test_loop_determinism():
     def run():
         agent = FakeAgent()

@@ -28,6 +28,32 @@ def _spec(**kw) -> RunSpec:
     return RunSpec.make(**args)
 
 
+@pytest.mark.parametrize(
+    ("cpuinfo", "cpu"),
+    [
+        ("processor\t: 0\ncpu family\t: 25\nmodel\t\t: 17\nmodel name\t: AMD EPYC\n"
+         "flags\t\t: fpu avx2 avx512f\n", "AMD EPYC, family 25 model 17"),
+        ("processor\t: 0\nmodel name\t: Some CPU\nflags\t\t: fpu\n", "Some CPU"),
+    ],
+)  # fmt: skip
+def test_machine_label_names_the_cpu_generation(monkeypatch, tmp_path, cpuinfo, cpu):
+    """Records name the CPU's generation beside its model name ("model" is not read off
+    "model name"); without one (not Linux, or an odd cpuinfo) the label is the older form."""
+    import os
+    import platform
+
+    from rgsc import machine
+
+    (tmp_path / "cpuinfo").write_text(cpuinfo)
+    monkeypatch.setattr(machine, "CPUINFO", tmp_path / "cpuinfo")
+    machine.machine_info.cache_clear()
+    try:
+        assert machine.machine_label() == f"{platform.node()} ({cpu}, {os.cpu_count()} cores)"
+        assert ("avx512f" in machine.cpu_flags()) == ("avx512f" in cpuinfo)
+    finally:
+        machine.machine_info.cache_clear()
+
+
 def test_hash_is_stable_and_golden():
     a, b = _spec(), _spec()
     assert a.hash == b.hash and len(a.hash) == 16

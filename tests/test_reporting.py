@@ -441,6 +441,10 @@ def test_results_page_shows_unfinished_tables_as_run_counts(tmp_path):
     assert "runs are finished." in ablation and "| K = 1 |" in ablation
     assert "| (K = 1) − (K = 2) |" in ablation  # smoke's K is 2
     assert results_page.results_markdown(c, verdicts, compute, ceiling, page) == text
+    # verdicts read off the unfinished table (partial=True) still wait on the page
+    partial = claims.check_claims(c, compute=compute, partial=True)
+    assert not partial.loc["6b", "verdict"].startswith("waiting")
+    assert results_page.results_markdown(c, partial, compute, ceiling, page) == text
     # a K = 1 run missing: the section counts runs and shows no numbers
     (store.run_dir(experiment_specs("ablation_k", "smoke")[-1]) / "DONE").unlink()
     ablation = results_page.results_markdown(c, verdicts, compute, ceiling, page)

@@ -267,6 +267,9 @@ def payoff_step(
     ``return_post``, ``td_pre``, ``td_post``, ``payoff``); ``clock`` gets the evaluations'
     seconds as ``eval`` and the training's as ``train``.
     """
+    if method not in BANDIT_METHODS:
+        raise ValueError(f"payoff_step needs a bandit method ({', '.join(BANDIT_METHODS)}), "
+                         f"got {method!r}")  # fmt: skip
     clock = clock or Stopwatch()
     K = len(seeds)
     with clock("eval"):

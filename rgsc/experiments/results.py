@@ -149,9 +149,11 @@ def status_table(profile: str, store: RunStore | None = None) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-def _like(spec: RunSpec, *, method: bool) -> str:
-    """What a run's cost depends on: its spec less the seed and the training setting (and,
-    with ``method=False``, less the method and its curriculum)."""
+def spec_kind(spec: RunSpec, *, method: bool = True) -> str:
+    """A run's kind: its spec less the seed and the training setting (and, with
+    ``method=False``, less the method and its curriculum). Runs of one kind cost the same
+    and run the same code: the status table estimates from them, and
+    ``benchmarks/replay_records.py`` replays one of each."""
     d = spec.to_json_dict()
     drop = ("seed", "variables") if method else ("seed", "variables", "method", "curriculum")
     return json.dumps({k: v for k, v in d.items() if k not in drop}, sort_keys=True)
@@ -163,11 +165,11 @@ def _cost_estimates(finished: list[tuple[RunSpec, float]]):
     by: dict[tuple[bool, str], list[float]] = {}
     for spec, secs in finished:
         for method in (True, False):
-            by.setdefault((method, _like(spec, method=method)), []).append(secs)
+            by.setdefault((method, spec_kind(spec, method=method)), []).append(secs)
 
     def estimate(spec: RunSpec) -> float | None:
         for method in (True, False):
-            like = by.get((method, _like(spec, method=method)))
+            like = by.get((method, spec_kind(spec, method=method)))
             if like:
                 return float(np.median(like))
         return None

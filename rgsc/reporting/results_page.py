@@ -29,7 +29,7 @@ from rgsc.experiments.results import HIGHER_IS_BETTER, status_table
 from rgsc.experiments.store import atomic_write_text
 from rgsc.paths import ROOT, output_dirs
 from rgsc.reporting.ablation import ablation_report
-from rgsc.reporting.claims import CONTRADICTED, SUPPORTED, paper_self_test
+from rgsc.reporting.claims import CONTRADICTED, SUPPORTED, paper_self_test, withhold_unfinished
 from rgsc.reporting.context import ReportContext
 from rgsc.reporting.paper import PAPER_TABLE_NAMES
 from rgsc.reporting.tables import METHOD_NAMES, TableReport, report
@@ -493,9 +493,11 @@ def results_markdown(
     ceiling: pd.DataFrame,
     page: Path | None = None,
 ) -> str:
-    """The whole page as text (see the module docstring). ``verdicts`` as
-    :func:`~rgsc.reporting.claims.check_claims` gives them by default: claims on unfinished
-    experiments already waiting, which the page shows as they are."""
+    """The whole page as text (see the module docstring), from ``verdicts`` as
+    :func:`~rgsc.reporting.claims.check_claims` gives them. A claim on an experiment with
+    unfinished runs shows as waiting even where ``verdicts`` were read with ``partial=True``:
+    the page reports results, never a look at a sweep under way."""
+    verdicts = withhold_unfinished(verdicts, ctx)
     page = page or results_path(ctx)
     prov = _provenance(ctx)
     lines = [
