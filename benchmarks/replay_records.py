@@ -8,7 +8,8 @@ training setting: :func:`rgsc.experiments.results.spec_kind`) in a store, a few 
 each, where ``make bench-quick`` retrains the whole quick profile. The same code gives other
 bits on another CPU (its matmul kernels sum in another order), so only records made on this
 machine's CPU (``timings.json``'s ``machine``; ``--machine`` names another) are replayed;
-where the store has none, the check says so and fails, since it compared nothing.
+where the store has none, the check says so and fails, since it compared nothing. The
+result, record by record, is written to ``benchmarks/results/replay_records.json``.
 
     python benchmarks/replay_records.py                       # data/runs/paper, ~3 min
     python benchmarks/replay_records.py --reference data/runs/quick --per-kind 2
@@ -30,7 +31,7 @@ from benchmarks.quick_wallclock import csv_rows  # noqa: E402
 from rgsc.experiments.results import spec_kind  # noqa: E402
 from rgsc.experiments.runner import execute  # noqa: E402
 from rgsc.experiments.spec import RunSpec  # noqa: E402
-from rgsc.experiments.store import RunStore, read_record_text  # noqa: E402
+from rgsc.experiments.store import RunStore, atomic_write_text, read_record_text  # noqa: E402
 from rgsc.machine import machine_label  # noqa: E402
 
 #: The parts of ``curriculum.json`` whose leading rows a shorter run must reproduce.
@@ -96,6 +97,11 @@ def main(argv: list[str] | None = None) -> int:
         "use it where you know which CPU made them, e.g. records older than the label's "
         "CPU generation",
     )
+    ap.add_argument(
+        "--out",
+        default=str(ROOT / "benchmarks" / "results" / "replay_records.json"),
+        help="where the result is written (default: benchmarks/results/replay_records.json)",
+    )
     ap.add_argument("--per-kind", type=int, default=1, help="records replayed per kind")
     ap.add_argument("--episodes", type=int, default=12, help="the replay's episode budget")
     ap.add_argument("--steps", type=int, default=3000, help="its budget where runs count steps")
@@ -117,25 +123,35 @@ def main(argv: list[str] | None = None) -> int:
     if not specs:
         print(f"no complete record in {args.reference} was made on {machine}: nothing compared")
         return 2
-    failed = 0
+    rows = []
     with tempfile.TemporaryDirectory(prefix="rgsc-replay-") as tmp:
         store = RunStore(tmp)
         for spec in specs:
             short = shortened(spec, args.episodes, args.steps)
             t0 = time.perf_counter()
             execute(short, store)
-            verdict = compare_prefix(store.run_dir(short), ref.run_dir(spec))
-            failed += verdict != "same"
-            curriculum = json.dumps(spec.to_json_dict().get("curriculum", {}))
-            seconds = time.perf_counter() - t0
+            row = {
+                "verdict": compare_prefix(store.run_dir(short), ref.run_dir(spec)),
+                "hash": spec.hash,
+                "env": spec.env_id,
+                "train": spec.train_label,
+                "curriculum": spec.to_json_dict().get("curriculum", {}),
+                "seconds": round(time.perf_counter() - t0, 1),
+            }
+            rows.append(row)
             print(
-                f"{verdict:<8} {spec.hash} {spec.env_id} {spec.train_label} "
-                f"curriculum={curriculum} ({seconds:.0f} s)",
+                f"{row['verdict']:<8} {spec.hash} {spec.env_id} {spec.train_label} "
+                f"curriculum={json.dumps(row['curriculum'])} ({row['seconds']:.0f} s)",
                 flush=True,
             )
+    same = sum(r["verdict"] == "same" for r in rows)
     made = "" if machine == here else f" (records made on {machine})"
-    print(f"{len(specs) - failed} of {len(specs)} records replayed the same on {here}{made}")
-    return 1 if failed else 0
+    print(f"{same} of {len(rows)} records replayed the same on {here}{made}")
+    result = {"replayed_on": here, "records_made_on": machine, "reference": args.reference,
+              "episodes": args.episodes, "steps": args.steps, "same": same,
+              "replayed": len(rows), "records": rows}  # fmt: skip
+    atomic_write_text(Path(args.out), json.dumps(result, indent=1) + "\n")
+    return 1 if same < len(rows) else 0
 
 
 if __name__ == "__main__":

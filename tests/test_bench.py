@@ -133,10 +133,13 @@ def test_replay_records_checks_the_start_of_each_record(tmp_path, method, capsys
     from benchmarks import replay_records as rr
 
     spec, store = _short_record(tmp_path, method)
-    args = ["--reference", str(store.root), "--steps", "150"]
+    out_json = tmp_path / "replay.json"
+    args = ["--reference", str(store.root), "--steps", "150", "--out", str(out_json)]
     assert rr.main(args) == 0
     out = capsys.readouterr().out
     assert f"same     {spec.hash}" in out and "1 of 1 records replayed the same" in out
+    result = json.loads(out_json.read_text())
+    assert (result["same"], result["replayed"], result["records"][0]["hash"]) == (1, 1, spec.hash)
 
     ref, new = store.run_dir(spec), tmp_path / "new"
     new.mkdir()
@@ -161,6 +164,8 @@ def test_replay_records_checks_the_start_of_each_record(tmp_path, method, capsys
     # --machine names the records to replay where this machine's label is not theirs
     assert rr.main([*args, "--machine", made_on]) == 1  # the seed is still another
     assert f"on another machine (records made on {made_on})" in capsys.readouterr().out
+    result = json.loads(out_json.read_text())
+    assert result["records_made_on"] == made_on and result["records"][0]["verdict"] != "same"
 
 
 def test_replay_records_keeps_bandit_steps_whole():
