@@ -53,6 +53,11 @@ def test_sweep_is_deterministic_and_resumes(tmp_path):
     # the same specs in another store (one worker, another order) give identical records
     assert run_sweep(specs[::-1], b, workers=1, progress=False).ok
     _same_records(a, b, specs)
+    # each record says what it cost: wall-clock seconds, and its process's CPU seconds
+    for s in specs:
+        t = b.load_json(s, "timings.json")
+        assert 0 < t["cpu_s"] <= t["total_s"] * 1.05 + 0.05 and t["machine"]
+        assert t["total_s"] >= t["train_s"]
 
 
 def test_partial_and_corrupted_runs_are_redone(tmp_path):

@@ -156,7 +156,7 @@ def _train_and_record(spec: RunSpec, store: RunStore, d, save_weights: bool) -> 
         raise RuntimeError(f"injected fault in run {spec.hash}")
     if fault == "kill":
         os.kill(os.getpid(), signal.SIGKILL)
-    t_start = time.perf_counter()
+    t_start, cpu_start = time.perf_counter(), time.process_time()
     started = _utc_now()
     config = spec.agent_config()
     agent = DDPG.for_env(spec.env_id, config, seed=spec.seed)
@@ -215,6 +215,9 @@ def _train_and_record(spec: RunSpec, store: RunStore, d, save_weights: bool) -> 
         "checkpoint_eval_s": eval_s,
         "final_eval_s": final_eval_s,
         "total_s": time.perf_counter() - t_start,
+        # This process's CPU seconds: what the run cost, where total_s also counts the time
+        # other work on the machine held the core.
+        "cpu_s": time.process_time() - cpu_start,
         "env_steps": int(agent.global_step),
         "episodes": int(len(curve)),
         "pid": os.getpid(),

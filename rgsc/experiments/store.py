@@ -8,7 +8,8 @@ Layout of ``<store>/<hash>/``::
     eval.csv          tidy evaluation rows of the final policy
     curriculum.json   the curriculum's history (probabilities at every bandit step)
     timings.json      wall-clock seconds: training, curriculum evaluations, final evaluation;
-                      env steps; when the run started and finished (UTC)
+                      the process's CPU seconds; env steps; when the run started and finished
+                      (UTC) and on which machine
     policy/           the actor weights + config JSON (optional)
     DONE              completion marker: JSON with the SHA-256 of every file above
 
