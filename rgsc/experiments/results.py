@@ -151,9 +151,9 @@ def status_table(profile: str, store: RunStore | None = None) -> pd.DataFrame:
 
 def spec_kind(spec: RunSpec, *, method: bool = True) -> str:
     """A run's kind: its spec less the seed and the training setting (and, with
-    ``method=False``, less the method and its curriculum). Runs of one kind cost the same
-    and run the same code: the status table estimates from them, and
-    ``benchmarks/replay_records.py`` replays one of each."""
+    ``method=False``, less the method and its curriculum). Runs of one kind run the same
+    code and cost about the same: the status table estimates a missing run's hours from
+    those like it, and ``benchmarks/replay_records.py`` replays one of each kind."""
     d = spec.to_json_dict()
     drop = ("seed", "variables") if method else ("seed", "variables", "method", "curriculum")
     return json.dumps({k: v for k, v in d.items() if k not in drop}, sort_keys=True)
