@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 import platform
+import re
 from functools import cache
 from pathlib import Path
 from typing import Any
@@ -58,3 +59,9 @@ def machine_label() -> str:
     m = machine_info()
     cpu = ", ".join(x for x in (m["cpu"], m["cpu_generation"]) if x)
     return f"{m['node']} ({cpu}, {m['cores']} cores)"
+
+
+def names_generation(label: str) -> bool:
+    """Whether a machine label names the CPU's generation (labels made before it was
+    recorded do not)."""
+    return re.search(r", family \S+ model \S+, \d+ cores\)$", label) is not None

@@ -48,7 +48,9 @@ def test_machine_label_names_the_cpu_generation(monkeypatch, tmp_path, cpuinfo, 
     monkeypatch.setattr(machine, "CPUINFO", tmp_path / "cpuinfo")
     machine.machine_info.cache_clear()
     try:
-        assert machine.machine_label() == f"{platform.node()} ({cpu}, {os.cpu_count()} cores)"
+        label = machine.machine_label()
+        assert label == f"{platform.node()} ({cpu}, {os.cpu_count()} cores)"
+        assert machine.names_generation(label) == ("family" in cpu)
         assert ("avx512f" in machine.cpu_flags()) == ("avx512f" in cpuinfo)
     finally:
         machine.machine_info.cache_clear()

@@ -681,6 +681,17 @@ def test_results_page_counts_runs_per_machine_and_unrecorded_budget_runs_apart()
         "They were made between t0 and t1 (UTC): 4 on A, 2 on B; 1 run of the budget study "
         "predates recording their machine and date."
     )
+    # labels with and without the CPU's generation: the older kind is explained
+    prov["per_machine"] = {
+        "vm (AMD EPYC, 2 cores)": 4,
+        "vm (AMD EPYC, family 25 model 17, 2 cores)": 2,
+    }
+    assert _runs_sentence(prov, "paper").endswith(
+        "4 on vm (AMD EPYC, 2 cores), 2 on vm (AMD EPYC, family 25 model 17, 2 cores); 1 run "
+        "of the budget study predates recording their machine and date. A label without the "
+        "CPU's generation (`family F model M`) predates its recording, and its model name "
+        "alone can cover more than one generation."
+    )
     prov.update(per_machine={}, budget_total=0)
     assert _runs_sentence(prov, "paper") == (
         "**5 of 9 runs** of the `paper` profile are finished. Their records do not name their "

@@ -27,6 +27,7 @@ from rgsc.experiments.profiles import (
 )
 from rgsc.experiments.results import HIGHER_IS_BETTER, status_table
 from rgsc.experiments.store import atomic_write_text
+from rgsc.machine import names_generation
 from rgsc.paths import ROOT, output_dirs
 from rgsc.reporting.ablation import ablation_report
 from rgsc.reporting.claims import CONTRADICTED, SUPPORTED, paper_self_test, withhold_unfinished
@@ -137,7 +138,14 @@ def _runs_sentence(prov: dict[str, object], profile: str) -> str:
         made = f" on {next(iter(per))}"
     else:
         made = ": " + ", ".join(f"{n} on {m}" for m, n in per.items())
-    return f"{out} They were made{when}{made}{_unrecorded(prov)}."
+    out = f"{out} They were made{when}{made}{_unrecorded(prov)}."
+    generations = [names_generation(m) for m in per]
+    if any(generations) and not all(generations):
+        out += (
+            " A label without the CPU's generation (`family F model M`) predates its "
+            "recording, and its model name alone can cover more than one generation."
+        )
+    return out
 
 
 def _unrecorded(prov: dict[str, object]) -> str:
