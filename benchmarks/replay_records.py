@@ -49,6 +49,11 @@ def shortened(spec: RunSpec, episodes: int, steps: int) -> RunSpec:
     return dataclasses.replace(spec, budget_episodes=min(episodes, spec.budget_episodes))
 
 
+def _first_difference(rows: list, ref: list) -> int:
+    """The index of the first of ``rows`` that ``ref`` does not hold at the same place."""
+    return next(i for i, r in enumerate(rows) if i >= len(ref) or ref[i] != r)
+
+
 def compare_prefix(new: Path, ref: Path) -> str:
     """``same`` when the short run ``new`` is the start of record ``ref``, else ``differs:
     <what>``."""
@@ -57,14 +62,14 @@ def compare_prefix(new: Path, ref: Path) -> str:
     if new_curve is None or ref_curve is None or len(new_curve) < 2:
         bad.append("curve.csv (missing or empty)")
     elif new_curve[0] != ref_curve[0] or ref_curve[: len(new_curve)] != new_curve:
-        row = next(i for i, r in enumerate(new_curve) if i >= len(ref_curve) or ref_curve[i] != r)
-        bad.append(f"curve.csv (from row {row})")
+        bad.append(f"curve.csv (from row {_first_difference(new_curve, ref_curve)})")
     new_cur = json.loads(read_record_text(new / "curriculum.json"))
     ref_cur = json.loads(read_record_text(ref / "curriculum.json"))
     for key in CURRICULUM_ROWS:
-        rows = new_cur.get(key, [])
-        if ref_cur.get(key, [])[: len(rows)] != rows:
-            bad.append(f"curriculum.json {key}")
+        rows, ref_rows = new_cur.get(key, []), ref_cur.get(key, [])
+        if ref_rows[: len(rows)] != rows:
+            row = _first_difference(rows, ref_rows) + 1  # rows count from 1, as the curve's do
+            bad.append(f"curriculum.json {key} (from row {row})")
     return "same" if not bad else "differs: " + ", ".join(bad)
 
 

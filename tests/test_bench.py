@@ -150,6 +150,13 @@ def test_replay_records_checks_the_start_of_each_record(tmp_path, method, capsys
     curve.loc[1, "return"] += 1.0
     curve.head(2).to_csv(new / "curve.csv", index=False)
     assert rr.compare_prefix(new, ref) == "differs: curve.csv (from row 2)"
+    if method == "rgsc":  # a bandit step that differs is named by its row, counted from 1
+        cur = json.loads((ref / "curriculum.json").read_text())
+        cur["history"][1]["raw_payoff"] += 1e-12
+        (new / "curriculum.json").write_text(json.dumps(cur))
+        assert rr.compare_prefix(new, ref) == (
+            "differs: curve.csv (from row 2), curriculum.json history (from row 2)"
+        )
 
     short = rr.shortened
     monkeypatch.setattr(rr, "shortened", lambda s, episodes, steps: dataclasses.replace(
