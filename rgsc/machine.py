@@ -10,6 +10,9 @@ from pathlib import Path
 from typing import Any
 
 CPUINFO = Path("/proc/cpuinfo")
+#: How a label names the CPU's generation: ``/proc/cpuinfo``'s ``cpu family`` and ``model``.
+GENERATION = "family {family} model {model}"
+_GENERATION_RE = re.compile(GENERATION.format(family=r"\S+", model=r"\S+"))
 
 
 def _cpuinfo(field: str) -> str | None:
@@ -30,7 +33,7 @@ def cpu_generation() -> str | None:
     differently (a record made on one EPYC VM replays on another, AVX-512 one with its bandit
     probabilities 1 ulp apart), so the label names the generation too."""
     family, model = _cpuinfo("cpu family"), _cpuinfo("model")
-    return f"family {family} model {model}" if family and model else None
+    return GENERATION.format(family=family, model=model) if family and model else None
 
 
 @cache
@@ -63,5 +66,6 @@ def machine_label() -> str:
 
 def names_generation(label: str) -> bool:
     """Whether a machine label names the CPU's generation (labels made before it was
-    recorded do not)."""
-    return re.search(r", family \S+ model \S+, \d+ cores\)$", label) is not None
+    recorded do not): the field before ``N cores`` in the label's parentheses."""
+    fields = label.removesuffix(")").split(", ")
+    return len(fields) >= 3 and _GENERATION_RE.fullmatch(fields[-2]) is not None
