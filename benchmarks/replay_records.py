@@ -152,13 +152,13 @@ def main(argv: list[str] | None = None) -> int:
             )
     same = sum(r["verdict"] == "same" for r in rows)
     made = "" if machine == here else f" (records made on {machine})"
+    # NumPy picks its vector kernels by instruction set, which can move the curriculum's last
+    # bits (docs/decisions.md); a replay run with some switched off says so in its result.
     disabled = os.environ.get("NPY_DISABLE_CPU_FEATURES")
     made += f" with NumPy's {disabled} kernels off" if disabled else ""
     print(f"{same} of {len(rows)} records replayed the same on {here}{made}")
-    # NumPy picks its vector kernels by instruction set, which can move the curriculum's last
-    # bits (docs/decisions.md); a replay run with some switched off says so in its result.
     result = {"replayed_on": here, "records_made_on": machine, "reference": args.reference,
-              "numpy_disabled_cpu_features": os.environ.get("NPY_DISABLE_CPU_FEATURES"),
+              "numpy_disabled_cpu_features": disabled,
               "episodes": args.episodes, "steps": args.steps, "same": same,
               "replayed": len(rows), "records": rows}  # fmt: skip
     atomic_write_text(Path(args.out), json.dumps(result, indent=1) + "\n")

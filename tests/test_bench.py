@@ -135,11 +135,13 @@ def test_replay_records_checks_the_start_of_each_record(tmp_path, method, capsys
     spec, store = _short_record(tmp_path, method)
     out_json = tmp_path / "replay.json"
     args = ["--reference", str(store.root), "--steps", "150", "--out", str(out_json)]
+    monkeypatch.delenv("NPY_DISABLE_CPU_FEATURES", raising=False)
     assert rr.main(args) == 0
     out = capsys.readouterr().out
     assert f"same     {spec.hash}" in out and "1 of 1 records replayed the same" in out
     result = json.loads(out_json.read_text())
     assert (result["same"], result["replayed"], result["records"][0]["hash"]) == (1, 1, spec.hash)
+    assert result["numpy_disabled_cpu_features"] is None
 
     ref, new = store.run_dir(spec), tmp_path / "new"
     new.mkdir()
@@ -168,11 +170,15 @@ def test_replay_records_checks_the_start_of_each_record(tmp_path, method, capsys
     monkeypatch.setattr(rr, "machine_label", lambda: "another machine")
     assert rr.main(args) == 2
     assert "nothing compared" in capsys.readouterr().out
-    # --machine names the records to replay where this machine's label is not theirs
+    # --machine names the records to replay where this machine's label is not theirs, and a
+    # replay with NumPy kernels switched off (read by NumPy at import) names them
+    monkeypatch.setenv("NPY_DISABLE_CPU_FEATURES", "X86_V4")
     assert rr.main([*args, "--machine", made_on]) == 1  # the seed is still another
-    assert f"on another machine (records made on {made_on})" in capsys.readouterr().out
+    out = capsys.readouterr().out
+    assert f"on another machine (records made on {made_on}) with NumPy's X86_V4 kernels off" in out
     result = json.loads(out_json.read_text())
     assert result["records_made_on"] == made_on and result["records"][0]["verdict"] != "same"
+    assert result["numpy_disabled_cpu_features"] == "X86_V4"
 
 
 def test_replay_records_keeps_bandit_steps_whole():
