@@ -9,7 +9,8 @@ each, where ``make bench-quick`` retrains the whole quick profile. The same code
 bits on another CPU (its matmul kernels sum in another order), so only records made on this
 machine's CPU (``timings.json``'s ``machine``; ``--machine`` names another) are replayed;
 where the store has none, the check says so and fails, since it compared nothing. The
-result, record by record, is written to ``benchmarks/results/replay_records.json``.
+result, record by record, is written to ``benchmarks/results/replay_records.json`` (or
+``--out``); it names the NumPy kernels ``NPY_DISABLE_CPU_FEATURES`` switched off, if any.
 
     python benchmarks/replay_records.py                       # data/runs/paper, ~3 min
     python benchmarks/replay_records.py --reference data/runs/quick --per-kind 2
