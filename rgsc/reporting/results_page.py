@@ -270,6 +270,9 @@ def _physics_section(ceiling: pd.DataFrame) -> list[str]:
     return out
 
 
+_COUNT_COLUMNS = {"oracle_env_steps", "rgsc_env_steps", "rgsc_eval_env_steps", "n_trials"}
+
+
 def _compute_section(ctx: ReportContext, compute: pd.DataFrame) -> list[str]:
     status = status_table(ctx.profile, ctx.store)
     status = status[["experiment", "done", "total", "hours", "hours_left"]].rename(
@@ -287,6 +290,9 @@ def _compute_section(ctx: ReportContext, compute: pd.DataFrame) -> list[str]:
             "rgsc_s", "rgsc_curriculum_eval_s", "ratio", "ratio_ci_low", "ratio_ci_high",
             "overhead_s", "n_trials"]  # fmt: skip
     have = [c for c in cols if c in compute.columns]
+    shown = compute[have].copy()
+    for c in _COUNT_COLUMNS.intersection(have):  # counts, not measurements: no decimals
+        shown[c] = [_int(v, "–") for v in shown[c]]
     if have:
         out += ["One RGSC run against the oracle's whole grid, per trial: env steps and seconds "
                 "of training and, for RGSC, of its curriculum evaluations (pre- and "
@@ -294,7 +300,7 @@ def _compute_section(ctx: ReportContext, compute: pd.DataFrame) -> list[str]:
                 "a machine (`seconds_on`) that ran the whole grid and RGSC runs, since CPUs "
                 "differ in speed; `overhead_s` is RGSC's evaluation seconds over its training "
                 "seconds, within each run:", "",
-                markdown_table(compute[have], digits=3), ""]  # fmt: skip
+                markdown_table(shown, digits=3), ""]  # fmt: skip
     cost = ctx.results_dir / "budget_cost.csv"
     if cost.exists():
         out += [f"The profile's estimated cost at its budgets, from the budget study's measured "
