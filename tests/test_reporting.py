@@ -352,6 +352,8 @@ def test_differences_give_each_contradicted_claim_the_reasons_its_records_show()
     pymunk = text.split("- **1b**")[1].split("\n\n")[0]
     assert "did not reach twice rgsc/PymunkPendulum-v0's budget" in pymunk
     assert "stand-in" in pymunk and "ceiling" not in pymunk and "η" not in pymunk
+    assert results_page._budget_caveat("rgsc/Pendulum-v0", rule) is None  # a checked plateau
+    assert results_page._budget_caveat("rgsc/BallPush-v0", rule) is None  # not in the study
     none = results_page._differences_section(verdicts[verdicts["verdict"] != "contradicted"],
                                               ceiling, rule)  # fmt: skip
     assert "No claim is contradicted by the finished tables." in none
@@ -416,6 +418,14 @@ def test_results_page_shows_unfinished_tables_as_run_counts(tmp_path):
     assert f"**{n5 - 1} of {n5} runs** are finished" in section and "|" not in section
     t1 = text.split("### Table 1")[1].split("###")[0]
     assert "| train \\ test mass |" in t1 and "The paper's:" in t1
+    assert "Budget:" not in t1  # no budget study has run in this store
+    # a finished table whose env's budget is no plateau says so beside its numbers
+    unsettled = pd.DataFrame(
+        {"settles_within_cap": [False], "plateau_step": [np.nan], "twice_checked": [True]},
+        index=["rgsc/Pendulum-v0"],
+    )
+    t1 = "\n".join(results_page._table_section(tables.report("table1", c), page, unsettled))
+    assert "- Budget: rgsc/Pendulum-v0's curves do not settle within the budget" in t1
     assert "## Claims" in text and "| 4a′ |" in text
     assert "## The claims on the paper's own tables" in text
     physics = text.split("## Physics check")[1].split("\n## ")[0]

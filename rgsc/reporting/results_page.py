@@ -162,7 +162,7 @@ def _unrecorded(prov: dict[str, object]) -> str:
     return f"; {' and '.join(parts)} {verb} recording their machine and date"
 
 
-def _table_section(rep: TableReport, page: Path) -> list[str]:
+def _table_section(rep: TableReport, page: Path, rule: pd.DataFrame) -> list[str]:
     exp = rep.exp
     out = [f"### {exp.title}", ""]
     if rep.runs_done < rep.runs_total:
@@ -186,6 +186,8 @@ def _table_section(rep: TableReport, page: Path) -> list[str]:
         out += ["Average over test settings, mean and 95% bootstrap interval over trials:", ""]
         out += [markdown_table(iv, digits=3), ""]
     out += [f"- {n}" for n in rep.notes]
+    if caveat := _budget_caveat(exp.env_id, rule):
+        out += [f"- Budget: {caveat}"]
     fig = rep.ctx.figures_dir / f"{rep.name}_checkpoints.png"
     if fig.exists():
         out += [f"- Test {exp.metric} at training checkpoints: [{fig.name}]({_rel(fig, page)})"]
@@ -399,6 +401,22 @@ def _budget_rule(ctx: ReportContext) -> pd.DataFrame:
     return budgets.suggested_budgets(budgets.plateau_table(frame), ctx).set_index("env_id")
 
 
+def _budget_caveat(env: str, rule: pd.DataFrame) -> str | None:
+    """Why ``env``'s budget is not a confirmed plateau, from the budget rule's row (None
+    where it is, or where the profile has no budget study)."""
+    if env not in rule.index:
+        return None
+    r = rule.loc[env]
+    if not r["settles_within_cap"] or pd.isna(r["plateau_step"]):
+        return f"{env}'s curves do not settle within the budget this profile affords (Budgets)"
+    if not r["twice_checked"]:
+        return (
+            f"the budget study did not reach twice {env}'s budget, so its plateau is not "
+            "confirmed (Budgets)"
+        )
+    return None
+
+
 def _reasons(
     claim: pd.Series, verdicts: pd.DataFrame, ceiling: pd.DataFrame, rule: pd.DataFrame
 ) -> list[str]:
@@ -420,18 +438,8 @@ def _reasons(
             "the reference controller does on the same protocol (physics check)"
         )
     for env in envs:
-        if env in rule.index:
-            r = rule.loc[env]
-            if not r["settles_within_cap"] or pd.isna(r["plateau_step"]):
-                out.append(
-                    f"*budget*: {env}'s curves do not settle within the budget this "
-                    "profile affords (Budgets)"
-                )
-            elif not r["twice_checked"]:
-                out.append(
-                    f"*budget*: the budget study did not reach twice {env}'s budget, so "
-                    "its plateau is not confirmed (Budgets)"
-                )
+        if caveat := _budget_caveat(env, rule):
+            out.append(f"*budget*: {caveat}")
         if env in STAND_INS:
             out.append(f"*stand-in engine*: {env} is a pymunk stand-in for the paper's Unity task")
     cid = str(claim["id"])
@@ -489,7 +497,7 @@ def _differences_section(
         "- **Budget.** The paper does not say how long it trains. Ours come from the budget "
         "study below, not from the paper; where the study does not reach twice a budget, "
         "a probed setting never learns, or an env's curves do not settle within the "
-        "longest budget the profile affords, its table says so.",
+        "longest budget the profile affords, its table and the Budgets table say so.",
         "- **Stand-in engines.** The paper's Unity pendulum and ball-push are replaced by "
         "pymunk versions (`docs/decisions.md`); their absolute numbers are not the paper's "
         "engine's.",
@@ -538,7 +546,7 @@ def results_markdown(
         lines += [f"## Tables: {title}", ""]
         for name in names:
             if name in PAPER_TABLE_NAMES:
-                lines += _table_section(report(name, ctx), page)
+                lines += _table_section(report(name, ctx), page, rule)
     lines += _differences_section(verdicts, ceiling, rule)
     lines += _heatmap_section(ctx, page)
     lines += _ablation_section(ctx, page)
