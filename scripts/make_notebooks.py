@@ -203,8 +203,17 @@ def curricula_notebook() -> dict:
             'curricula = figures.curriculum_frame(["fig1", "fig6", "table3", "table4", '
             '"table5"], ctx)\ncurricula',
         ),
-        ("md", "## Save"),
-        ("code", 'ctx.save_table(curricula, "curricula", index=False)'),
+        (
+            "md",
+            "## Save\n\nGzip-compressed, probabilities to 6 significant digits: cart-pole's "
+            "curricula take thousands of bandit steps (one per episode). Each run's "
+            "`curriculum.json` holds every digit.",
+        ),
+        (
+            "code",
+            'ctx.save_table(curricula, "curricula", index=False, compressed=True, '
+            'float_format="%.6g")',
+        ),
         ("md", "## Figure 1"),
         ("code", 'figures.curriculum_heatmaps("fig1", ctx)'),
         ("md", "## Figure 6"),
@@ -224,7 +233,7 @@ def curricula_notebook() -> dict:
         ),
         ("code", 'claims.style_claims(claims.claims_for("fig1", ctx))'),
     ]
-    outputs = _meta(["curricula"]) + [
+    outputs = ["{results}/curricula.csv.gz", "{results}/curricula.meta.json"] + [
         f"{{figures}}/{s}.{fmt}"
         for s in ("fig1_curricula", "fig6_curricula", "fig_eta1_curricula", "curricula_mean")
         for fmt in ("png", "svg")

@@ -56,10 +56,13 @@ def _eval_rows(spec: RunSpec, rng: np.random.Generator) -> list[dict]:
     return rows
 
 
-def _curve(spec: RunSpec, rng: np.random.Generator) -> pd.DataFrame:
+def _curve(spec: RunSpec, rng: np.random.Generator, bandit_steps: int) -> pd.DataFrame:
+    """Training episodes; a bandit run's (``bandit_steps`` > 0) cover its history's steps,
+    at least one episode each, as real records do."""
     settings = settings_of(spec)
+    n = max(spec.budget_episodes, bandit_steps)
     rows = []
-    for ep in range(1, spec.budget_episodes + 1):
+    for ep in range(1, n + 1):
         i = int(rng.integers(len(settings)))
         rows.append(
             {
@@ -70,7 +73,7 @@ def _curve(spec: RunSpec, rng: np.random.Generator) -> pd.DataFrame:
                 **settings[i],
                 "return": -1000.0 + 10 * ep + rng.normal(),
                 "length": 300,
-                "bandit_step": 0,
+                "bandit_step": 1 + (ep - 1) * bandit_steps // n if bandit_steps else 0,
                 "wall_time": 0.1 * ep,
             }
         )
@@ -120,8 +123,9 @@ def fabricate_store(root, profile: str, *, steps: int = 12) -> RunStore:
         rng = np.random.default_rng(int(spec.hash, 16) % 2**32)
         d = store.begin(spec)
         atomic_write_text(d / "eval.csv", pd.DataFrame(_eval_rows(spec, rng)).to_csv(index=False))
-        atomic_write_text(d / "curve.csv", _curve(spec, rng).to_csv(index=False))
         bandit = spec.method in ("rgsc", "td")
+        curve = _curve(spec, rng, steps if bandit else 0)
+        atomic_write_text(d / "curve.csv", curve.to_csv(index=False))
         hist = _history(spec, rng, steps) if bandit else []
         atomic_write_json(
             d / "curriculum.json",

@@ -389,8 +389,9 @@ def test_the_whole_smoke_pipeline(smoke_pipeline):
     ablation = pd.read_csv(dirs.results / "ablation_k.csv", index_col=0)
     assert list(ablation.columns[:3]) == ["oracle", "K = 1", "K = 2"]  # smoke's K is 2
     assert ablation[["K = 1", "K = 2"]].notna().all().all()
-    curricula = pd.read_csv(dirs.results / "curricula.csv")
-    assert curricula["run"].nunique() >= 2
+    curricula = pd.read_csv(dirs.results / "curricula.csv.gz")
+    assert curricula["run"].nunique() >= 2 and curricula["env_step"].gt(0).all()
+    assert not (dirs.results / "curricula.csv").exists()
     assert set(pd.read_csv(dirs.results / "claims.csv")["eta"].dropna()) == {
         "0.03 (default)",
         "1 (as printed)",

@@ -248,6 +248,73 @@ def test_curriculum_frame(ctx):
     assert set(cart["setting"]) == {"cart_mass=1", "cart_mass=3", "cart_mass=5"}
     assert np.allclose(cart.groupby(["run", "step"])["probability"].sum(), 1.0)
     assert df[df["experiment"] == "fig1"]["run"].nunique() == PROFILES["smoke"].figure_runs["fig1"]
+    # env_step: where each bandit step ended in its run's learning curve
+    run = joint["run"].iloc[0]
+    spec = next(s for s in experiment_specs("fig1", ctx.profile) if s.hash == run)
+    ends = ctx.store.load_curve(spec).groupby("bandit_step")["env_step"].max()
+    mine = joint[joint["run"] == run].drop_duplicates("step").set_index("step")["env_step"]
+    assert mine.to_dict() == ends.to_dict()
+
+
+def _tidy(run: str, ends: list[int], probs: list[float]) -> pd.DataFrame:
+    """:func:`figures.curriculum_frame` rows of one run with one arm: bandit step ``t`` ended
+    at env step ``ends[t - 1]`` with probability ``probs[t - 1]``."""
+    return pd.DataFrame(
+        {"experiment": "table4", "run": run, "method": "rgsc", "trial": 0,
+         "step": range(1, len(ends) + 1), "env_step": ends, "variable": "joint",
+         "setting": "mass=1", "probability": probs, "drawn": True}
+    )  # fmt: skip
+
+
+def test_progress_frame_puts_runs_on_one_axis():
+    # a: 4 equal bandit steps (each ends a quarter of training): its steps are the columns
+    # b: 5 steps, 3 in the first quarter (short early episodes), 2 in the last
+    a = _tidy("a", [25, 50, 75, 100], [0.1, 0.2, 0.3, 0.4])
+    b = _tidy("b", [10, 20, 25, 90, 100], [0.5, 0.6, 0.7, 0.8, 0.9])
+    out = figures.progress_frame(pd.concat([a, b]), bins=4)
+    got = {(r.run, r.step): r.probability for r in out.itertuples()}
+    assert got == pytest.approx(
+        {("a", 1): 0.1, ("a", 2): 0.2, ("a", 3): 0.3, ("a", 4): 0.4, ("b", 1): 0.6, ("b", 4): 0.85}
+    )  # b: one row per quarter it has steps in, their mean; none in its 2nd and 3rd
+    # a run's last step is 100%; a step ending a hair past a quarter falls in the next one
+    c = figures.progress_frame(_tidy("c", [1, 301, 1200], [0.2, 0.3, 0.4]), bins=4)
+    assert list(c["step"]) == [1, 2, 4]
+
+
+def test_save_table_compressed_gives_the_same_bytes_and_one_file(ctx):
+    frame = pd.DataFrame({"x": [1, 2], "p": [1 / 3, 2 / 3]})
+    plain = ctx.save_table(frame, "packing", index=False)
+    assert plain.name == "packing.csv"
+    packed = ctx.save_table(frame, "packing", index=False, compressed=True, float_format="%.6g")
+    assert packed.name == "packing.csv.gz" and not plain.exists()  # a table has one file
+    first = packed.read_bytes()
+    ctx.save_table(frame, "packing", index=False, compressed=True, float_format="%.6g")
+    assert packed.read_bytes() == first  # no time stamp in the gzip header
+    back = pd.read_csv(packed)
+    assert list(back["p"]) == [0.333333, 0.666667]
+    meta = json.loads((ctx.results_dir / "packing.meta.json").read_text())
+    assert meta["float_format"] == "%.6g"
+    ctx.save_table(frame, "packing", index=False)
+    assert plain.exists() and not packed.exists()
+    assert "float_format" not in json.loads((ctx.results_dir / "packing.meta.json").read_text())
+
+
+@pytest.mark.parametrize("steps", [10, figures.RASTER_CELLS])
+def test_large_heatmaps_are_drawn_as_images_in_the_svg(steps, tmp_path):
+    import io
+
+    import matplotlib.pyplot as plt
+
+    frame = pd.concat(
+        _tidy("a", list(range(1, steps + 1)), [p] * steps).assign(setting=f"mass={m}")
+        for m, p in ((1, 0.4), (2, 0.6))
+    )
+    fig, ax = plt.subplots()
+    figures._heat(ax, frame, ["mass=1", "mass=2"], "", cbar=False, span=0.2)
+    buf = io.StringIO()
+    fig.savefig(buf, format="svg")
+    plt.close(fig)
+    assert ("<image" in buf.getvalue()) == (2 * steps > figures.RASTER_CELLS)
 
 
 def test_compute_cost(ctx):

@@ -256,9 +256,15 @@ def write_record_text(path: Path, text: str) -> Path:
     path = Path(path)
     if len(data) > COMPRESS_OVER:
         path = path.with_name(f"{path.name}.gz")
-        data = gzip.compress(data, compresslevel=6, mtime=0)
+        data = gzip_bytes(data)
     atomic_write_bytes(path, data)
     return path
+
+
+def gzip_bytes(data: bytes) -> bytes:
+    """``data`` gzip-compressed with no time stamp or file name in the header: the same data
+    gives the same bytes."""
+    return gzip.compress(data, compresslevel=6, mtime=0)
 
 
 def record_path(path: Path) -> Path | None:

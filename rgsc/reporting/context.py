@@ -20,7 +20,7 @@ from typing import Any
 import pandas as pd
 
 from rgsc.experiments.profiles import all_specs, budget_specs, experiment_specs, get_profile
-from rgsc.experiments.store import RunStore, atomic_write_text
+from rgsc.experiments.store import RunStore, atomic_write_bytes, atomic_write_text, gzip_bytes
 from rgsc.machine import machine_label
 from rgsc.paths import output_dirs, report_store
 
@@ -203,10 +203,30 @@ class ReportContext:
     def result_path(self, name: str) -> Path:
         return self.results_dir / name
 
-    def save_table(self, frame: pd.DataFrame, stem: str, index: bool = True, **meta: Any) -> Path:
-        """Write ``<results>/<stem>.csv`` and its provenance ``<stem>.meta.json``."""
-        path = self.result_path(f"{stem}.csv")
-        atomic_write_text(path, frame.to_csv(index=index))
+    def save_table(
+        self,
+        frame: pd.DataFrame,
+        stem: str,
+        index: bool = True,
+        compressed: bool = False,
+        float_format: str | None = None,
+        **meta: Any,
+    ) -> Path:
+        """Write ``<results>/<stem>.csv`` and its provenance ``<stem>.meta.json``.
+
+        ``compressed``: write ``<stem>.csv.gz`` instead (gzip with no time stamp, so the same
+        frame gives the same bytes; :func:`pandas.read_csv` reads it as it is), and remove a
+        ``<stem>.csv`` left by an uncompressed save, and the other way round: a table has one
+        file. ``float_format``: as :meth:`pandas.DataFrame.to_csv` (None: every digit); the
+        meta file records it.
+        """
+        plain, packed = self.result_path(f"{stem}.csv"), self.result_path(f"{stem}.csv.gz")
+        path, stale = (packed, plain) if compressed else (plain, packed)
+        data = frame.to_csv(index=index, float_format=float_format).encode()
+        atomic_write_bytes(path, gzip_bytes(data) if compressed else data)
+        stale.unlink(missing_ok=True)
+        if float_format is not None:
+            meta = {"float_format": float_format, **meta}
         atomic_write_text(
             self.result_path(f"{stem}.meta.json"),
             json.dumps(self.provenance(**meta), indent=1, default=str) + "\n",

@@ -3,7 +3,7 @@
 * :func:`curriculum_heatmaps` — Figures 1 and 6: one panel per RGSC run, the probability the
   curriculum gave each setting (rows) at each bandit step (columns).
 * :func:`curriculum_means` — the mean curriculum over every RGSC run of Tables 3–5 (cart-pole:
-  one panel per variable's bandit, its marginal).
+  one panel per variable's bandit, its marginal), per percentile of training.
 * :func:`learning_curves` — training return per method and setting, mean ± 95% bootstrap
   interval over trials (episodes binned so runs line up).
 * :func:`checkpoint_curves` — the test metric at training checkpoints (profiles with
@@ -73,9 +73,10 @@ def curriculum_frame(names: list[str] | str, ctx: ReportContext) -> pd.DataFrame
     """Tidy curriculum histories of the finished RGSC/TD runs of ``names``.
 
     One row per (run, bandit step, arm): ``experiment``, ``run`` (hash), ``trial``, ``step``,
-    ``variable`` (``joint`` for the distribution over settings, else the physics key of a
-    per-variable bandit's marginal), ``setting`` (label), ``probability``, ``drawn`` (whether
-    this arm's setting was drawn at this step).
+    ``env_step`` (env steps trained when this bandit step ended, from the run's learning
+    curve), ``variable`` (``joint`` for the distribution over settings, else the physics key
+    of a per-variable bandit's marginal), ``setting`` (label), ``probability``, ``drawn``
+    (whether this arm's setting was drawn at this step).
     """
     names = [names] if isinstance(names, str) else list(names)
     done = ctx.store.done_hashes()
@@ -87,6 +88,7 @@ def curriculum_frame(names: list[str] | str, ctx: ReportContext) -> pd.DataFrame
             hist = ctx.store.load_json(spec, "curriculum.json").get("history", [])
             settings = settings_of(spec)
             var_names = [k for k, _ in spec.variables]
+            ends = ctx.store.load_curve(spec).groupby("bandit_step")["env_step"].max()
             for h in hist:
                 probs = h["probabilities"]
                 if len(probs) != len(settings):
@@ -94,8 +96,13 @@ def curriculum_frame(names: list[str] | str, ctx: ReportContext) -> pd.DataFrame
                         f"run {spec.hash}: {len(probs)} probabilities for {len(settings)} settings"
                     )
                 drawn = settings[int(h["index"])]
+                if int(h["step"]) not in ends.index:
+                    raise ValueError(
+                        f"run {spec.hash}: bandit step {h['step']} has no episode in its curve"
+                    )
                 step = {"experiment": name, "run": spec.hash, "method": column_of(spec),
-                        "trial": spec.seed, "step": int(h["step"])}  # fmt: skip
+                        "trial": spec.seed, "step": int(h["step"]),
+                        "env_step": int(ends[int(h["step"])])}  # fmt: skip
                 for i, p in enumerate(probs):
                     label, hit = setting_label(settings[i]), i == int(h["index"])
                     rows.append(
@@ -118,6 +125,7 @@ def curriculum_frame(names: list[str] | str, ctx: ReportContext) -> pd.DataFrame
         "method",
         "trial",
         "step",
+        "env_step",
         "variable",
         "setting",
         "probability",
@@ -143,9 +151,22 @@ def _centred_cmap(name: str, vmin: float, vmax: float, centre: float) -> mpl.col
     return mpl.colors.ListedColormap(base(np.linspace(lo, hi, 256))).with_extremes(bad=bad)
 
 
-def _heat(ax, sub: pd.DataFrame, order: list[str], env_id: str, cbar: bool, span: float) -> None:
-    """Probability per setting × bandit step, on a diverging scale centred on uniform (1/N):
-    red is favoured, blue neglected, white the joint sampler's probability."""
+#: A heatmap with more cells than this is drawn as an image inside the SVG: the vector form
+#: holds one path per cell, megabytes for a curriculum of thousands of bandit steps.
+RASTER_CELLS = 5000
+
+
+def _heat(
+    ax,
+    sub: pd.DataFrame,
+    order: list[str],
+    env_id: str,
+    cbar: bool,
+    span: float,
+    xlabel: str = "bandit step",
+) -> None:
+    """Probability per setting × ``step`` column, on a diverging scale centred on uniform
+    (1/N): red is favoured, blue neglected, white the joint sampler's probability."""
     mat = sub.pivot_table(index="setting", columns="step", values="probability", aggfunc="mean")
     mat = mat.reindex([o for o in order if o in mat.index])
     mat.index = [pretty_label(i, env_id) for i in mat.index]
@@ -160,8 +181,9 @@ def _heat(ax, sub: pd.DataFrame, order: list[str], env_id: str, cbar: bool, span
         cbar=cbar,
         cbar_kws={"label": f"probability (white: uniform, 1/{len(mat)})"} if cbar else None,
         xticklabels="auto",
+        rasterized=mat.size > RASTER_CELLS,
     )
-    ax.set_xlabel("bandit step")
+    ax.set_xlabel(xlabel)
 
 
 def curriculum_heatmaps(name: str, ctx: ReportContext) -> plt.Figure:
@@ -232,13 +254,37 @@ def result_heatmaps(panels: list[tuple], ctx: ReportContext, stem: str, title: s
     return fig
 
 
+#: Columns of the mean-curriculum heatmaps: training progress in percent of each run's env steps.
+PROGRESS_BINS = 100
+
+
+def progress_frame(curricula: pd.DataFrame, bins: int = PROGRESS_BINS) -> pd.DataFrame:
+    """:func:`curriculum_frame`'s rows on a common axis: ``step`` becomes the percentile of
+    training (1–``bins``) in which the bandit step ended, by env steps of its run, and each run
+    counts once per percentile (its bandit steps there averaged). Runs budgeted in env steps
+    take different numbers of bandit steps (cart-pole: one per episode, and episodes lengthen
+    as the pole learns to balance), so a mean per bandit step would mix early training of one
+    run with late training of another, and its last columns would hold the longest runs only.
+    The gym pendulum's runs end a bandit step at every 1% of training: there it is the bandit
+    step."""
+    total = curricula.groupby("run")["env_step"].transform("max")
+    progress = (bins * curricula["env_step"] + total - 1) // total  # ceil, in integers
+    keys = ["experiment", "run", "method", "variable", "setting"]
+    return (
+        curricula.assign(step=progress.clip(1, bins))
+        .groupby([*keys, "step"], as_index=False, sort=False)["probability"]
+        .mean()
+    )
+
+
 def curriculum_means(
     ctx: ReportContext,
     sources: tuple[str, ...] = ("table3", "table4", "table5"),
     stem: str = "curricula_mean",
 ) -> plt.Figure:
-    """The mean RGSC curriculum over trials per comparison (cart-pole: per-variable marginals)."""
-    df = curriculum_frame(list(sources), ctx)
+    """The mean RGSC curriculum over trials per comparison (cart-pole: per-variable marginals),
+    against training progress (:func:`progress_frame`)."""
+    df = progress_frame(curriculum_frame(list(sources), ctx))
     df = df[df["method"] == "rgsc"]
     panels = []
     for name in sources:
@@ -256,14 +302,17 @@ def curriculum_means(
         order = list(dict.fromkeys(sub.sort_values("setting")["setting"]))
         order.sort(key=lambda s: list(_values(s)))
         mean = sub.groupby(["setting", "step"])["probability"].mean()
-        _heat(ax, sub, order, exp.env_id if v == "joint" else "", True, _span(mean, len(order)))
+        env = exp.env_id if v == "joint" else ""
+        _heat(ax, sub, order, env, True, _span(mean, len(order)), "% of training (env steps)")
         n = sub["run"].nunique()
         what = "setting" if v == "joint" else v.replace("_", " ")
         ax.set_title(
             f"{name} ({exp.env_id.split('/')[-1]}): {what}, mean of {n} run(s)", fontsize=9
         )
         ax.set_ylabel(what)
-    fig.suptitle("Mean RGSC curriculum over trials (probability per setting × bandit step)")
+    fig.suptitle(
+        "Mean RGSC curriculum over trials (probability per setting × percentile of training)"
+    )
     fig.tight_layout()
     save_figure(fig, ctx, stem)
     return fig
