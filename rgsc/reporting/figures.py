@@ -265,8 +265,8 @@ def progress_frame(curricula: pd.DataFrame, bins: int = PROGRESS_BINS) -> pd.Dat
     take different numbers of bandit steps (cart-pole: one per episode, and episodes lengthen
     as the pole learns to balance), so a mean per bandit step would mix early training of one
     run with late training of another, and its last columns would hold the longest runs only.
-    The gym pendulum's runs end a bandit step at every 1% of training: there it is the bandit
-    step."""
+    The gym pendulum's and ball-push's runs end a bandit step at every 1% of training: there
+    the percentile is the bandit step."""
     total = curricula.groupby("run")["env_step"].transform("max")
     progress = (bins * curricula["env_step"] + total - 1) // total  # ceil, in integers
     keys = ["experiment", "run", "method", "variable", "setting"]
