@@ -6,6 +6,7 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import json
+import os
 
 import numpy as np
 import pandas as pd
@@ -13,7 +14,7 @@ import pytest
 
 from rgsc.envs import ENVS
 from rgsc.experiments import EXPERIMENTS, experiment_specs
-from rgsc.experiments.profiles import PROFILES, VARIANTS, budget_specs
+from rgsc.experiments.profiles import PROFILES, VARIANTS, budget_specs, column_of
 from rgsc.experiments.store import RunStore
 from rgsc.names import setting_label
 from rgsc.reporting import ReportContext, claims, figures, random_ceiling, results_page, tables
@@ -525,6 +526,15 @@ def test_results_page_shows_unfinished_tables_as_run_counts(tmp_path):
     ablation = text.split("## K ablation (not in the paper)")[1].split("\n## ")[0]
     assert "runs are finished." in ablation and "| K = 1 |" in ablation
     assert "| (K = 1) − (K = 2) |" in ablation  # smoke's K is 2
+    # no figure drawn here: the mean curricula show as a run count
+    means = {
+        s.hash
+        for n in figures.MEAN_SOURCES
+        for s in experiment_specs(n, "smoke")
+        if column_of(s) == "rgsc"
+    }
+    done = len(means & store.done_hashes())
+    assert f"- {results_page.MEAN_CURRICULA}: {done} of {len(means)} runs" in text
     assert results_page.results_markdown(c, verdicts, compute, ceiling, page) == text
     # verdicts read off the unfinished table (partial=True) still wait on the page
     partial = claims.check_claims(c, compute=compute, partial=True)
@@ -535,6 +545,16 @@ def test_results_page_shows_unfinished_tables_as_run_counts(tmp_path):
     ablation = results_page.results_markdown(c, verdicts, compute, ceiling, page)
     ablation = ablation.split("## K ablation (not in the paper)")[1].split("\n## ")[0]
     assert "numbers appear when all are" in ablation and "|" not in ablation
+
+
+def test_results_page_shows_the_mean_curricula_once_drawn(ctx):
+    figures.curriculum_means(ctx)
+    page = results_page.results_path(ctx)
+    text = "\n".join(results_page._heatmap_section(ctx, page))
+    assert f"### {results_page.MEAN_CURRICULA}" in text
+    fig, table = ctx.figures_dir / "curricula_mean.png", ctx.results_dir / "curricula.csv.gz"
+    assert f"({os.path.relpath(fig, page.parent)})" in text
+    assert f"[curricula.csv.gz]({os.path.relpath(table, page.parent)})" in text
 
 
 def test_compute_figure_of_a_store_with_no_finished_grid(tmp_path):

@@ -256,6 +256,9 @@ def result_heatmaps(panels: list[tuple], ctx: ReportContext, stem: str, title: s
 
 #: Columns of the mean-curriculum heatmaps: training progress in percent of each run's env steps.
 PROGRESS_BINS = 100
+#: The comparisons whose RGSC runs the mean-curriculum figure averages, one panel (or one per
+#: variable's bandit) each.
+MEAN_SOURCES = ("table3", "table4", "table5")
 
 
 def progress_frame(curricula: pd.DataFrame, bins: int = PROGRESS_BINS) -> pd.DataFrame:
@@ -279,7 +282,7 @@ def progress_frame(curricula: pd.DataFrame, bins: int = PROGRESS_BINS) -> pd.Dat
 
 def curriculum_means(
     ctx: ReportContext,
-    sources: tuple[str, ...] = ("table3", "table4", "table5"),
+    sources: tuple[str, ...] = MEAN_SOURCES,
     stem: str = "curricula_mean",
 ) -> plt.Figure:
     """The mean RGSC curriculum over trials per comparison (cart-pole: per-variable marginals),

@@ -22,6 +22,7 @@ from rgsc.experiments.profiles import (
     EXPERIMENTS,
     all_specs,
     budget_specs,
+    column_of,
     experiment_specs,
     get_profile,
 )
@@ -32,6 +33,7 @@ from rgsc.paths import ROOT, output_dirs
 from rgsc.reporting.ablation import ablation_report
 from rgsc.reporting.claims import CONTRADICTED, SUPPORTED, paper_self_test, withhold_unfinished
 from rgsc.reporting.context import ReportContext
+from rgsc.reporting.figures import MEAN_SOURCES
 from rgsc.reporting.paper import PAPER_TABLE_NAMES
 from rgsc.reporting.tables import METHOD_NAMES, TableReport, report
 
@@ -47,6 +49,8 @@ HEATMAPS = (
     ("fig6", "Figure 6: more RGSC curricula"),
     ("fig_eta1", "RGSC with η = 1, as eq. 2 is printed"),
 )
+#: Title of the mean-curriculum figure (:func:`rgsc.reporting.figures.curriculum_means`).
+MEAN_CURRICULA = "Mean RGSC curricula over trials, Tables 3–5 (not in the paper)"
 
 
 def results_path(ctx: ReportContext) -> Path:
@@ -322,7 +326,19 @@ def _heatmap_section(ctx: ReportContext, page: Path) -> list[str]:
             out += [f"- {title}: {done} of {len(specs)} runs", ""]
             continue
         out += [f"### {title}", "", f"![{title}]({_rel(fig, page)})", ""]
-    return out
+    fig = ctx.figures_dir / "curricula_mean.png"
+    specs = {s.hash for name in MEAN_SOURCES for s in _specs(name, ctx) if column_of(s) == "rgsc"}
+    done = len(specs & ctx.store.done_hashes())
+    if done < len(specs) or not fig.exists():
+        return [*out, f"- {MEAN_CURRICULA}: {done} of {len(specs)} runs", ""]
+    table = ctx.result_path("curricula.csv.gz")
+    return [*out, f"### {MEAN_CURRICULA}", "",
+            "Each comparison's RGSC runs (the default η) averaged per percentile of training, "
+            "by env steps, since cart-pole's runs take from hundreds to thousands of bandit "
+            "steps (`docs/decisions.md`, \"Curriculum figures and their table\"); cart-pole "
+            "has one panel per variable's bandit, its marginal. Every run's π_t per bandit "
+            f"step: [{table.name}]({_rel(table, page)}).", "",
+            f"![{MEAN_CURRICULA}]({_rel(fig, page)})", ""]  # fmt: skip
 
 
 def _ablation_section(ctx: ReportContext, page: Path) -> list[str]:
