@@ -329,6 +329,8 @@ def _heatmap_section(ctx: ReportContext, page: Path) -> list[str]:
     fig = ctx.figures_dir / "curricula_mean.png"
     specs = {s.hash for name in MEAN_SOURCES for s in _specs(name, ctx) if column_of(s) == "rgsc"}
     done = len(specs & ctx.store.done_hashes())
+    if not specs:  # a profile without these comparisons, as the figures above
+        return out
     if done < len(specs) or not fig.exists():
         return [*out, f"- {MEAN_CURRICULA}: {done} of {len(specs)} runs", ""]
     table = ctx.result_path("curricula.csv.gz")
