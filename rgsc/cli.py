@@ -4,6 +4,7 @@
     rgsc run table1 --profile quick          # one experiment of the paper
     rgsc run all --profile smoke             # all of them
     rgsc run budgets --profile paper         # the budget study (docs/decisions.md)
+    rgsc run learner_check --profile paper   # rgsc's DDPG against SB3's, and Gaussian noise
     rgsc status --profile quick              # done / total per experiment, time spent and left
     rgsc export --profile quick --out DIR    # tidy CSVs
     rgsc report --profile quick --no-train   # every notebook, HTML report and RESULTS.md
@@ -112,7 +113,11 @@ def build_parser() -> argparse.ArgumentParser:
     r = sub.add_parser("run", help="run an experiment of the paper (or 'all')")
     r.add_argument(
         "experiment",
-        help="table1..table7, fig1, fig6, all, or budgets (the study the budgets come from)",
+        help="table1..table7, fig1, fig6, all, budgets (the study the budgets come from), or "
+        "learner_check (rgsc's cart-pole DDPG against a peer and a noise change)",
+    )
+    r.add_argument(
+        "--arm", default=None, help="learner_check only: one arm (rgsc_ou, sb3_ou, rgsc_gaussian)"
     )
     r.add_argument("--profile", default="paper", help="smoke, quick or paper")
     r.add_argument("--workers", type=_positive_int, default=None)
@@ -223,7 +228,7 @@ def _cmd_train(args: argparse.Namespace) -> int:
 def _experiment_names(name: str) -> list[str]:
     from rgsc.experiments.profiles import EXPERIMENTS, get_experiment
 
-    if name in ("all", "budgets"):
+    if name in ("all", "budgets", "learner_check"):
         return list(EXPERIMENTS) if name == "all" else []
     get_experiment(name)
     return [name]
@@ -241,8 +246,14 @@ def _cmd_run(args: argparse.Namespace) -> int:
             raise UsageError(f"unknown executor {executor!r} (known: {', '.join(EXECUTORS)})")
         if executor == "ray" and importlib.util.find_spec("ray") is None:
             raise UsageError("executor 'ray' needs ray: pip install 'rgsc[ray]'")
+        if args.arm is not None and args.experiment != "learner_check":
+            raise UsageError(f"--arm {args.arm!r} applies to learner_check only")
         if args.experiment == "all":
             specs = all_specs(args.profile)
+        elif args.experiment == "learner_check":
+            from rgsc.experiments.profiles import learner_check_specs
+
+            specs = learner_check_specs(args.profile, args.arm)
         elif args.experiment == "budgets":
             from rgsc.experiments.profiles import budget_specs
 

@@ -180,6 +180,8 @@ class Profile:
     keeps this budget, and the reports say that it did not settle within it."""
     save_weights: bool = False
     """Keep each run's final actor in its record, to re-evaluate without retraining."""
+    learner_check_seeds: int = 0
+    """Seeds per arm and setting of the learner check (:func:`learner_check_specs`; 0: none)."""
 
 
 #: The paper's test episodes per test setting (its protocols'; ``smoke`` uses fewer).
@@ -224,6 +226,7 @@ PROFILES: dict[str, Profile] = {
         figure_runs={"fig1": 2, "fig6": 1, "fig_eta1": 1},
         K=2,
         budget_study=_study(episodes=4, every=2, steps=200, every_steps=100),
+        learner_check_seeds=1,
     ),
     "quick": Profile(
         "quick",
@@ -270,8 +273,65 @@ PROFILES: dict[str, Profile] = {
         # table runs at 320k are already ~26 h on 2 workers; no longer budget is affordable.
         budget_cap={"rgsc/CartPoleContinuous-v0": 320_000},
         save_weights=True,
+        learner_check_seeds=6,
     ),
 }  # fmt: skip
+
+
+@dataclass(frozen=True)
+class LearnerArm:
+    """One arm of the learner check: a DDPG implementation and its overrides of the
+    profile's agent settings (everything else as in Table 7's runs)."""
+
+    name: str
+    title: str
+    learner: str = "rgsc"
+    agent: tuple[tuple[str, Any], ...] = ()
+
+
+#: The learner check (``rgsc run learner_check``): does DDPG itself, or rgsc's DDPG, leave a
+#: fifth of the cart-pole runs saturated and unlearnt? Its first arm *is* Table 7's runs of
+#: the two settings (the same specs, so the same records); the peer and the noise change
+#: train anew. Not a table of the paper.
+LEARNER_ARMS = (
+    LearnerArm("rgsc_ou", "rgsc DDPG, OU noise (Table 7's runs)"),
+    LearnerArm("sb3_ou", "Stable-Baselines3 DDPG, OU noise", learner="sb3"),
+    LearnerArm("rgsc_gaussian", "rgsc DDPG, Gaussian noise σ = 0.2",
+               agent=(("noise", "gaussian"),)),
+)  # fmt: skip
+#: The settings it trains on: the one whose runs die most (pole 0.1, cart 5) and the one
+#: the grid rates best (pole 1, cart 1).
+LEARNER_CHECK_SETTINGS = ({"pole_mass": 0.1, "cart_mass": 5.0}, {"pole_mass": 1.0, "cart_mass": 1.0})
+LEARNER_CHECK_ENV = "rgsc/CartPoleContinuous-v0"
+
+
+def learner_check_specs(profile: str | Profile, arm: str | None = None) -> list[RunSpec]:
+    """The learner check's runs (every arm, or one): arm × setting × seed, each a ``fixed``
+    run with Table 7's budget, checkpoints and test settings."""
+    prof = get_profile(profile) if isinstance(profile, str) else profile
+    arms = [a for a in LEARNER_ARMS if arm is None or a.name == arm]
+    if not arms:
+        known = ", ".join(a.name for a in LEARNER_ARMS)
+        raise ValueError(f"unknown learner-check arm {arm!r} (known: {known})")
+    grid = EXPERIMENTS["table7"]
+    return [
+        RunSpec.make(
+            LEARNER_CHECK_ENV, "fixed", {k: [v] for k, v in s.items()}, seed=seed,
+            test_settings=grid.test_settings, n_episodes=prof.eval_episodes[LEARNER_CHECK_ENV],
+            agent=dict(a.agent), learner=a.learner, **_budget(LEARNER_CHECK_ENV, prof),
+        )
+        for a in arms
+        for s in LEARNER_CHECK_SETTINGS
+        for seed in range(prof.learner_check_seeds)
+    ]  # fmt: skip
+
+
+def learner_arm_of(spec: RunSpec) -> str | None:
+    """The learner-check arm a run belongs to (None for a run of no arm)."""
+    for a in LEARNER_ARMS:
+        if spec.learner == a.learner and dict(spec.agent) == dict(a.agent):
+            return a.name
+    return None
 
 
 def get_profile(name: str) -> Profile:

@@ -156,6 +156,8 @@ def _train_and_record(spec: RunSpec, store: RunStore, d, save_weights: bool) -> 
         raise RuntimeError(f"injected fault in run {spec.hash}")
     if fault == "kill":
         os.kill(os.getpid(), signal.SIGKILL)
+    if spec.learner == "sb3":
+        return _train_and_record_sb3(spec, store, d, save_weights)
     t_start, cpu_start = time.perf_counter(), time.process_time()
     started = _utc_now()
     config = spec.agent_config()
@@ -231,5 +233,60 @@ def _train_and_record(spec: RunSpec, store: RunStore, d, save_weights: bool) -> 
     atomic_write_json(d / "timings.json", timings)
     if save_weights:
         agent.save_policy(d / "policy", env_id=spec.env_id, physics=settings_of(spec)[0])
+    store.finish(spec)
+    return timings
+
+
+def _train_and_record_sb3(spec: RunSpec, store: RunStore, d, save_weights: bool) -> dict[str, Any]:
+    """The learner check's peer: Stable-Baselines3's DDPG on one fixed setting, recorded in
+    the same files as an rgsc run (no ``curriculum.json``: it has no curriculum)."""
+    from rgsc.evaluation import evaluate
+    from rgsc.integrations.sb3_ddpg import train_sb3_ddpg
+
+    t_start, cpu_start = time.perf_counter(), time.process_time()
+    started = _utc_now()
+    physics = settings_of(spec)[0]
+    checkpoints: list[dict[str, Any]] = []
+    eval_s = 0.0
+
+    def eval_hook(policy, episode: int, env_step: int) -> None:
+        nonlocal eval_s
+        t0 = time.perf_counter()
+        rows = evaluate(spec.env_id, policy, spec.test_settings, spec.eval.n_episodes)
+        checkpoints.extend(_tidy(spec, rows, episode=episode, env_step=env_step))
+        eval_s += time.perf_counter() - t0
+
+    result = train_sb3_ddpg(
+        spec.env_id, physics, spec.agent_config(), seed=spec.seed,
+        budget_steps=spec.budget_steps, budget_episodes=spec.budget_episodes,
+        eval_every_steps=spec.eval.every_steps, eval_every_episodes=spec.eval.every_episodes,
+        eval_hook=eval_hook,
+    )  # fmt: skip
+    train_s = time.perf_counter() - t_start - eval_s
+    curve = pd.DataFrame(result.curve)
+    if not np.all(np.isfinite(curve["return"].to_numpy(dtype=float))):
+        raise NonFiniteError("non-finite episode return", env_step=result.env_steps)
+    import torch
+
+    if not all(bool(torch.isfinite(p).all()) for p in result.policy.actor.parameters()):
+        raise NonFiniteError("non-finite actor parameter", env_step=result.env_steps)
+    t0 = time.perf_counter()
+    rows = evaluate(spec.env_id, result.policy, spec.test_settings, spec.eval.n_episodes)
+    final_eval_s = time.perf_counter() - t0
+    store.write_text(spec, "curve.csv", curve.to_csv(index=False))
+    store.write_text(spec, "eval.csv", pd.DataFrame(_tidy(spec, rows)).to_csv(index=False))
+    if checkpoints:
+        store.write_text(spec, "checkpoints.csv", pd.DataFrame(checkpoints).to_csv(index=False))
+    timings = {
+        "train_s": train_s, "curriculum_eval_s": 0.0, "checkpoint_eval_s": eval_s,
+        "final_eval_s": final_eval_s, "total_s": time.perf_counter() - t_start,
+        "cpu_s": time.process_time() - cpu_start, "env_steps": result.env_steps,
+        "episodes": int(len(curve)), "pid": os.getpid(), "started_utc": started,
+        "finished_utc": _utc_now(), "machine": machine_label(), "native_update": False,
+        "learner": "sb3",
+    }  # fmt: skip
+    atomic_write_json(d / "timings.json", timings)
+    if save_weights:
+        result.policy.save(d / "policy", env_id=spec.env_id, physics=physics, learner="sb3")
     store.finish(spec)
     return timings

@@ -23,6 +23,9 @@ from typing import Any
 from rgsc.envs import ENVS, physics_keys
 from rgsc.names import METHODS, setting_label
 
+#: The DDPG implementations a run can train with (:attr:`RunSpec.learner`).
+LEARNERS = ("rgsc", "sb3")
+
 
 def _check_values(name: str, values: Any) -> list[float]:
     if isinstance(values, int | float) and not isinstance(values, bool):
@@ -96,6 +99,10 @@ class RunSpec:
     """Training env steps, for envs where episodes are a poor unit (a falling cart-pole's last
     ~10 steps). When set, ``budget_episodes`` is 0, and training stops after the episode (or
     bandit step) in which the count reaches it."""
+    learner: str = "rgsc"
+    """Which DDPG trains: ``rgsc`` (:mod:`rgsc.agents`, every table's) or ``sb3``
+    (Stable-Baselines3's DDPG with the same settings: the peer of the learner check,
+    :mod:`rgsc.integrations.sb3_ddpg`). The SB3 peer trains ``fixed`` runs only."""
 
     def __post_init__(self) -> None:
         if self.env_id not in ENVS:
@@ -111,6 +118,10 @@ class RunSpec:
             _check_values(name, list(values))
         if not self.variables:
             raise ValueError("a run needs at least one training variable")
+        if self.learner not in LEARNERS:
+            raise ValueError(f"unknown learner {self.learner!r} (known: {', '.join(LEARNERS)})")
+        if self.learner != "rgsc" and self.method != "fixed":
+            raise ValueError(f"learner {self.learner!r} trains method 'fixed' only, got {self.method!r}")
         if self.method == "fixed" and any(len(v) != 1 for _, v in self.variables):
             raise ValueError(f"method 'fixed' takes one value per variable, got {self.variables}")
         for name in ("budget_episodes", "budget_steps"):
@@ -157,6 +168,7 @@ class RunSpec:
         curriculum: dict[str, Any] | None = None,
         budget_steps: int = 0,
         eval_every_steps: int = 0,
+        learner: str = "rgsc",
     ) -> RunSpec:
         """Friendly constructor from plain dicts and lists (the JSON shape)."""
         if not isinstance(variables, dict):
@@ -197,6 +209,7 @@ class RunSpec:
             agent=agent_t,
             curriculum=cur,
             budget_steps=budget_steps,
+            learner=learner,
         )
 
     # -- views --------------------------------------------------------------------------
@@ -254,6 +267,7 @@ class RunSpec:
                 curriculum=d.get("curriculum"),
                 budget_steps=d.get("budget_steps", 0),
                 eval_every_steps=ev.get("every_steps", 0),
+                learner=d.get("learner", "rgsc"),
             )
         except (KeyError, TypeError) as e:
             raise ValueError(f"broken run spec: missing or bad field {e}") from None
