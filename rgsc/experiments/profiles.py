@@ -301,7 +301,10 @@ LEARNER_ARMS = (
 )  # fmt: skip
 #: The settings it trains on: the one whose runs die most (pole 0.1, cart 5) and the one
 #: the grid rates best (pole 1, cart 1).
-LEARNER_CHECK_SETTINGS = ({"pole_mass": 0.1, "cart_mass": 5.0}, {"pole_mass": 1.0, "cart_mass": 1.0})
+LEARNER_CHECK_SETTINGS = (
+    {"pole_mass": 0.1, "cart_mass": 5.0},
+    {"pole_mass": 1.0, "cart_mass": 1.0},
+)
 LEARNER_CHECK_ENV = "rgsc/CartPoleContinuous-v0"
 
 

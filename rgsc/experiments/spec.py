@@ -121,7 +121,9 @@ class RunSpec:
         if self.learner not in LEARNERS:
             raise ValueError(f"unknown learner {self.learner!r} (known: {', '.join(LEARNERS)})")
         if self.learner != "rgsc" and self.method != "fixed":
-            raise ValueError(f"learner {self.learner!r} trains method 'fixed' only, got {self.method!r}")
+            raise ValueError(
+                f"learner {self.learner!r} trains method 'fixed' only, got {self.method!r}"
+            )
         if self.method == "fixed" and any(len(v) != 1 for _, v in self.variables):
             raise ValueError(f"method 'fixed' takes one value per variable, got {self.variables}")
         for name in ("budget_episodes", "budget_steps"):
