@@ -50,15 +50,22 @@ def rollout(
     seeds: Sequence[int],
     *,
     max_steps: int | None = None,
+    time_limit: int | None = None,
     native: bool = True,
 ) -> Rollout:
     """Run one deterministic episode per (physics[i], seeds[i]) pair, all at once.
 
-    ``max_steps`` defaults to the env's registered episode length.
+    ``time_limit`` replaces the env's registered episode length as the step at which members
+    are truncated (longer test episodes, :mod:`rgsc.protocols`); ``max_steps`` defaults to the
+    time limit.
     """
     if len(physics) != len(seeds):
         raise ValueError(f"got {len(physics)} physics settings but {len(seeds)} seeds")
     batch = make_batch(env_id, physics, native=native)
+    if time_limit is not None:
+        if int(time_limit) < 1:
+            raise ValueError(f"time_limit must be >= 1, got {time_limit!r}")
+        batch.max_episode_steps = int(time_limit)
     steps = batch.max_episode_steps if max_steps is None else int(max_steps)
     n = batch.num_envs
     obs_buf = np.zeros((n, steps + 1, batch.obs_dim), dtype=np.float32)
