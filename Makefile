@@ -33,7 +33,8 @@ $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON_SYS) -m venv $(VENV)
 	$(PY) -m pip install -q -U pip setuptools wheel
 	$(PY) -m pip install -q torch==2.13.0
-	$(PY) -m pip install -q -e ".[$(EXTRAS)]"
+	@# PYTHONWARNINGS: setuptools warns in a block about every editable install (harmless here)
+	PYTHONWARNINGS=ignore $(PY) -m pip install -q -e ".[$(EXTRAS)]"
 	$(PY) -m ipykernel install --sys-prefix --name $(KERNEL) --display-name "Python (rgsc)" >/dev/null
 	@# The C++ update (rgsc/agents/native.py): built once here; without a compiler, Python.
 	$(PY) -c "from rgsc.agents import native; raise SystemExit(native.main())"
@@ -67,25 +68,33 @@ test: $(STAMP) lint ## Run ruff and the test suite (slow checks excluded)
 test-slow: $(STAMP) ## Run only the long checks (marker `slow`)
 	$(PY) -m pytest -q -m slow
 
-reproduce: $(STAMP) ## Train what PROFILE's store lacks (budget study, then every experiment), then every notebook, HTML report and RESULTS.md
+# What `make reproduce` trains is what PROFILE's store lacks of the budget study and the
+# paper's experiments (nothing, for the committed quick and paper stores), and the SB3 study
+# (notebook 10) for smoke and quick. The paper-size SB3 study trains for hours, so it is asked
+# for by name: `rgsc run sb3 --profile paper` (or SB3=1). The reports themselves never train.
+SB3 ?= $(if $(filter paper,$(PROFILE)),,1)
+reproduce: $(STAMP) ## Train what PROFILE's store lacks (budget study, experiments), then every notebook, HTML report and RESULTS.md
 	$(PY) -m rgsc run budgets --profile $(PROFILE)
 	$(PY) -m rgsc run all --profile $(PROFILE)
+	$(if $(SB3),$(PY) -m rgsc run sb3 --profile $(PROFILE),@echo "sb3 [$(PROFILE)]: not trained by make reproduce (hours): rgsc run sb3 --profile $(PROFILE)")
 	$(PY) -m rgsc report --profile $(PROFILE)
 
 figures: $(STAMP) ## Re-run the notebooks from the run store, without training (tables, figures, HTML, RESULTS.md)
-	$(PY) -m rgsc report --profile $(PROFILE) --no-train
+	$(PY) -m rgsc report --profile $(PROFILE)
 
 figures-committed: $(STAMP) ## Like figures, from the records committed at HEAD only (while a sweep writes more)
 	rm -rf build/committed && mkdir -p build/committed
 	git archive HEAD data/runs/$(PROFILE) | tar -x -C build/committed
-	RGSC_RUNS=build/committed/data/runs/$(PROFILE) $(PY) -m rgsc report --profile $(PROFILE) --no-train
+	RGSC_RUNS=build/committed/data/runs/$(PROFILE) $(PY) -m rgsc report --profile $(PROFILE)
 
 check-fresh: ## Clone HEAD into a temporary folder, run `make figures` there, and compare its outputs with HEAD's byte for byte
 	scripts/check_fresh_clone.sh $(PROFILE)
 
-lab: $(STAMP) ## Open the notebooks in JupyterLab (kernel "rgsc")
+lab: $(STAMP) ## Open JupyterLab on the notebooks (kernel "rgsc"), serving the whole repository
+	@# Served from the root, so RESULTS.md, reports/ and figures/ open from the file browser.
 	@# Root (Docker, CI machines) needs --allow-root, which Jupyter refuses to assume.
-	$(VENV)/bin/jupyter lab notebooks $(if $(filter 0,$(shell id -u)),--allow-root)
+	$(VENV)/bin/jupyter lab --ServerApp.root_dir=. --LabApp.default_url=/lab/tree/notebooks \
+		$(if $(filter 0,$(shell id -u)),--allow-root)
 
 bench: $(STAMP) ## Benchmark against Stable-Baselines3 (installs the bench extra; ~15 min here)
 	$(PY) -m pip install -q -e ".[bench]" torch==2.13.0

@@ -5,9 +5,11 @@
     rgsc run all --profile smoke             # all of them
     rgsc run budgets --profile paper         # the budget study (docs/decisions.md)
     rgsc run learner_check --profile paper   # rgsc's DDPG against SB3's, and Gaussian noise
+    rgsc run sb3 --profile quick             # the SB3 study (notebook 10): SAC and PPO under RGSC
+    rgsc run all --profile paper --dry-run   # what would train, and nothing else
     rgsc status --profile quick              # done / total per experiment, time spent and left
     rgsc export --profile quick --out DIR    # tidy CSVs
-    rgsc report --profile quick --no-train   # every notebook, HTML report and RESULTS.md
+    rgsc report --profile quick              # every notebook, HTML report and RESULTS.md
 
 Exit codes: 2 means bad input and nothing else (an unknown experiment, profile, notebook,
 env, method or physics key, a negative or non-numeric value, a budget of 0, a bad
@@ -114,7 +116,16 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument(
         "experiment",
         help="table1..table7, fig1, fig6, all, budgets (the study the budgets come from), or "
-        "learner_check (rgsc's cart-pole DDPG against a peer and a noise change)",
+        "learner_check (rgsc's cart-pole DDPG against a peer and a noise change), or sb3 "
+        "(Stable-Baselines3's SAC and PPO under RGSC, notebook 10)",
+    )
+    r.add_argument(
+        "--dry-run", action="store_true", help="list the runs that would train; train nothing"
+    )
+    r.add_argument(
+        "--results-dir",
+        default="",
+        help="sb3 only: where its records go (default data/results/<profile>/sb3_runs)",
     )
     r.add_argument(
         "--arm", default=None, help="learner_check only: one arm (rgsc_ou, sb3_ou, rgsc_gaussian)"
@@ -152,12 +163,9 @@ def build_parser() -> argparse.ArgumentParser:
 def _add_report_arguments(p: argparse.ArgumentParser) -> None:
     """``rgsc report``'s options: :class:`rgsc.reporting.pipeline.Config`'s fields."""
     p.add_argument("--profile", required=True, help="smoke, quick or paper")
-    p.add_argument(
-        "--no-train",
-        dest="train",
-        action="store_false",
-        help="report from the store only (train=False in every notebook)",
-    )
+    # Reports read the store and never train (`rgsc run` trains); the flag is the default,
+    # kept so that older command lines still work.
+    p.add_argument("--no-train", action="store_true", help=argparse.SUPPRESS)
     p.add_argument(
         "--runs-dir", default="", help="run store (default $RGSC_RUNS, else data/runs/<profile>)"
     )
@@ -234,12 +242,37 @@ def _experiment_names(name: str) -> list[str]:
     return [name]
 
 
+def _cmd_run_sb3(args: argparse.Namespace) -> int:
+    from rgsc.integrations import study
+
+    with _input_check():
+        if args.results_dir:
+            _check_folder(Path(args.results_dir), "--results-dir")
+        results = args.results_dir or None
+        missing = study.missing_runs(args.profile, results)
+        if args.dry_run:
+            total = len(study.runs_of(args.profile))
+            print(f"sb3 [{args.profile}]: {len(missing)} of {total} runs would train")
+            for run in missing:
+                print(f"  {run.task} {run.method} seed {run.seed} [{run.key}]")
+            return 0
+        trained, total = study.train_missing(args.profile, results, progress=not args.no_progress)
+    print(f"sb3 [{args.profile}]: {trained} trained, {total - trained} reused, {total} total")
+    return 0
+
+
 def _cmd_run(args: argparse.Namespace) -> int:
     from rgsc.experiments.executors import EXECUTORS, run_sweep
     from rgsc.experiments.profiles import all_specs, experiment_specs, get_profile
 
     with _input_check():
         get_profile(args.profile)
+        if args.results_dir and args.experiment != "sb3":
+            raise UsageError(f"--results-dir {args.results_dir!r} applies to sb3 only")
+        if args.experiment == "sb3":
+            if args.arm is not None:
+                raise UsageError(f"--arm {args.arm!r} applies to learner_check only")
+            return _cmd_run_sb3(args)
         names = _experiment_names(args.experiment)
         executor = args.executor or os.environ.get("RGSC_EXECUTOR", "local")
         if executor not in EXECUTORS:
@@ -260,6 +293,18 @@ def _cmd_run(args: argparse.Namespace) -> int:
             specs = budget_specs(args.profile)
         else:
             specs = experiment_specs(names[0], args.profile)
+    if args.dry_run:
+        from rgsc.experiments.executors import run_label
+        from rgsc.experiments.store import RunStore
+
+        store = RunStore()
+        unique = list({s.hash: s for s in specs}.values())
+        todo = [s for s in unique if not store.is_done(s)]
+        print(f"{args.experiment} [{args.profile}]: {len(todo)} of {len(unique)} runs would "
+              f"train in {store.root}")  # fmt: skip
+        for s in todo:
+            print(f"  {run_label(s)}")
+        return 0
     res = run_sweep(
         specs,
         executor=args.executor,
@@ -318,7 +363,7 @@ def _cmd_report(args: argparse.Namespace) -> int:
             _check_folder(Path(getattr(args, name)), "--" + name.replace("_", "-"))
     cfg = pipeline.Config(
         args.profile,
-        args.train,
+        False,
         *(getattr(args, n) for n in names),
         kernel=args.kernel,
         only=list(args.only),

@@ -325,6 +325,13 @@ def smoke_pipeline(tmp_path_factory) -> pipeline.Dirs:
     tmp_path = tmp_path_factory.mktemp("smoke")
     env = dict(os.environ, RGSC_RUNS=str(tmp_path / "store"))
     sources = {p: p.read_text() for p in SOURCES}
+    for what in ("budgets", "all", "sb3"):  # as `make reproduce`: train first, then report
+        extra = ["--results-dir", str(tmp_path / "res")] if what == "sb3" else []
+        r = subprocess.run(
+            [PY, "-m", "rgsc", "run", what, "--profile", "smoke", "--no-progress", *extra],
+            capture_output=True, text=True, env=env, cwd=ROOT, timeout=3600,
+        )  # fmt: skip
+        assert r.returncode == 0, r.stderr[-4000:]
     r = subprocess.run(
         [PY, "-m", "rgsc", "report", "--profile", "smoke",
          "--runs-dir", str(tmp_path / "store"), "--results-dir", str(tmp_path / "res"),

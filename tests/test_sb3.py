@@ -191,7 +191,7 @@ def test_the_study_trains_once_then_reads_its_records(tmp_path, monkeypatch, cap
         figures_dir=str(tmp_path / "fig"),
     )
     empty = study.sb3_study(ctx, train=False)
-    assert not empty and "train=True" in capsys.readouterr().out
+    assert not empty and "`rgsc run sb3 --profile smoke` trains them" in capsys.readouterr().out
     assert empty.table("pendulum").loc["pendulum", "runs"] == "0 of 2 runs finished"
     assert empty.intervals("pendulum").loc["pendulum", "runs"] == "0 of 2 runs finished"
     trained = study.sb3_study(ctx, train=True)

@@ -23,6 +23,7 @@ other sweep stopped before its end).
 from __future__ import annotations
 
 import atexit
+import json
 import multiprocessing as mp
 import os
 import sys
@@ -142,9 +143,14 @@ def run_sweep(
     if todo:
         store.check_writable()  # fail once, clearly, before any worker starts
     result = SweepResult(total=len(unique), skipped=len(unique) - len(todo))
-    bar = tqdm(
-        total=len(unique), initial=result.skipped, desc=desc, unit="run", disable=not progress
-    )
+    # The bar redraws in place; where stderr is a log file, not a terminal or a notebook, it
+    # would print every redraw, so there only the lines for each run started and ended show.
+    live = sys.stderr.isatty() or "ipykernel" in sys.modules
+    bar = _Progress(
+        total=len(unique), initial=result.skipped, desc=desc, unit="run",
+        disable=not (progress and live),
+    )  # fmt: skip
+    bar.plan(todo, store, workers or default_workers(), lines=progress)
     try:
         if todo:
             runner = _run_local if executor == "local" else _run_ray
@@ -161,6 +167,84 @@ def run_sweep(
     return result
 
 
+def run_label(spec: RunSpec) -> str:
+    """A run in a few words: env, learner, method, training setting, seed and hash."""
+    learner = "" if spec.learner == "rgsc" else f" ({spec.learner})"
+    agent = "".join(f" {k}={v}" for k, v in spec.agent)
+    train = spec.train_label if spec.method == "fixed" else spec.method
+    return f"{spec.env_id.split('/')[-1]}{learner} {train}{agent} seed {spec.seed} [{spec.hash}]"
+
+
+def _duration(seconds: float) -> str:
+    if seconds < 90:
+        return f"{seconds:.0f} s"
+    if seconds < 5400:
+        return f"{seconds / 60:.0f} min"
+    return f"{seconds / 3600:.1f} h"
+
+
+class _Progress(tqdm):
+    """The sweep's bar (runs done of total), plus a line when each run starts and ends with
+    an estimate of the time left: each run still to do costs the median finished run of its
+    kind in the store (:func:`rgsc.experiments.results.status_table`'s rule), else the mean
+    of the runs this sweep has finished, shared among the workers."""
+
+    def plan(self, todo: list[RunSpec], store: RunStore, workers: int, lines: bool) -> None:
+        self.left = {s.hash: s for s in todo}
+        self.workers = max(1, workers)
+        self.lines = lines
+        self.done = self.n
+        self.finished_s: list[float] = []
+        self.estimate = _store_estimates(store, todo) if todo and lines else None
+
+    def started(self, spec: RunSpec) -> None:
+        if self.lines:
+            self.write(f"  started  {run_label(spec)}", file=sys.stderr)
+
+    def ended(self, spec: RunSpec, out: tuple) -> None:
+        self.left.pop(spec.hash, None)
+        self.done += 1
+        if not self.lines:
+            return
+        what = {"ok": "finished", "skipped": "done elsewhere", "failed": "FAILED"}[out[0]]
+        took = ""
+        if out[0] == "ok":
+            secs = float(out[2].get("total_s", float("nan")))
+            self.finished_s.append(secs)
+            took = f" in {_duration(secs)}"
+        self.write(f"  {what} {run_label(spec)}{took}; {self.done}/{self.total} done, "
+                   f"{self.eta()}", file=sys.stderr)  # fmt: skip
+
+    def eta(self) -> str:
+        if not self.left:
+            return "nothing left"
+        mean = sum(self.finished_s) / len(self.finished_s) if self.finished_s else None
+        costs = [(self.estimate(s) if self.estimate else None) or mean for s in self.left.values()]
+        if None in costs:
+            return f"{len(self.left)} left (time unknown until one of their kind has finished)"
+        return f"about {_duration(sum(costs) / self.workers)} left"
+
+
+def _store_estimates(store: RunStore, todo: list[RunSpec]):
+    """Cost estimates from the finished runs in ``store`` of the kinds ``todo`` holds."""
+    from rgsc.experiments.results import _cost_estimates, spec_kind
+
+    kinds = {spec_kind(s, method=m) for s in todo for m in (True, False)}
+    finished = []
+    # Only an estimate: marked runs are read without verifying their checksums.
+    for d in store.root.iterdir() if store.root.is_dir() else ():
+        try:
+            if not (d / "DONE").is_file():
+                continue
+            spec = RunSpec.from_json_dict(json.loads((d / "spec.json").read_text()))
+            if spec_kind(spec) in kinds or spec_kind(spec, method=False) in kinds:
+                secs = json.loads((d / "timings.json").read_text())["total_s"]
+                finished.append((spec, float(secs)))
+        except (OSError, KeyError, ValueError, TypeError):
+            continue
+    return _cost_estimates(finished)
+
+
 def _record(result: SweepResult, spec: RunSpec, out: tuple, bar, held) -> None:
     if out[0] == "busy":
         held.append(spec)  # counted when the second pass settles it
@@ -171,6 +255,8 @@ def _record(result: SweepResult, spec: RunSpec, out: tuple, bar, held) -> None:
         result.skipped += 1
     else:
         result.failures.append(Failure(spec, out[2], out[3]))
+    if hasattr(bar, "ended"):
+        bar.ended(spec, out)
     bar.update(1)
 
 
@@ -207,6 +293,8 @@ def _pool_round(queue, workers, store, save_weights, result, bar, held) -> list[
                     _run_one, spec.to_json_dict(), str(store.root), save_weights, held is None
                 )
                 running[fut] = spec
+                if hasattr(bar, "started"):
+                    bar.started(spec)
             finished, _ = wait(running, return_when=FIRST_COMPLETED)
             for fut in finished:
                 out = fut.result()  # raises BrokenProcessPool if a worker died

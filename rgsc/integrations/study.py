@@ -24,6 +24,7 @@ import datetime as _dt
 import hashlib
 import importlib.util
 import json
+import time
 from collections import Counter
 from dataclasses import dataclass
 from pathlib import Path
@@ -265,9 +266,17 @@ def result_of(record: dict[str, Any]) -> CurriculumResult:
 class Study:
     """The finished runs of one profile, and the tables and figure made from them."""
 
-    def __init__(self, ctx: ReportContext, records: list[dict[str, Any]], wanted: list[Run]):
+    def __init__(
+        self,
+        ctx: ReportContext,
+        records: list[dict[str, Any]],
+        wanted: list[Run],
+        shown_from: str | None = None,
+    ):
         self.records = records
         self.wanted = wanted
+        self.shown_from = shown_from
+        """The profile these runs are from, where it is not ``ctx``'s (nothing is saved)."""
         total = len(wanted)
         stamps = [r["finished_utc"] for r in records]
         runs = {
@@ -279,6 +288,14 @@ class Study:
         }
         # Outputs describe these runs, not the run store's (the label on every figure).
         self.ctx = dataclasses.replace(ctx, runs=runs)
+        if shown_from:  # labelled as the profile they are from; drawn away from its outputs
+            from rgsc.paths import ROOT
+
+            scratch = ROOT / "build" / "shown" / f"{ctx.profile}_from_{shown_from}"
+            scratch.mkdir(parents=True, exist_ok=True)
+            self.ctx = dataclasses.replace(
+                self.ctx, profile=shown_from, results_dir=scratch, figures_dir=scratch
+            )
 
     def __bool__(self) -> bool:
         return bool(self.records)
@@ -375,7 +392,10 @@ class Study:
         return pd.DataFrame(rows).set_index("method")
 
     def save(self) -> list[Path]:
-        """``sb3_runs.csv``, and per task whose runs are all finished its table and intervals."""
+        """``sb3_runs.csv``, and per task whose runs are all finished its table and intervals
+        (nothing for runs shown from another profile)."""
+        if self.shown_from:
+            return []
         paths = [self.ctx.save_table(self.status(), "sb3_runs", index=False)]
         for task in TASKS:
             if self.complete(task):
@@ -412,29 +432,73 @@ def _load(path: Path) -> dict[str, Any] | None:
         return None
 
 
+def runs_folder(profile: str, results_dir: str | Path | None = None) -> Path:
+    """Where a profile's SB3 records live: ``<results>/sb3_runs/``."""
+    from rgsc.paths import output_dirs
+
+    return Path(results_dir or output_dirs(profile)["results"]) / "sb3_runs"
+
+
+def missing_runs(profile: str, results_dir: str | Path | None = None) -> list[Run]:
+    """The profile's SB3 runs that have no record yet."""
+    folder = runs_folder(profile, results_dir)
+    return [r for r in runs_of(profile) if _load(folder / f"{r.key}.json") is None]
+
+
+def train_missing(
+    profile: str, results_dir: str | Path | None = None, *, progress: bool = True
+) -> tuple[int, int]:
+    """Train the profile's SB3 runs that have no record (``rgsc run sb3``), one after the
+    other, each written atomically when it finishes; return (trained, total). Prints a line
+    when each run starts and ends, with runs done of total and an estimate of the time
+    left (the mean finished run so far, times the runs left)."""
+    folder = runs_folder(profile, results_dir)
+    wanted, missing = runs_of(profile), missing_runs(profile, results_dir)
+    if missing and importlib.util.find_spec("stable_baselines3") is None:
+        raise ValueError("the SB3 study needs Stable-Baselines3: pip install 'rgsc[sb3]'")
+    done, took = len(wanted) - len(missing), []
+    say = (lambda msg: print(msg, flush=True)) if progress else (lambda msg: None)
+    say(f"sb3 [{profile}]: {done}/{len(wanted)} runs done, {len(missing)} to train")
+    for run in missing:
+        label = f"{run.task} ({TASKS[run.task].algo}) {run.method} seed {run.seed} [{run.key}]"
+        say(f"  started  {label}, {run.size.steps} env steps")
+        t0 = time.perf_counter()
+        rec = train_run(run)
+        atomic_write_text(folder / f"{run.key}.json", json.dumps(rec, indent=1) + "\n")
+        took.append(time.perf_counter() - t0)
+        done += 1
+        left = len(wanted) - done
+        eta = f"about {sum(took) / len(took) * left / 60:.0f} min left" if left else "all done"
+        say(f"  finished {label} in {took[-1] / 60:.1f} min; {done}/{len(wanted)} done, {eta}")
+    return len(missing), len(wanted)
+
+
 def sb3_study(ctx: ReportContext, train: bool = False) -> Study:
     """The profile's runs from ``<results>/sb3_runs/``; with ``train``, first train the
-    missing ones (each record is written when its run has finished)."""
-    folder = ctx.results_dir / "sb3_runs"
+    missing ones (:func:`train_missing`). Reports never train: where ``paper`` has no run at
+    all (its study is trained only on request), the ``quick`` profile's committed runs are
+    shown instead, and it says so
+    (as the table notebooks fall back to ``quick``); nothing is saved for the profile then."""
+    if train:
+        train_missing(ctx.profile, ctx.results_dir)
     wanted = runs_of(ctx.profile)
-    records, missing = [], []
-    for run in wanted:
-        rec = _load(folder / f"{run.key}.json")
-        (records if rec is not None else missing).append(rec if rec is not None else run)
-    if train and missing and importlib.util.find_spec("stable_baselines3") is None:
-        # The pipeline runs every notebook; without the optional extra this one trains nothing.
-        print("training these runs needs Stable-Baselines3: pip install 'rgsc[sb3]'")
-    elif train and missing:
-        for run in missing:
-            rec = train_run(run)
-            atomic_write_text(folder / f"{run.key}.json", json.dumps(rec, indent=1) + "\n")
-            records.append(rec)
-        missing = []
+    folder = runs_folder(ctx.profile, ctx.results_dir)
+    records = [r for r in (_load(folder / f"{run.key}.json") for run in wanted) if r]
+    missing = len(wanted) - len(records)
     if missing:
         print(
-            f"{len(missing)} of {len(wanted)} SB3 runs of profile {ctx.profile} are not in "
-            f"{folder}: run this notebook with train=True to train them"
+            f"{missing} of {len(wanted)} SB3 runs of profile {ctx.profile} are not in "
+            f"{folder}: `rgsc run sb3 --profile {ctx.profile}` trains them"
         )
+    if not records and ctx.profile == "paper":
+        quick = runs_of("quick")
+        qfolder = runs_folder("quick")
+        shown = [r for r in (_load(qfolder / f"{run.key}.json") for run in quick) if r]
+        if shown:
+            print(f"showing the quick profile's {len(shown)} committed SB3 runs instead")
+            order = {r.key: i for i, r in enumerate(quick)}
+            shown.sort(key=lambda r: order[r["key"]])
+            return Study(ctx, shown, quick, shown_from="quick")
     order = {r.key: i for i, r in enumerate(wanted)}
     records.sort(key=lambda r: order[r["key"]])
     return Study(ctx, records, wanted)

@@ -1,7 +1,9 @@
 """Run every report notebook in order (papermill), then turn each into HTML (nbconvert).
 
-    rgsc report --profile smoke              # train what is missing, then report
-    rgsc report --profile paper --no-train   # report from the store only
+    rgsc report --profile paper              # report from the run store
+
+Reports never train: ``rgsc run`` does (``make reproduce`` calls it first). Every notebook
+gets ``train=False``; one whose runs are missing says so, and which command trains them.
 
 Order and outputs come from ``notebooks/manifest.json`` (written by
 ``scripts/make_notebooks.py``). For each notebook:
@@ -26,6 +28,8 @@ import html
 import json
 import os
 import re
+import shutil
+import signal
 import sys
 import time
 from dataclasses import dataclass, field
@@ -120,7 +124,8 @@ class Step:
 @dataclass
 class Config:
     profile: str
-    train: bool = True
+    train: bool = False
+    """Let the notebooks train what is missing (tests only; ``rgsc report`` never does)."""
     runs_dir: str = ""
     results_dir: str = ""
     figures_dir: str = ""
@@ -222,10 +227,47 @@ def _selected(cfg: Config, manifest: dict[str, Any]) -> list[dict[str, Any]]:
     return [nb for nb in nbs if any(nb["name"] == o or nb["name"].startswith(o) for o in cfg.only)]
 
 
-def _to_html(executed: Path, target: Path) -> Path:
+def _shown_value(name: str, value: Any) -> str:
+    """A parameter as the report shows it: paths inside the repository relative to it."""
+    if isinstance(value, str) and value.startswith(str(ROOT)):
+        value = os.path.relpath(value, ROOT)
+    return f"{name} = {value!r}"
+
+
+def _for_reading(nb: Any, title: str) -> Any:
+    """The executed notebook as a report shows it: papermill's injected cell folded into the
+    parameters cell (which then says what this report ran with, not the defaults), and
+    every image given alternative text."""
+    injected = [c for c in nb.cells if "injected-parameters" in c.metadata.get("tags", [])]
+    params = [c for c in nb.cells if "parameters" in c.metadata.get("tags", [])]
+    if injected and params:
+        ran = {}
+        for line in injected[0].source.splitlines():
+            name, sep, value = line.partition(" = ")
+            if sep and name.isidentifier():
+                try:
+                    ran[name] = json.loads(value.replace("True", "true").replace("False", "false"))
+                except ValueError:
+                    ran[name] = value
+        lines = [_shown_value(k, v) for k, v in ran.items()]
+        params[0].source = "# the parameters this report ran with\n" + "\n".join(lines)
+        nb.cells = [c for c in nb.cells if c is not injected[0]]
+    n = 0
+    for cell in nb.cells:
+        for out in cell.get("outputs", []):
+            if "image/png" in out.get("data", {}):
+                n += 1
+                meta = out.setdefault("metadata", {}).setdefault("image/png", {})
+                meta.setdefault("alt", f"{title}: figure {n}")
+    return nb
+
+
+def _to_html(executed: Path, target: Path, title: str = "") -> Path:
+    import nbformat
     from nbconvert import HTMLExporter
 
-    body, _ = HTMLExporter().from_filename(str(executed))
+    nb = _for_reading(nbformat.read(executed, as_version=4), title or executed.stem)
+    body, _ = HTMLExporter().from_notebook_node(nb)
     # Every report links back to the landing page beside it.
     back = '<p style="margin:1em 2em"><a href="index.html">← all reports and RESULTS</a></p>'
     body = re.sub(r"(<body[^>]*>)", lambda m: m.group(1) + back, body, count=1)
@@ -275,9 +317,11 @@ def run_pipeline(
     by_name = {s.name: s for s in steps}
     started = time.perf_counter()
     log(
-        f"pipeline: profile {cfg.profile}, train={cfg.train}, {len(selected)} notebook(s); "
+        f"pipeline: profile {cfg.profile}, {len(selected)} notebook(s)"
+        f"{', training what is missing' if cfg.train else ''}; "
         f"store {params['runs_dir'] or report_store(cfg.profile)}"
     )
+    previous = _interrupt_on_sigterm()
     try:
         for i, nb in enumerate(selected, 1):
             step = by_name[nb["name"]]
@@ -303,7 +347,7 @@ def run_pipeline(
             step.seconds = time.perf_counter() - t0
             if step.executed.exists():
                 try:
-                    _to_html(step.executed, step.html)
+                    _to_html(step.executed, step.html, nb["title"])
                 except Exception as e:  # noqa: BLE001
                     error = error or e
             if error is None:
@@ -322,14 +366,70 @@ def run_pipeline(
                 raise NotebookFailed(step.error)
             step.status = "ok"
             log(f"    ok in {step.seconds:.1f} s -> {step.html}")
+            # After every notebook: an interrupted or killed rebuild leaves a usable index.
+            write_index(steps, dirs, cfg, time.perf_counter() - started)
     finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
         index = write_index(steps, dirs, cfg, time.perf_counter() - started)
         log(f"pipeline: index {index} ({time.perf_counter() - started:.1f} s in all)")
     return steps, dirs
 
 
+def _interrupt_on_sigterm():
+    """A SIGTERM (a closed terminal, a job's time limit) stops the pipeline as Ctrl-C does,
+    so the index of the finished notebooks is still written. Returns the previous handler
+    (None off the main thread, where signals cannot be set)."""
+
+    def stop(signum, frame):
+        raise KeyboardInterrupt
+
+    try:
+        return signal.signal(signal.SIGTERM, stop)
+    except ValueError:
+        return None
+
+
+def _shown(path: Path) -> str:
+    """A folder as the index names it: relative to the repository where it is inside it."""
+    path = Path(path)
+    return _rel(path, ROOT) if path.is_relative_to(ROOT) else str(path)
+
+
 def _rel(path: Path, start: Path) -> str:
     return Path(os.path.relpath(path, start)).as_posix()
+
+
+def _publish(path: Path, dirs: Dirs) -> Path:
+    """A copy of an output inside the reports folder (``files/<its folder>/<name>``), so that
+    ``reports/<profile>/`` can be moved or served on its own; returns the copy."""
+    path = Path(path).resolve()
+    for kind, root in (("results", dirs.results), ("figures", dirs.figures)):
+        if path.is_relative_to(root):
+            copy = dirs.reports / "files" / kind / path.relative_to(root)
+            break
+    else:
+        copy = dirs.reports / "files" / "other" / path.name
+    if path.is_file():
+        copy.parent.mkdir(parents=True, exist_ok=True)
+        if not copy.exists() or copy.stat().st_mtime < path.stat().st_mtime:
+            shutil.copy2(path, copy)
+    return copy
+
+
+def _published_page(html_text: str, dirs: Dirs) -> str:
+    """The landing page's links and images re-pointed to copies inside the reports folder."""
+
+    def repoint(m: re.Match) -> str:
+        target = m.group(2)
+        if re.match(r"[a-z]+:|#|/", target) or not target.startswith(".."):
+            return m.group(0)
+        source = (dirs.reports / html.unescape(target)).resolve()
+        if not source.is_file():
+            return m.group(0)
+        return f'{m.group(1)}"{html.escape(_rel(_publish(source, dirs), dirs.reports))}"'
+
+    return re.sub(r'((?:src|href)=)"([^"]+)"', repoint, html_text)
 
 
 def write_index(steps: list[Step], dirs: Dirs, cfg: Config, seconds: float) -> Path:
@@ -349,7 +449,8 @@ def write_index(steps: list[Step], dirs: Dirs, cfg: Config, seconds: float) -> P
         )
         colour = {"ok": "#d8f0d8", "failed": "#f6d5d5"}.get(s.status, "#eee")
         outs = " ".join(
-            f"<a href='{html.escape(_rel(p, dirs.reports))}'>{html.escape(p.name)}</a>"
+            f"<a href='{html.escape(_rel(_publish(p, dirs), dirs.reports))}'>"
+            f"{html.escape(p.name)}</a>"
             for p in s.outputs
         )
         secs = f"{s.seconds:.1f}" if s.seconds == s.seconds else ""
@@ -366,7 +467,7 @@ def write_index(steps: list[Step], dirs: Dirs, cfg: Config, seconds: float) -> P
         )
     results = page_path(cfg.profile, dirs.results)
     landing = (
-        as_html(results, dirs.reports)
+        _published_page(as_html(results, dirs.reports), dirs)
         if results.is_file()
         else ("<p>No RESULTS.md yet: the summary notebook (09) writes it.</p>")
     )
@@ -381,9 +482,10 @@ img{{max-width:100%}} .results h1{{font-size:1.6em}}
 <div class="results">{landing}</div>
 <h1 id="notebooks">The notebooks' reports</h1>
 <p>profile <b>{html.escape(cfg.profile)}</b> · rebuilt on {html.escape(machine_label())} · {now} ·
-train={cfg.train} · {seconds:.1f} s</p>
-<p>results: {html.escape(str(dirs.results))}<br>figures: {html.escape(str(dirs.figures))}<br>
-executed notebooks: {html.escape(str(dirs.executed))}</p>
+{seconds:.1f} s</p>
+<p>results: {html.escape(_shown(dirs.results))}<br>figures: {html.escape(_shown(dirs.figures))}<br>
+executed notebooks: {html.escape(_shown(dirs.executed))} (copies of the outputs shown here are
+in <code>files/</code> beside this page)</p>
 <table><tr><th>#</th><th>report</th><th>what</th><th>makes</th><th>status</th><th>seconds</th>
 <th>outputs</th></tr>
 {"".join(rows)}
