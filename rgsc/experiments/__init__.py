@@ -14,6 +14,7 @@ from rgsc.experiments.profiles import (
     experiment_specs,
     get_experiment,
     get_profile,
+    learner_check_specs,
 )
 from rgsc.experiments.spec import METHODS, CurriculumSpec, EvalSpec, RunSpec
 from rgsc.experiments.store import RunStore
@@ -32,5 +33,6 @@ __all__ = [
     "experiment_specs",
     "get_experiment",
     "get_profile",
+    "learner_check_specs",
     "run_sweep",
 ]

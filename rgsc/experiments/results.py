@@ -20,6 +20,7 @@ from rgsc.experiments.profiles import (
     experiment_specs,
     get_experiment,
     get_profile,
+    learner_check_specs,
 )
 from rgsc.experiments.spec import RunSpec
 from rgsc.experiments.store import RunStore, atomic_write_text
@@ -136,8 +137,14 @@ def status_table(profile: str, store: RunStore | None = None) -> pd.DataFrame:
     unique: dict[str, RunSpec] = {}
     for _, _, specs in groups:
         unique.update((s.hash, s) for s in specs)
+    # Not in the total: a study of the learner, after the paper's runs (its first arm is
+    # Table 7's runs, counted above).
+    check = learner_check_specs(profile)
+    extra = ("learner_check", "Learner check (cart-pole: rgsc's DDPG, SB3's, Gaussian noise; "
+             "not in the total)", check)  # fmt: skip
+    every = {**unique, **{s.hash: s for s in check}}
     seconds = {
-        h: store.load_json(s, "timings.json")["total_s"] for h, s in unique.items() if h in done
+        h: store.load_json(s, "timings.json")["total_s"] for h, s in every.items() if h in done
     }
     estimate = _cost_estimates([(unique[h], t) for h, t in seconds.items()])
     rows = []
@@ -145,7 +152,10 @@ def status_table(profile: str, store: RunStore | None = None) -> pd.DataFrame:
         if not specs:  # a column this profile leaves out (quick has no η = 1 runs)
             continue
         rows.append(_status_row(name, title, specs, seconds, estimate))
-    rows.append(_status_row("total", "every run once", list(unique.values()), seconds, estimate))
+    total = list(unique.values())
+    rows.append(_status_row("total", "every run once", total, seconds, estimate))
+    if check:
+        rows.append(_status_row(*extra, seconds, estimate))
     return pd.DataFrame(rows)
 
 

@@ -10,6 +10,8 @@
 * :mod:`rgsc.reporting.claims` — the paper's claims, each with a verdict and an interval.
 * :mod:`rgsc.reporting.ablation` — the K ablation (not in the paper): K = 1 against the
   profile's K on the pendulum, at the same training budget.
+* :mod:`rgsc.reporting.learner_check` — the learner check (not in the paper): rgsc's
+  cart-pole DDPG against Stable-Baselines3's and against Gaussian noise, with dead runs.
 * :mod:`rgsc.reporting.pipeline` — runs the notebooks in ``notebooks/`` (papermill) and
   turns them into HTML reports (``rgsc report --profile P``).
 

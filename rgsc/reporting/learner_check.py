@@ -1,0 +1,187 @@
+"""The learner check (notebook ``13_learner_check``): is it DDPG, or rgsc's DDPG, that leaves
+so many cart-pole runs saturated and unlearnt?
+
+Three arms (:data:`rgsc.experiments.profiles.LEARNER_ARMS`) on two training settings, six
+seeds each at the paper profile's budget: rgsc's DDPG as in Table 7 (the same records),
+Stable-Baselines3's DDPG with the same settings, and rgsc's DDPG with Gaussian exploration
+noise. Per run, from its record and its saved actor, with no training:
+
+* ``dead``: the dead-run rule declared in :mod:`rgsc.protocols` (training curve and actor,
+  never test success);
+* ``success``: test success on Table 7's 12 test settings (the printed protocol, as stored
+  in ``eval.csv``), averaged over the settings;
+* ``ends_track`` / ``ends_pole`` / ``survived``: how the final actor's test episodes end
+  (the cart leaving the track, the pole falling, or neither in 500 steps), re-rolled in one
+  batch on the protocol's own starts;
+* ``late_pass``: the fraction of the second half's checkpoints at which the policy passes
+  its own training setting (does success hold once reached?).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from rgsc.envs.cartpole import X_THRESHOLD
+from rgsc.evaluation import CARTPOLE_STEPS, N_EPISODES, eval_seeds
+from rgsc.experiments.profiles import (
+    LEARNER_ARMS,
+    LEARNER_CHECK_ENV,
+    LEARNER_CHECK_SETTINGS,
+    learner_arm_of,
+    learner_check_specs,
+)
+from rgsc.experiments.results import bootstrap_ci
+from rgsc.experiments.spec import RunSpec
+from rgsc.names import setting_label
+from rgsc.reporting.context import ReportContext
+
+NAME = "learner_check"
+ARM_TITLES = {a.name: a.title for a in LEARNER_ARMS}
+
+
+def episode_ends(policy: Any, test_settings: list[dict[str, float]]) -> dict[str, float]:
+    """How the protocol's test episodes end: fractions ``survived``, ``ends_track`` (the cart
+    left the track) and ``ends_pole`` (the pole fell), over every setting × start."""
+    from rgsc.rollout import rollout
+
+    physics = [dict(s) for s in test_settings for _ in range(N_EPISODES)]
+    seeds = eval_seeds(N_EPISODES) * len(test_settings)
+    ro = rollout(policy, LEARNER_CHECK_ENV, physics, seeds, max_steps=CARTPOLE_STEPS)
+    lengths = ro.lengths
+    last = ro.obs[np.arange(len(lengths)), lengths]
+    survived = lengths >= CARTPOLE_STEPS
+    track = ~survived & (np.abs(last[:, 0]) > X_THRESHOLD)
+    return {
+        "survived": float(survived.mean()),
+        "ends_track": float(track.mean()),
+        "ends_pole": float((~survived & ~track).mean()),
+    }
+
+
+def run_row(spec: RunSpec, store) -> dict[str, Any]:
+    """One finished run's row (see the module docstring)."""
+    from rgsc.agents import load_policy
+    from rgsc.protocols import dead_run, saturated_fraction, tail_median_length
+
+    curve = store.load_curve(spec)
+    policy = load_policy(store.run_dir(spec))
+    saturated = saturated_fraction(policy)
+    lengths = curve["length"].to_numpy()
+    ev = store.load_eval(spec)
+    success = ev[ev["metric"] == "success"]
+    own = setting_label({k: v[0] for k, v in spec.variables})
+    row = {
+        "dead": dead_run(lengths, saturated),
+        "tail_median_length": tail_median_length(lengths),
+        "saturated_fraction": saturated,
+        "success": float(success["value"].mean()),
+        "own_success": float(success.loc[success["test"] == own, "value"].mean()),
+        **episode_ends(policy, spec.test_settings),
+    }
+    if store.has(spec, "checkpoints.csv"):
+        ck = store.load_csv(spec, "checkpoints.csv")
+        ck = ck[(ck["metric"] == "success") & (ck["test"] == own)]
+        budget = spec.budget_steps or ck["env_step"].max()
+        late = ck[ck["env_step"] > budget / 2]
+        row["late_pass"] = float(late["value"].mean()) if len(late) else float("nan")
+    return row
+
+
+@dataclass
+class LearnerCheck:
+    """The learner check's runs of one profile: a row per run, and the summaries."""
+
+    ctx: ReportContext
+    runs: pd.DataFrame
+
+    @property
+    def done(self) -> int:
+        return int(self.runs["done"].sum())
+
+    @property
+    def total(self) -> int:
+        return len(self.runs)
+
+    def summary(self) -> pd.DataFrame:
+        """Per arm and training setting: runs done of total, dead runs, test success with a
+        bootstrap 95% interval over seeds, how test episodes end, and late checkpoints."""
+        rows = []
+        for (arm, train), g in self.runs.groupby(["arm", "train"], sort=False):
+            d = g[g["done"]]
+            mean, lo, hi = bootstrap_ci(d["success"].to_numpy()) if len(d) else (np.nan,) * 3
+            rows.append({
+                "arm": arm, "train": train, "runs": f"{len(d)} of {len(g)}",
+                "dead": int(d["dead"].sum()) if len(d) else np.nan,
+                "success": mean, "ci_low": lo, "ci_high": hi,
+                **{k: d[k].mean() if len(d) else np.nan
+                   for k in ("survived", "ends_track", "ends_pole", "late_pass")},
+            })  # fmt: skip
+        return pd.DataFrame(rows)
+
+    def save(self) -> list[Path]:
+        runs = self.runs.copy()
+        return [
+            self.ctx.save_table(self.summary(), NAME, index=False, float_format="%.4f"),
+            self.ctx.save_table(runs, f"{NAME}_runs", index=False, float_format="%.4f"),
+        ]
+
+    def figure(self):
+        """Test success with its interval, and dead runs of the finished runs, per arm."""
+        import matplotlib.pyplot as plt
+
+        from rgsc.reporting import figures
+
+        s = self.summary()
+        trains = list(dict.fromkeys(s["train"]))
+        arms = list(dict.fromkeys(s["arm"]))
+        fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(10, 3.8))
+        width = 0.8 / max(1, len(arms))
+        x = np.arange(len(trains))
+        for i, arm in enumerate(arms):
+            sub = s[s["arm"] == arm].set_index("train").reindex(trains)
+            pos = x + (i - (len(arms) - 1) / 2) * width
+            err = np.vstack([sub["success"] - sub["ci_low"], sub["ci_high"] - sub["success"]])
+            ax1.bar(pos, sub["success"], width, yerr=np.nan_to_num(err), capsize=3,
+                    label=ARM_TITLES.get(arm, arm))  # fmt: skip
+            ax2.bar(pos, sub["dead"], width, label=ARM_TITLES.get(arm, arm))
+            for p, n in zip(pos, sub["runs"], strict=True):
+                ax2.annotate(str(n).replace(" of ", "/"), (p, 0), ha="center", va="bottom",
+                             fontsize=7, xytext=(0, 2), textcoords="offset points")  # fmt: skip
+        for ax in (ax1, ax2):
+            ax.set_xticks(x, [t.replace(",", ", ").replace("_mass", "") for t in trains])
+            ax.set_xlabel("training setting")
+        ax1.set_ylim(0, 1)
+        ax1.set_ylabel("test success (12 settings), mean over seeds")
+        ax1.set_title("success, 95% interval over seeds")
+        ax2.set_ylabel("dead runs (finished runs shown as done/total)")
+        ax2.set_title("dead runs (rgsc.protocols.dead_run)")
+        ax2.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.02, 1))
+        fig.tight_layout()
+        figures.save_figure(fig, self.ctx, NAME)
+        return fig
+
+
+def learner_check(ctx: ReportContext) -> LearnerCheck:
+    """The profile's learner-check runs from its store (finished ones scored, others listed)."""
+    rows = []
+    for spec in learner_check_specs(ctx.profile):
+        done = ctx.store.is_done(spec, warn=False)
+        row = {"arm": learner_arm_of(spec), "train": spec.train_label, "seed": spec.seed,
+               "hash": spec.hash, "done": done}  # fmt: skip
+        if done:
+            row.update(run_row(spec, ctx.store))
+        rows.append(row)
+    cols = ["arm", "train", "seed", "hash", "done", "dead", "tail_median_length",
+            "saturated_fraction", "success", "own_success", "survived", "ends_track",
+            "ends_pole", "late_pass"]  # fmt: skip
+    frame = pd.DataFrame(rows).reindex(columns=cols)
+    frame["done"] = frame["done"].astype(bool)
+    return LearnerCheck(ctx, frame)
+
+
+__all__ = ["LEARNER_CHECK_SETTINGS", "LearnerCheck", "episode_ends", "learner_check", "run_row"]

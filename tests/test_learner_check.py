@@ -1,0 +1,102 @@
+"""The learner check: its arms as declared, the SB3 peer's settings and records."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+import torch
+
+from rgsc.agents import DDPGConfig, load_policy
+from rgsc.experiments.profiles import (
+    LEARNER_ARMS,
+    experiment_specs,
+    learner_arm_of,
+    learner_check_specs,
+)
+from rgsc.experiments.runner import execute
+from rgsc.experiments.spec import RunSpec
+from rgsc.experiments.store import RunStore
+
+
+def test_its_first_arm_is_table7s_runs_and_the_others_are_new():
+    t7 = {s.hash for s in experiment_specs("table7", "paper")}
+    specs = learner_check_specs("paper")
+    assert len(specs) == len(LEARNER_ARMS) * 2 * 6
+    by_arm = {a.name: [s for s in specs if learner_arm_of(s) == a.name] for a in LEARNER_ARMS}
+    assert all(s.hash in t7 for s in by_arm["rgsc_ou"])
+    assert not any(s.hash in t7 for s in by_arm["sb3_ou"] + by_arm["rgsc_gaussian"])
+    assert {s.learner for s in by_arm["sb3_ou"]} == {"sb3"}
+    assert {s.agent for s in by_arm["rgsc_gaussian"]} == {(("noise", "gaussian"),)}
+
+
+def test_the_learner_field_leaves_old_hashes_alone():
+    spec = learner_check_specs("paper", "rgsc_ou")[0]
+    assert "learner" not in spec.to_json_dict()
+    peer = learner_check_specs("paper", "sb3_ou")[0]
+    assert peer.to_json_dict()["learner"] == "sb3"
+    assert RunSpec.from_json_dict(json.loads(peer.canonical_json())).hash == peer.hash
+
+
+@pytest.mark.parametrize(
+    "kw, message",
+    [
+        ({"learner": "tf"}, "unknown learner 'tf'"),
+        ({"learner": "sb3", "method": "joint"}, "trains method 'fixed' only"),
+    ],
+)
+def test_bad_learner_is_named(kw, message):
+    base = dict(env_id="rgsc/CartPoleContinuous-v0", method="fixed",
+                variables={"pole_mass": [0.1], "cart_mass": [5.0]}, budget_episodes=2, seed=0,
+                test_settings=[{"pole_mass": 0.1, "cart_mass": 5.0}])  # fmt: skip
+    if kw.get("method") == "joint":
+        base["variables"] = {"pole_mass": [0.1, 1.0], "cart_mass": [5.0]}
+    with pytest.raises(ValueError, match=message):
+        RunSpec.make(**{**base, **kw})
+
+
+def test_the_peer_refuses_settings_it_does_not_reproduce():
+    from rgsc.integrations.sb3_ddpg import train_sb3_ddpg
+
+    with pytest.raises(ValueError, match="noise='gaussian'"):
+        train_sb3_ddpg("rgsc/CartPoleContinuous-v0", {}, DDPGConfig(noise="gaussian"), seed=0,
+                       budget_steps=10)  # fmt: skip
+
+
+def test_the_peer_records_like_an_rgsc_run_and_repeats_its_bits(tmp_path):
+    pytest.importorskip("stable_baselines3")
+    (spec,) = [s for s in learner_check_specs("smoke", "sb3_ou") if s.seed == 0][:1]
+    weights = []
+    for name in ("a", "b"):
+        store = RunStore(tmp_path / name)
+        execute(spec, store, save_weights=True)
+        d = store.run_dir(spec)
+        assert {"eval.csv", "curve.csv", "timings.json", "policy", "DONE"} <= {
+            p.name for p in d.iterdir()
+        }
+        assert store.load_json(spec, "timings.json")["learner"] == "sb3"
+        curve = store.load_curve(spec)
+        assert len(curve) == spec.budget_episodes and (curve["length"] >= 1).all()
+        policy = load_policy(d)
+        assert policy.metadata["learner"] == "sb3" and policy(torch.zeros(4).numpy()).shape == (1,)
+        weights.append(torch.cat([p.flatten() for p in policy.actor.parameters()]))
+        assert (store.read_text(spec, "eval.csv")) == RunStore(tmp_path / "a").read_text(
+            spec, "eval.csv"
+        )
+    assert torch.equal(weights[0], weights[1])
+
+
+def test_the_peer_copies_sb3s_actor_exactly():
+    pytest.importorskip("stable_baselines3")
+    import gymnasium as gym
+    import numpy as np
+    from stable_baselines3 import DDPG
+
+    from rgsc.integrations.sb3_ddpg import actor_of
+
+    env = gym.make("rgsc/CartPoleContinuous-v0")
+    model = DDPG("MlpPolicy", env, policy_kwargs={"net_arch": [16, 8]}, seed=0)
+    obs = np.random.default_rng(0).normal(size=(5, 4)).astype(np.float32)
+    theirs, _ = model.predict(obs, deterministic=True)
+    mine = actor_of(model, env)(torch.from_numpy(obs)).detach().numpy()
+    np.testing.assert_allclose(mine, theirs, rtol=1e-6, atol=1e-6)
