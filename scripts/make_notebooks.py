@@ -626,7 +626,7 @@ def learner_check_notebook() -> dict:
         ("md", "## Save (CSV under the results folder)"),
         ("code", "check.save()"),
         ("md", "## Figure (PNG and SVG under the figures folder)"),
-        ("code", "check.figure();"),
+        ("code", "check.figure()"),
     ]  # fmt: skip
     return {
         "cells": cells,

@@ -50,15 +50,52 @@ class PageCheck:
     overflowing: list[str] = field(default_factory=list)
     colours: int = 0
     screenshot: bytes = b""
+    blank_margins: list[str] = field(default_factory=list)
+    """Images whose left or right blank margin is over :data:`MAX_BLANK` of their width."""
 
     @property
     def problems(self) -> list[str]:
         out = [f"image not loaded: {s}" for s in self.broken_images]
         out += [f"broken link: {s}" for s in self.broken_links]
         out += [f"wider than the window: {s}" for s in self.overflowing]
+        out += [f"blank margin: {s}" for s in self.blank_margins]
         if self.colours <= 1:
             out.append("blank page (one colour)")
         return [f"{self.path.name}: {p}" for p in out]
+
+
+#: The most of an image's width that may be blank on its left or right (a figure whose axes
+#: sit in one half of the image, pushed there by a wide footer, leaves 40-55%).
+MAX_BLANK = 0.2
+
+
+def blank_margins(png: bytes) -> tuple[float, float]:
+    """The fractions of an image's width, on the left and on the right, that are one flat
+    colour (the background) from top to bottom."""
+    import numpy as np
+    from PIL import Image
+
+    with Image.open(io.BytesIO(png)) as im:
+        a = np.asarray(im.convert("RGB"), dtype=np.int16)
+    flat = (np.abs(a - a[0, 0]).max(axis=2) <= 8).all(axis=0)  # columns all background
+    width = flat.size
+    left = int(np.argmin(flat)) if not flat.all() else width
+    right = int(np.argmin(flat[::-1])) if not flat.all() else width
+    return left / width, right / width
+
+
+def _image_bytes(src: str, page: Path) -> bytes | None:
+    if src.startswith("data:image/png;base64,"):
+        import base64
+
+        try:
+            return base64.b64decode(src.split(",", 1)[1])
+        except ValueError:
+            return None
+    target = _local_target(src, page)
+    if target is not None and target.suffix == ".png" and target.is_file():
+        return target.read_bytes()
+    return None
 
 
 def find_browser() -> tuple[str, str] | None:
@@ -118,6 +155,17 @@ def check_page(drv, path: Path) -> PageCheck:
     images = drv.execute_script(_IMAGES_JS)
     check.images = len(images)
     check.broken_images = [src for src, w in images if not w]
+    for src, w in images:
+        data = _image_bytes(src, path) if w else None
+        if data is None:
+            continue
+        try:
+            left, right = blank_margins(data)
+        except OSError:  # not an image PIL reads; the browser's check covers it
+            continue
+        if max(left, right) > MAX_BLANK:
+            name = src if not src.startswith("data:") else "an inline image"
+            check.blank_margins.append(f"{name} ({left:.0%} left, {right:.0%} right)")
     for href in drv.execute_script(_LINKS_JS):
         target = _local_target(href, path)
         if target is not None and not target.exists():

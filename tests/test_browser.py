@@ -62,8 +62,43 @@ def test_a_notebook_report_reads_in_a_browser(tmp_path):
             check_page(drv, dirs.reports / p) for p in ("index.html", "01_table1_gym_pendulum.html")
         ]
     save_screenshots(checks)
-    assert [p for c in checks for p in c.problems] == []
+    assert [p for c in checks for p in c.problems] == []  # blank figure margins included
     assert checks[1].images >= 2  # the table figure and the learning curves
+
+
+def test_reports_read_the_same_when_their_folder_is_moved(tmp_path):
+    """``reports/<profile>/`` copied elsewhere, alone, still shows its images and links
+    (the index links copies of the outputs inside the folder)."""
+    import shutil
+
+    fabricate_store(tmp_path / "store", "smoke")
+    cfg = pipeline.Config(
+        "smoke", runs_dir=str(tmp_path / "store"), results_dir=str(tmp_path / "res"),
+        figures_dir=str(tmp_path / "fig"), reports_dir=str(tmp_path / "rep"),
+        executed_dir=str(tmp_path / "exe"), only=["01", "09"],
+    )  # fmt: skip
+    with browser() as drv:
+        pipeline.run_pipeline(cfg, log=lambda m: None)
+        moved = tmp_path / "elsewhere" / "reports"
+        shutil.copytree(tmp_path / "rep", moved)
+        for d in ("res", "fig", "rep"):
+            shutil.rmtree(tmp_path / d)
+        checks = [check_page(drv, moved / p) for p in ("index.html", "01_table1_gym_pendulum.html")]
+    assert [p for c in checks for p in c.problems] == []
+    assert checks[0].images >= 1  # RESULTS.md's figures, from the copies
+
+
+def test_blank_margins_are_measured():
+    from PIL import Image
+
+    from tests.browser import blank_margins
+
+    im = Image.new("RGB", (100, 10), (255, 255, 255))
+    im.paste((0, 0, 0), (60, 2, 90, 8))
+    buf = io.BytesIO()
+    im.save(buf, format="PNG")
+    left, right = blank_margins(buf.getvalue())
+    assert (left, right) == (0.6, 0.1)
 
 
 @pytest.mark.parametrize("href", ["https://x.org/a.html", "#top", "mailto:a@b.c"])

@@ -404,6 +404,8 @@ def _publish(path: Path, dirs: Dirs) -> Path:
     """A copy of an output inside the reports folder (``files/<its folder>/<name>``), so that
     ``reports/<profile>/`` can be moved or served on its own; returns the copy."""
     path = Path(path).resolve()
+    if path.is_relative_to(dirs.reports):  # a report beside the index: linked as it is
+        return path
     for kind, root in (("results", dirs.results), ("figures", dirs.figures)):
         if path.is_relative_to(root):
             copy = dirs.reports / "files" / kind / path.relative_to(root)
