@@ -16,6 +16,7 @@ Every figure carries the context's label (profile and machine) as a footer.
 
 from __future__ import annotations
 
+import re
 import textwrap
 from pathlib import Path
 
@@ -38,9 +39,7 @@ FORMATS = ("png", "svg")
 
 def save_figure(fig: plt.Figure, ctx: ReportContext, stem: str) -> list[Path]:
     """Add the context's label as a footer and write ``<figures>/<stem>.{png,svg}``."""
-    # Below the figure's own artists (axis labels included): the tight bounding box grows to
-    # hold it, so it never sits on an axis label.
-    fig.text(0.995, -0.01, ctx.label, ha="right", va="top", fontsize=7, color="#666")
+    add_footer(fig, ctx.label)
     paths = []
     # A fixed salt for the SVG's element ids and no date: the same records give the same bytes.
     with plt.rc_context({"svg.hashsalt": "rgsc"}):
@@ -50,6 +49,46 @@ def save_figure(fig: plt.Figure, ctx: ReportContext, stem: str) -> list[Path]:
             paths.append(p)
     plt.close(fig)
     return paths
+
+
+#: The footer's font size (points) and its gap (inches) below the figure's other artists.
+FOOTER_SIZE, FOOTER_GAP = 7, 0.04
+
+
+def add_footer(fig: plt.Figure, text: str) -> plt.Text:
+    """``text`` under the figure's own artists (axis labels included), right-aligned to their
+    right edge and wrapped to their width. Drawn below them, it never sits on an axis label;
+    wrapped, the tight bounding box that :func:`save_figure` crops to never grows sideways to
+    hold it (one long line wider than the axes would leave the panels in one part of the
+    picture and the rest blank)."""
+    fig.draw_without_rendering()  # tick labels and layouts in place, as savefig draws them
+    renderer = fig.canvas.get_renderer()
+    box = fig.get_tightbbox(renderer)  # inches
+    w, h = fig.get_size_inches()
+    footer = fig.text(
+        box.x1 / w, (box.y0 - FOOTER_GAP) / h, "", ha="right", va="top",
+        fontsize=FOOTER_SIZE, color="#666",
+    )  # fmt: skip
+
+    def fits(line: str) -> bool:
+        footer.set_text(line)
+        return footer.get_window_extent(renderer).width <= box.width * fig.dpi
+
+    footer.set_text(_wrap(text, fits))
+    return footer
+
+
+def _wrap(text: str, fits) -> str:
+    """``text`` in lines that ``fits``: broken where it lists (after ``;``, before ``·``),
+    else between words, a word longer than a line left whole."""
+    lines: list[str] = []
+    for chunk in re.split(r"(?<=;) | (?=· )", text):
+        for word in chunk.split(" ") if not fits(chunk) else [chunk]:
+            if lines and fits(f"{lines[-1]} {word}"):
+                lines[-1] = f"{lines[-1]} {word}"
+            else:
+                lines.append(word)
+    return "\n".join(lines)
 
 
 def _metadata(fmt: str, ctx: ReportContext, stem: str) -> dict[str, str]:
@@ -299,14 +338,21 @@ def curriculum_means(
             panels.append((name, v, sub[sub["variable"] == v]))
     if not panels:
         return _empty(ctx, stem, "mean RGSC curricula", "no finished RGSC runs in the store")
-    fig, axes = plt.subplots(1, len(panels), figsize=(4.6 * len(panels), 3.1), squeeze=False)
-    for ax, (name, v, sub) in zip(axes.ravel(), panels, strict=True):
+    # At most two panels a row: four in one row make a strip (2386 × 439 pixels) whose ticks
+    # cannot be read once a page scales it to its width.
+    ncol = min(len(panels), 2)
+    nrow = int(np.ceil(len(panels) / ncol))
+    fig, axes = plt.subplots(nrow, ncol, figsize=(5.6 * ncol, 3.2 * nrow), squeeze=False)
+    for ax in axes.ravel()[len(panels) :]:
+        ax.axis("off")
+    for ax, (name, v, sub) in zip(axes.ravel(), panels, strict=False):
         exp = get_experiment(name)
         order = list(dict.fromkeys(sub.sort_values("setting")["setting"]))
         order.sort(key=lambda s: list(_values(s)))
         mean = sub.groupby(["setting", "step"])["probability"].mean()
         env = exp.env_id if v == "joint" else ""
         _heat(ax, sub, order, env, True, _span(mean, len(order)), "% of training (env steps)")
+        _progress_ticks(ax, sorted(set(sub["step"])))
         n = sub["run"].nunique()
         what = "setting" if v == "joint" else v.replace("_", " ")
         ax.set_title(
@@ -319,6 +365,15 @@ def curriculum_means(
     fig.tight_layout()
     save_figure(fig, ctx, stem)
     return fig
+
+
+def _progress_ticks(ax, steps: list[int], every: int = 25) -> None:
+    """Label a percentile-of-training heatmap's columns (``steps``) at 1% and every
+    ``every``% (the columns present), level, rather than seaborn's crowded rotated ticks; the
+    row labels level too."""
+    marks = [(i + 0.5, f"{s}") for i, s in enumerate(steps) if s == 1 or s % every == 0]
+    ax.set_xticks([x for x, _ in marks], [t for _, t in marks], rotation=0)
+    ax.tick_params(axis="y", labelrotation=0)
 
 
 def _values(label: str) -> tuple[float, ...]:
@@ -479,11 +534,12 @@ def table_figure(report: TableReport, ctx: ReportContext | None = None) -> plt.F
             cmap, vmin, vm = "Greys_r", -0.3, vmax
         else:  # 0 white, the largest error dark grey
             cmap, vmin, vm = "Greys", 0.0, 1.3 * vmax
+        values = disp.astype(float)
         sns.heatmap(
-            disp.astype(float),
+            values,
             ax=ax,
-            annot=True,
-            fmt=".2f",
+            annot=values.map(_two_places).to_numpy(),
+            fmt="",
             cmap=cmap,
             vmin=vmin,
             vmax=vm,
@@ -510,6 +566,12 @@ def table_figure(report: TableReport, ctx: ReportContext | None = None) -> plt.F
     fig.tight_layout(rect=(0, 0, 1, 1 - inches / fig.get_figheight()))
     save_figure(fig, ctx, f"{report.name}_table")
     return fig
+
+
+def _two_places(v: float) -> str:
+    """``v`` to two decimals, a value that rounds to zero as ``0.00`` (never ``-0.00``)."""
+    text = f"{v:.2f}"
+    return text.removeprefix("-") if text == "-0.00" else text
 
 
 def _heading_columns(ax, index: pd.MultiIndex) -> None:
@@ -577,10 +639,15 @@ def compute_figure(compute: pd.DataFrame, ctx: ReportContext, stem: str = "compu
                    if ax is axes[1] and pd.isna(row["oracle_train_s"]) else "")  # fmt: skip
             ax.text(i, 0.5, why, ha="center", va="center", fontsize=8, color="#a00",
                     transform=ax.get_xaxis_transform())  # fmt: skip
-    axes[0].get_legend().set_title(None)
-    axes[1].get_legend().remove()
+    # One legend for both panels, between the title and the axes: inside one, it would
+    # cover a bar (the oracle's cart-pole steps reach the top of theirs).
+    handles, labels = axes[0].get_legend_handles_labels()
+    for ax in axes:
+        ax.get_legend().remove()
     fig.suptitle("Compute: RGSC vs the oracle's grid search")
-    fig.tight_layout()
+    fig.legend(handles, labels, loc="upper center", ncol=2, frameon=False,
+               bbox_to_anchor=(0.5, 0.93))  # fmt: skip
+    fig.tight_layout(rect=(0, 0, 1, 0.88))
     save_figure(fig, ctx, stem)
     return fig
 
