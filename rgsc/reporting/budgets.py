@@ -14,6 +14,7 @@ The rule that turns the curves into a budget is written out in ``docs/decisions.
 
 from __future__ import annotations
 
+import matplotlib as mpl
 import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
@@ -31,7 +32,7 @@ from rgsc.experiments.profiles import (
 from rgsc.experiments.results import HIGHER_IS_BETTER
 from rgsc.names import setting_label
 from rgsc.reporting.context import ReportContext
-from rgsc.reporting.tables import pretty_label
+from rgsc.reporting.tables import key_heading, pretty_label
 
 #: The smoothing window (checkpoints) and tolerance of the plateau rule.
 WINDOW = 3
@@ -285,15 +286,19 @@ def budget_figure(ctx: ReportContext, frame: pd.DataFrame | None = None) -> plt.
     )
     for row, probe in zip(axes, probes, strict=True):
         metric = _metric(probe.env_id)
+        better = HIGHER_IS_BETTER[metric]
         exp = EXPERIMENTS[probe.grid]
         tests = [setting_label(s) for s in exp.test_settings]
-        for ax, setting in zip(row, probe.settings, strict=False):
-            train = setting_label(dict(setting))
-            sub = frame[
-                (frame["env_id"] == probe.env_id)
-                & (frame["train"] == train)
-                & (frame["metric"] == metric)
-            ]
+        trains = [setting_label(dict(s)) for s in probe.settings]
+        here = frame[
+            (frame["env_id"] == probe.env_id)
+            & (frame["metric"] == metric)
+            & frame["train"].isin(trains)
+        ]
+        # One colour scale for the row, so a colour means one value in both panels.
+        scale, ticks = _row_scale(here.groupby(["train", "test", "step"])["value"].mean(), better)
+        for ax, train in zip(row, trains, strict=False):
+            sub = here[here["train"] == train]
             if sub.empty:
                 ax.axis("off")
                 continue
@@ -301,25 +306,59 @@ def budget_figure(ctx: ReportContext, frame: pd.DataFrame | None = None) -> plt.
             mat = mat.reindex([t for t in tests if t in mat.index])
             mat.index = [pretty_label(t, probe.env_id) for t in mat.index]
             mat.columns = [f"{c / 1000:g}k" for c in mat.columns]
-            better = HIGHER_IS_BETTER[metric]
+            what = ("higher" if better else "lower") + " is better"
+            what += ", log scale" if "norm" in scale else ""
             sns.heatmap(
                 mat,
                 ax=ax,
                 cmap="viridis" if better else "viridis_r",
-                vmin=0.0,
-                vmax=1.0 if better else None,
-                cbar_kws={"label": f"{metric} (mean of {sub['trial'].nunique()} seeds)"},
+                **scale,
+                # At most about 16 step labels (cart-pole has 64 checkpoints).
+                xticklabels=max(1, int(np.ceil(mat.shape[1] / 16))),
+                yticklabels=True,
+                cbar_kws={"label": f"{metric} ({what};\nmean of {sub['trial'].nunique()} seeds)"},
             )
+            cbar = ax.collections[0].colorbar
+            if ticks is not None:
+                cbar.set_ticks(ticks, labels=[f"{t:g}" for t in ticks])
+                cbar.ax.minorticks_off()
+            if not better:  # the better end (yellow) on top, as on the success panels
+                cbar.ax.invert_yaxis()
+            ax.tick_params(axis="y", labelrotation=0, labelsize=8)
+            ax.tick_params(axis="x", labelsize=8)
             ax.set_title(f"{probe.env_id}, trained on {train}",
                          fontsize=10)  # fmt: skip
             ax.set_xlabel("training env steps")
-            ax.set_ylabel("test setting")
+            keys = sorted(exp.test_settings[0])
+            ax.set_ylabel(
+                "test setting" + (f" {key_heading(probe.env_id, keys)}" if len(keys) > 1 else "")
+            )
         for ax in row[len(probe.settings) :]:
             ax.axis("off")
     fig.suptitle(title)
     fig.tight_layout(rect=(0, 0.02, 1, 1))  # room for the footer under the axis labels
     save_figure(fig, ctx, stem)
     return fig
+
+
+#: Colour-bar ticks of an error's (log) scale, those inside its range.
+LOG_TICKS = (0.01, 0.02, 0.05, 0.1, 0.2, 0.5, 1, 2, 5, 10, 20, 50, 100)
+
+
+def _row_scale(values: pd.Series, better: bool) -> tuple[dict, list[float] | None]:
+    """The colour scale of one row of :func:`budget_figure` (heatmap keywords, colour-bar
+    ticks or None): a success rate's 0–1; an error's from its smallest to its largest value
+    over the row's panels, on a log scale (ball-push: 0.17 to 5.7, the first checkpoint's an
+    order of magnitude above the rest; linear, every later checkpoint takes one colour)."""
+    if better:
+        return {"vmin": 0.0, "vmax": 1.0}, None
+    positive = values[values > 0]
+    if positive.empty:  # nothing for a log scale: linear from 0
+        return {"vmin": 0.0, "vmax": float(values.max())}, None
+    lo, hi = float(positive.min()), float(positive.max())
+    hi = max(hi, lo * 1.01)
+    ticks = [t for t in LOG_TICKS if lo <= t <= hi] or None
+    return {"norm": mpl.colors.LogNorm(vmin=lo, vmax=hi)}, ticks
 
 
 def _profile_budget_steps(env_id: str, ctx: ReportContext) -> float:
