@@ -325,7 +325,7 @@ def smoke_pipeline(tmp_path_factory) -> pipeline.Dirs:
     tmp_path = tmp_path_factory.mktemp("smoke")
     env = dict(os.environ, RGSC_RUNS=str(tmp_path / "store"))
     sources = {p: p.read_text() for p in SOURCES}
-    for what in ("budgets", "all", "sb3"):  # as `make reproduce`: train first, then report
+    for what in ("budgets", "all", "sb3", "learner_check"):  # train first, then report
         extra = ["--results-dir", str(tmp_path / "res")] if what == "sb3" else []
         r = subprocess.run(
             [PY, "-m", "rgsc", "run", what, "--profile", "smoke", "--no-progress", *extra],
@@ -503,3 +503,34 @@ def test_the_index_is_a_landing_page(tmp_path):
     assert '<img src="../fig/fig1_curricula.png"' in page
     assert 'href="../res/claims.csv"' in page and "<td>supported</td>" in page
     assert "09_summary" in page and "overflow-x:auto" in page
+
+
+def test_an_interrupted_rebuild_leaves_an_index_of_what_finished(tmp_path, monkeypatch):
+    """Ctrl-C (or SIGTERM) during the second notebook: the index lists the first as done."""
+    import shutil
+
+    import papermill
+
+    calls = []
+
+    def fake_execute(src, out, **kw):
+        calls.append(src)
+        if len(calls) == 2:
+            raise KeyboardInterrupt
+        shutil.copy(src, out)
+
+    monkeypatch.setattr(papermill, "execute_notebook", fake_execute)
+    fabricate_store(tmp_path / "store", "smoke")
+    cfg = pipeline.Config(
+        "smoke", runs_dir=str(tmp_path / "store"), results_dir=str(tmp_path / "res"),
+        figures_dir=str(tmp_path / "fig"), reports_dir=str(tmp_path / "rep"),
+        executed_dir=str(tmp_path / "exe"), only=["10", "11"],
+    )  # fmt: skip
+    manifest = json.loads(json.dumps(MANIFEST))
+    for nb in manifest["notebooks"]:
+        nb["outputs"] = [o for o in nb["outputs"] if o.startswith("{reports}")]
+    with pytest.raises(KeyboardInterrupt):
+        pipeline.run_pipeline(cfg, manifest=manifest, log=lambda m: None)
+    index = (tmp_path / "rep" / "index.html").read_text()
+    assert "10_sb3_integration.html" in index and "'background:#d8f0d8'>ok<" in index
+    assert (tmp_path / "rep" / "10_sb3_integration.html").exists()
