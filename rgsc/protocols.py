@@ -11,7 +11,8 @@ protocol stays the default everywhere.
 
 * :class:`Protocol` and :data:`PROTOCOLS`: ``printed`` (today's evaluation, identical numbers),
   ``feasible_T`` (the printed rule with longer episodes, T from :func:`feasible_T`),
-  ``independent_starts`` (per-trial draws of 6 starts, :data:`N_DRAWS` of them) and
+  ``independent_starts`` (each trial's own draws of 6 starts, :data:`N_DRAWS` of them, seeded
+  by trial seed and draw) and
   ``per_episode`` (the fraction of a trial's episodes that succeed). Each variant changes one
   thing of the printed protocol. :func:`score` runs one on a policy, batched through
   :func:`rgsc.rollout.rollout`; :func:`ceiling` runs it on the reference controllers.
@@ -28,7 +29,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Iterable, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Literal, NamedTuple
 
@@ -66,11 +67,40 @@ FEASIBILITY_COLUMNS = ["env_id", "T", "mass", "controller_mean_max_dev_deg", "co
 # ------------------------------------------------------------------------ independent starts
 #: Draws of :data:`N_EPISODES` starts per trial and test mass for ``independent_starts``.
 N_DRAWS = 200
-#: ``independent_starts`` draw ``d`` episode ``j`` starts from
-#: ``reset(seed=EVAL_SEED + INDEPENDENT_OFFSET + d * N_EPISODES + j)``: above the printed
-#: protocol's seeds (``EVAL_SEED + j``, j < 50) and the random-start ceiling's
-#: (``EVAL_SEED + 1_000_000 + j``, j < 600), and far from training seeds (< ``EVAL_SEED``).
+#: ``independent_starts``: the starts of draw ``d`` for the trial with seed ``k`` are seeded
+#: by ``(k, d)``: its episode ``j`` starts from ``reset(seed=EVAL_SEED + INDEPENDENT_OFFSET +
+#: (k * N_DRAWS + d) * N_EPISODES + j)`` (:meth:`Protocol.seeds`). So each trial meets its own
+#: 6 starts on every draw, and the seeds of one trial seed are disjoint from every other
+#: trial seed's, from the printed protocol's (``EVAL_SEED + j``, j < 50), from the
+#: random-start ceiling's (``EVAL_SEED + 1_000_000 + j``, j < 600), from the dead-run states
+#: (``EVAL_SEED + 3_000_000 + j``) and from training seeds (< ``EVAL_SEED``), for trial seeds
+#: below :data:`MAX_TRIAL_SEED`.
 INDEPENDENT_OFFSET = 2_000_000
+#: Trial seeds ``k`` must be ``0 <= k < MAX_TRIAL_SEED`` under ``independent_starts``: the
+#: seeds then stay below ``EVAL_SEED + 3_000_000`` (800 · 200 · 6 = 960,000).
+MAX_TRIAL_SEED = 800
+#: Draws per engine where fewer than :data:`N_DRAWS` are run: the pymunk pendulum steps about
+#: 150 times slower than gym's (measured on the machine that re-scores: 600 episodes of 300 steps
+#: take 28 s on pymunk, 0.19 s on gym), so its 30 saved actors under 200 draws would take
+#: about 4.6 CPU-hours. Pymunk runs the first 10 of each trial's 200 declared draws (the
+#: same seeds, :meth:`Protocol.seeds`); its per-trial score then moves in steps of 0.1.
+ENGINE_DRAWS = {PYMUNK: 10}
+
+#: How a table is read under independent starts: draw ``d`` is one replicate of the whole
+#: table, in which every trial met its own 6 starts (its draw ``d``). The per-row (train
+#: setting) and per-method means are computed on each draw; the report gives their mean over
+#: draws and the spread across draws, the central :data:`DRAW_SPREAD_LEVEL` range (2.5th and
+#: 97.5th percentiles), beside the interval over trials.
+DRAW_SPREAD_LEVEL = 0.95
+
+
+def draw_spread(values: np.ndarray, level: float = DRAW_SPREAD_LEVEL) -> tuple[float, float, float]:
+    """``(mean, low, high)`` of per-draw values ``(n_draws,)``: their mean and the central
+    ``level`` range (percentiles) across draws."""
+    v = np.asarray(values, dtype=float)
+    lo, hi = np.quantile(v, [(1 - level) / 2, 1 - (1 - level) / 2])
+    return float(v.mean()), float(lo), float(hi)
+
 
 Starts = Literal["shared", "independent"]
 Metric = Literal["trial", "episode"]
@@ -96,12 +126,18 @@ class Protocol:
     threshold_deg: float = THRESHOLD_DEG
     starts: Starts = "shared"
     """``shared``: the printed protocol's ``eval_seeds(n_episodes)``, the same for every
-    trial; ``independent``: ``n_draws`` draws from seeds ``EVAL_SEED + seed_offset + k``."""
+    trial; ``independent``: per trial seed ``k``, ``n_draws`` draws of its own, seeded by
+    ``(k, d)`` (:meth:`seeds`)."""
     n_episodes: int = N_EPISODES
     """Episodes per draw."""
     n_draws: int = 1
     seed_offset: int = 0
     metric: Metric = "trial"
+    engine_draws: tuple[tuple[str, int], ...] = ()
+    """``((env_id, n), ...)``: engines that run only the first ``n`` of the ``n_draws``
+    draws (:meth:`on`; ``n >= n_draws`` runs them all)."""
+    draw_block: int = 0
+    """Draws a trial seed's seeds are spaced by (0: ``n_draws``); set by :meth:`on`."""
 
     def __post_init__(self):
         if self.starts not in ("shared", "independent"):
@@ -112,6 +148,10 @@ class Protocol:
             raise ValueError("shared starts are the printed ones: one draw, seed offset 0")
         if self.n_draws < 1 or self.n_episodes < 1:
             raise ValueError("n_draws and n_episodes must be >= 1")
+        if self.draw_block and self.draw_block < self.n_draws:
+            raise ValueError("draw_block must be at least n_draws")
+        if any(n < 1 for _, n in self.engine_draws):
+            raise ValueError("engine_draws must be >= 1")
         steps = self.episode_steps
         values = [steps] if isinstance(steps, int) else [t for _, t in steps]
         if any(not self.window <= t for t in values):
@@ -125,9 +165,37 @@ class Protocol:
             return self.episode_steps
         return dict(self.episode_steps)[env_id]
 
-    def seeds(self) -> list[int]:
-        """Reset seeds, draw-major: draw ``d`` is ``seeds[d * n : (d + 1) * n]``, n = n_episodes."""
-        return eval_seeds(self.n_draws * self.n_episodes, offset=self.seed_offset)
+    def on(self, env_id: str) -> Protocol:
+        """The protocol as run on ``env_id``: its :attr:`engine_draws` applied (the first
+        ``n`` draws, on the same seeds as the full protocol's)."""
+        n = dict(self.engine_draws).get(env_id)
+        if n is None or n >= self.n_draws:
+            return self
+        return replace(
+            self, n_draws=int(n), engine_draws=(), draw_block=self.draw_block or self.n_draws
+        )
+
+    @property
+    def block(self) -> int:
+        """Seeds one trial seed owns: ``draw_block or n_draws`` draws of ``n_episodes``."""
+        return (self.draw_block or self.n_draws) * self.n_episodes
+
+    def seeds(self, trial_seed: int | None = None) -> list[int]:
+        """Reset seeds, draw-major: draw ``d`` is ``seeds[d * n : (d + 1) * n]``, n = n_episodes.
+
+        Shared starts: the printed ones, whatever ``trial_seed``. Independent starts: the
+        trial with seed ``trial_seed`` (required, ``0 <= trial_seed < MAX_TRIAL_SEED``) draws
+        from ``EVAL_SEED + seed_offset + (trial_seed * n_draws + d) * n_episodes + j``.
+        """
+        if self.starts == "shared":
+            return eval_seeds(self.n_episodes)
+        if trial_seed is None:
+            raise ValueError("independent starts are drawn per trial: pass its trial_seed")
+        k = int(trial_seed)
+        if not 0 <= k < MAX_TRIAL_SEED:
+            raise ValueError(f"trial_seed must be in 0..{MAX_TRIAL_SEED - 1}, got {trial_seed!r}")
+        n = self.n_draws * self.n_episodes
+        return eval_seeds(n, offset=self.seed_offset + k * self.block)
 
 
 PROTOCOLS: dict[str, Protocol] = {
@@ -146,12 +214,14 @@ PROTOCOLS: dict[str, Protocol] = {
         ),
         Protocol(
             "independent_starts",
-            "each trial meets its own draws of 6 starts (N_DRAWS draws) instead of the 6 shared "
-            "ones: the score is the trial's success probability over draws, so no table rests "
-            "on one draw of 3 bottom starts",
+            "each trial meets its own 6 starts, drawn N_DRAWS times (draw d of the trial with "
+            "seed k seeded by (k, d)), instead of the 6 shared ones: the score is the trial's "
+            "success probability over draws, and a table is read as a distribution over draws, "
+            "so no table rests on one draw of 3 bottom starts shared by every trial",
             starts="independent",
             n_draws=N_DRAWS,
             seed_offset=INDEPENDENT_OFFSET,
+            engine_draws=tuple(ENGINE_DRAWS.items()),
         ),
         Protocol(
             "per_episode",
@@ -215,16 +285,21 @@ def read_scores(p: Protocol, dev: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def score(
-    p: Protocol | str, policy: Policy, env_id: str, test_masses: Iterable[float] = TEST_MASSES
+    p: Protocol | str,
+    policy: Policy,
+    env_id: str,
+    test_masses: Iterable[float] = TEST_MASSES,
+    trial_seed: int | None = None,
 ) -> ProtocolEval:
-    """Protocol ``p`` for one trained policy (one trial) on ``env_id``'s test masses.
+    """Protocol ``p`` for one trained policy (one trial, whose seed is ``trial_seed``: needed
+    by independent starts) on ``env_id``'s test masses.
 
     ``printed`` gives exactly :func:`rgsc.evaluation.pendulum_success`'s maxima and success
     (tested): same seeds, same batch, same code.
     """
-    p = protocol(p) if isinstance(p, str) else p
+    p = (protocol(p) if isinstance(p, str) else p).on(env_id)
     masses = [float(m) for m in test_masses]
-    dev = window_deviations(policy, env_id, masses, p.seeds(), p.steps(env_id), p.window)
+    dev = window_deviations(policy, env_id, masses, p.seeds(trial_seed), p.steps(env_id), p.window)
     mean, sc = read_scores(p, dev)
     shaped = dev.reshape(len(masses), p.n_draws, p.n_episodes)
     scores = {m: float(s) for m, s in zip(masses, sc, strict=True)}
@@ -232,15 +307,23 @@ def score(
 
 
 def ceiling(
-    p: Protocol | str, env_id: str, test_masses: Iterable[float] = TEST_MASSES
+    p: Protocol | str,
+    env_id: str,
+    test_masses: Iterable[float] = TEST_MASSES,
+    trial_seeds: Iterable[int] = (0,),
 ) -> dict[float, float]:
-    """The reference controller's score under ``p``, one controller per test mass."""
+    """The reference controller's score under ``p``, one controller per test mass. Under
+    independent starts it is the mean over ``trial_seeds`` (each seed's own draws); shared
+    starts ignore them."""
     from rgsc.controllers import make_controller
 
+    p = protocol(p) if isinstance(p, str) else p
+    seeds = [None] if p.starts == "shared" else [int(k) for k in trial_seeds]
     out: dict[float, float] = {}
     for m in test_masses:
         ctl = make_controller(env_id, {"mass": float(m)})
-        out[float(m)] = score(p, ctl, env_id, [m]).score[float(m)]
+        vals = [score(p, ctl, env_id, [m], trial_seed=k).score[float(m)] for k in seeds]
+        out[float(m)] = float(np.mean(vals))
     return out
 
 

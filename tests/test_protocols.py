@@ -97,8 +97,13 @@ def test_protocol_validation():
 
 
 def test_seeds_are_disjoint_from_every_other_use():
-    ind = set(pr.PROTOCOLS["independent_starts"].seeds())
-    assert len(ind) == pr.N_DRAWS * N_EPISODES
+    p = pr.PROTOCOLS["independent_starts"]
+    per_trial = [set(p.seeds(k)) for k in (0, 1, 2, 13, pr.MAX_TRIAL_SEED - 1)]
+    assert all(len(s) == pr.N_DRAWS * N_EPISODES for s in per_trial)
+    for i, a in enumerate(per_trial):  # each trial seed its own starts
+        for b in per_trial[i + 1 :]:
+            assert not a & b
+    ind = set().union(*per_trial)
     printed = set(eval_seeds(50))  # every protocol's own seeds (at most 50 a setting)
     random_ceiling = set(eval_seeds(N_STARTS, offset=RANDOM_START_OFFSET))
     dead = set(eval_seeds(pr.DEAD_N_STATES, offset=pr.DEAD_STATES_OFFSET))
@@ -107,6 +112,35 @@ def test_seeds_are_disjoint_from_every_other_use():
         assert min(a) >= EVAL_SEED  # training seeds are below EVAL_SEED
         for b in groups[i + 1 :]:
             assert not a & b
+    # the highest allowed trial seed stays below the dead-run states
+    assert max(p.seeds(pr.MAX_TRIAL_SEED - 1)) < EVAL_SEED + pr.DEAD_STATES_OFFSET
+    with pytest.raises(ValueError, match="trial_seed"):
+        p.seeds(pr.MAX_TRIAL_SEED)
+    with pytest.raises(ValueError, match="per trial"):
+        p.seeds()
+    assert pr.PROTOCOLS["printed"].seeds(5) == eval_seeds(N_EPISODES)
+
+
+def test_draw_d_of_trial_k_is_seeded_by_k_and_d():
+    p = pr.PROTOCOLS["independent_starts"]
+    k, d = 3, 7
+    draw = p.seeds(k)[d * N_EPISODES : (d + 1) * N_EPISODES]
+    base = EVAL_SEED + pr.INDEPENDENT_OFFSET + (k * pr.N_DRAWS + d) * N_EPISODES
+    assert draw == list(range(base, base + N_EPISODES))
+
+
+def test_pymunk_runs_the_first_draws_on_the_same_seeds():
+    p = pr.PROTOCOLS["independent_starts"]
+    assert p.on(pr.GYM) is p
+    q = p.on(pr.PYMUNK)
+    assert q.n_draws == pr.ENGINE_DRAWS[pr.PYMUNK] == 10
+    for k in (0, 5):
+        assert q.seeds(k) == p.seeds(k)[: q.n_draws * N_EPISODES]
+
+
+def test_draw_spread():
+    mean, lo, hi = pr.draw_spread(np.linspace(0, 1, 201))
+    assert mean == pytest.approx(0.5) and lo == pytest.approx(0.025) and hi == pytest.approx(0.975)
 
 
 # ------------------------------------------------------------------------- scoring
@@ -152,12 +186,16 @@ def test_read_scores_by_metric():
 
 def test_independent_starts_score_is_a_fraction_of_draws():
     p = dataclasses.replace(pr.PROTOCOLS["independent_starts"], n_draws=10)
-    got = pr.score(p, pd_policy(pr.GYM), pr.GYM, [2.0])
+    got = pr.score(p, pd_policy(pr.GYM), pr.GYM, [2.0], trial_seed=4)
     assert got.max_deviation_deg.shape == (1, 10, N_EPISODES)
     expected = float((got.mean_max_deviation_deg[0] < THRESHOLD_DEG).mean())
     assert got.score == {2.0: expected}
-    # the first draw's starts are the declared seeds, not the printed ones
-    assert p.seeds()[:N_EPISODES] == eval_seeds(N_EPISODES, offset=pr.INDEPENDENT_OFFSET)
+    # the first draw's starts are the declared seeds of trial 4, not the printed ones
+    assert p.seeds(4)[:N_EPISODES] == eval_seeds(
+        N_EPISODES, offset=pr.INDEPENDENT_OFFSET + 4 * 10 * N_EPISODES
+    )
+    other = pr.score(p, pd_policy(pr.GYM), pr.GYM, [2.0], trial_seed=5)
+    assert not np.array_equal(other.max_deviation_deg, got.max_deviation_deg)
 
 
 # --------------------------------------------------------------------- feasibility rule
