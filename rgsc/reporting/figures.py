@@ -32,7 +32,14 @@ from rgsc.experiments.runner import settings_of
 from rgsc.names import setting_label
 from rgsc.reporting.ablation import AblationReport, k_label
 from rgsc.reporting.context import ReportContext
-from rgsc.reporting.tables import AVG, CEILING, METHOD_NAMES, TableReport, pretty_label
+from rgsc.reporting.tables import (
+    AVG,
+    CEILING,
+    METHOD_NAMES,
+    TableReport,
+    pretty_label,
+    two_places,
+)
 
 FORMATS = ("png", "svg")
 
@@ -538,7 +545,7 @@ def table_figure(report: TableReport, ctx: ReportContext | None = None) -> plt.F
         sns.heatmap(
             values,
             ax=ax,
-            annot=values.map(_two_places).to_numpy(),
+            annot=values.map(two_places).to_numpy(),
             fmt="",
             cmap=cmap,
             vmin=vmin,
@@ -566,12 +573,6 @@ def table_figure(report: TableReport, ctx: ReportContext | None = None) -> plt.F
     fig.tight_layout(rect=(0, 0, 1, 1 - inches / fig.get_figheight()))
     save_figure(fig, ctx, f"{report.name}_table")
     return fig
-
-
-def _two_places(v: float) -> str:
-    """``v`` to two decimals, a value that rounds to zero as ``0.00`` (never ``-0.00``)."""
-    text = f"{v:.2f}"
-    return text.removeprefix("-") if text == "-0.00" else text
 
 
 def _heading_columns(ax, index: pd.MultiIndex) -> None:

@@ -567,10 +567,16 @@ def overview(ctx: ReportContext, names: tuple[str, ...] = PAPER_TABLE_NAMES) -> 
 
 
 # -- styling -----------------------------------------------------------------------------------
+def two_places(v: float) -> str:
+    """``v`` to two decimals, a value that rounds to zero as ``0.00`` (never ``-0.00``)."""
+    text = f"{v:.2f}"
+    return text.removeprefix("-") if text == "-0.00" else text
+
+
 def style_table(frame: pd.DataFrame, metric: str, *, diff: bool = False, vmax: float | None = None):
     """Shade like the paper: darker is worse. A difference table is red where ours is worse."""
     higher = HIGHER_IS_BETTER[metric]
-    sty = frame.style.format("{:.2f}", na_rep="–")
+    sty = frame.style.format(two_places, na_rep="–")
     if diff:
         vals = frame.to_numpy(dtype=float)
         m = float(np.nanmax(np.abs(vals))) if np.isfinite(vals).any() else 1.0
