@@ -78,10 +78,9 @@ def blank_margins(png: bytes) -> tuple[float, float]:
     with Image.open(io.BytesIO(png)) as im:
         a = np.asarray(im.convert("RGB"), dtype=np.int16)
     flat = (np.abs(a - a[0, 0]).max(axis=2) <= 8).all(axis=0)  # columns all background
-    width = flat.size
-    left = int(np.argmin(flat)) if not flat.all() else width
-    right = int(np.argmin(flat[::-1])) if not flat.all() else width
-    return left / width, right / width
+    if flat.all():  # one flat colour: nothing in it to be pushed aside
+        return 0.0, 0.0
+    return int(np.argmin(flat)) / flat.size, int(np.argmin(flat[::-1])) / flat.size
 
 
 def _image_bytes(src: str, page: Path) -> bytes | None:

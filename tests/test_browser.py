@@ -79,13 +79,15 @@ def test_reports_read_the_same_when_their_folder_is_moved(tmp_path):
     )  # fmt: skip
     with browser() as drv:
         pipeline.run_pipeline(cfg, log=lambda m: None)
+        pages = ("index.html", "01_table1_gym_pendulum.html")
+        before = [check_page(drv, tmp_path / "rep" / p).images for p in pages]
         moved = tmp_path / "elsewhere" / "reports"
         shutil.copytree(tmp_path / "rep", moved)
         for d in ("res", "fig", "rep"):
             shutil.rmtree(tmp_path / d)
-        checks = [check_page(drv, moved / p) for p in ("index.html", "01_table1_gym_pendulum.html")]
+        checks = [check_page(drv, moved / p) for p in pages]
     assert [p for c in checks for p in c.problems] == []
-    assert checks[0].images >= 1  # RESULTS.md's figures, from the copies
+    assert [c.images for c in checks] == before and before[1] >= 2
 
 
 def test_blank_margins_are_measured():

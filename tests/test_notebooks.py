@@ -534,3 +534,25 @@ def test_an_interrupted_rebuild_leaves_an_index_of_what_finished(tmp_path, monke
     index = (tmp_path / "rep" / "index.html").read_text()
     assert "10_sb3_integration.html" in index and "'background:#d8f0d8'>ok<" in index
     assert (tmp_path / "rep" / "10_sb3_integration.html").exists()
+
+
+def test_a_report_page_says_what_ran_and_gives_images_alt_text():
+    import base64
+
+    nb = nbformat.v4.new_notebook()
+    params = nbformat.v4.new_code_cell('profile: str = ""\ntrain: bool = False')
+    params.metadata["tags"] = ["parameters"]
+    injected = nbformat.v4.new_code_cell(
+        f'# Parameters\nprofile = "paper"\nruns_dir = "{ROOT}/data/runs/paper"\ntrain = False\n'
+    )
+    injected.metadata["tags"] = ["injected-parameters"]
+    fig = nbformat.v4.new_code_cell("fig")
+    png = base64.b64encode(b"\x89PNG not really").decode()
+    fig.outputs = [nbformat.v4.new_output("display_data", data={"image/png": png})]
+    nb.cells = [params, injected, fig]
+    shown = pipeline._for_reading(nb, "Table 1")
+    assert len(shown.cells) == 2  # the injected cell folded into the parameters cell
+    assert shown.cells[0].source.splitlines()[1:] == [
+        "profile = 'paper'", "runs_dir = 'data/runs/paper'", "train = False"
+    ]  # fmt: skip
+    assert 'alt="Table 1: figure 1"' in shown.cells[1].outputs[0]["data"]["text/html"]

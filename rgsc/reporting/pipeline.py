@@ -255,10 +255,16 @@ def _for_reading(nb: Any, title: str) -> Any:
     n = 0
     for cell in nb.cells:
         for out in cell.get("outputs", []):
-            if "image/png" in out.get("data", {}):
+            data = out.get("data", {})
+            if "image/png" in data and "text/html" not in data:
+                # nbconvert's lab template writes no alt text for a PNG output; as HTML
+                # (which it prefers to the PNG) the image carries one.
                 n += 1
-                meta = out.setdefault("metadata", {}).setdefault("image/png", {})
-                meta.setdefault("alt", f"{title}: figure {n}")
+                png = "".join(data["image/png"]).replace("\n", "")
+                alt = html.escape(f"{title}: figure {n}", quote=True)
+                data["text/html"] = (
+                    f'<img src="data:image/png;base64,{png}" alt="{alt}" style="max-width:100%">'
+                )
     return nb
 
 
