@@ -70,13 +70,15 @@ test-slow: $(STAMP) ## Run only the long checks (marker `slow`)
 
 # What `make reproduce` trains is what PROFILE's store lacks of the budget study and the
 # paper's experiments (nothing, for the committed quick and paper stores), and the SB3 study
-# (notebook 10) for smoke and quick. The paper-size SB3 study trains for hours, so it is asked
-# for by name: `rgsc run sb3 --profile paper` (or SB3=1). The reports themselves never train.
-SB3 ?= $(if $(filter paper,$(PROFILE)),,1)
+# (notebook 10) and learner check (notebook 13) for smoke and quick. At paper size those two
+# train for hours, so they are asked for by name (`rgsc run sb3 --profile paper`,
+# `rgsc run learner_check --profile paper`, or STUDIES=1). The reports never train.
+STUDIES ?= $(if $(filter paper,$(PROFILE)),,1)
 reproduce: $(STAMP) ## Train what PROFILE's store lacks (budget study, experiments), then every notebook, HTML report and RESULTS.md
 	$(PY) -m rgsc run budgets --profile $(PROFILE)
 	$(PY) -m rgsc run all --profile $(PROFILE)
-	$(if $(SB3),$(PY) -m rgsc run sb3 --profile $(PROFILE),@echo "sb3 [$(PROFILE)]: not trained by make reproduce (hours): rgsc run sb3 --profile $(PROFILE)")
+	$(if $(STUDIES),$(PY) -m rgsc run sb3 --profile $(PROFILE),@echo "sb3 [$(PROFILE)]: not trained by make reproduce (hours): rgsc run sb3 --profile $(PROFILE)")
+	$(if $(STUDIES),$(PY) -m rgsc run learner_check --profile $(PROFILE),@echo "learner_check [$(PROFILE)]: not trained by make reproduce (hours): rgsc run learner_check --profile $(PROFILE)")
 	$(PY) -m rgsc report --profile $(PROFILE)
 
 figures: $(STAMP) ## Re-run the notebooks from the run store, without training (tables, figures, HTML, RESULTS.md)

@@ -33,7 +33,8 @@ def test_reproduce_trains_nothing_with_the_committed_store(profile):
     """Every `rgsc run` that `make reproduce` calls finds all its runs committed."""
     cmds = _reproduce_commands(profile)
     assert [c[1] for c in cmds][:2] == ["budgets", "all"]
-    assert ("sb3" in [c[1] for c in cmds]) == (profile != "paper")  # paper's SB3: asked for
+    for study in ("sb3", "learner_check"):  # at paper size, asked for by name
+        assert (study in [c[1] for c in cmds]) == (profile != "paper")
     env = {"RGSC_RUNS": str(ROOT / "data" / "runs" / profile)}
     for cmd in cmds:
         r = subprocess.run(
