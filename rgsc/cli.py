@@ -10,6 +10,9 @@
     rgsc status --profile quick              # done / total per experiment, time spent and left
     rgsc export --profile quick --out DIR    # tidy CSVs
     rgsc report --profile quick              # every notebook, HTML report and RESULTS.md
+    rgsc runs --table table1                 # the saved policies there are to play
+    rgsc play RUN --physics mass=10 --steps 600 --out swing.gif   # watch one (or .mp4)
+    rgsc play --table table1 --train mass=10 --seed 0 --physics mass=4 --out x.gif
 
 Exit codes: 2 means bad input and nothing else (an unknown experiment, profile, notebook,
 env, method or physics key, a negative or non-numeric value, a budget of 0, a bad
@@ -157,7 +160,74 @@ def build_parser() -> argparse.ArgumentParser:
         "report", help="run the report notebooks: tables, figures, HTML reports, RESULTS.md"
     )
     _add_report_arguments(rp)
+    _add_play_parsers(sub)
     return p
+
+
+def _add_play_parsers(sub) -> None:
+    """``rgsc play`` (a saved policy's episode as a GIF or MP4) and ``rgsc runs``."""
+    pl = sub.add_parser("play", help="watch a saved policy: one episode as a GIF (or MP4)")
+    pl.add_argument(
+        "run",
+        nargs="?",
+        help="a run folder or hash (in $RGSC_RUNS, else data/runs/paper, data/runs/quick, "
+        "runs/); or pick one with --table",
+    )
+    pl.add_argument("--table", help="table1..table7, fig1, fig6, ablation_k, budgets, ...")
+    pl.add_argument("--profile", default="paper", help="with --table: smoke, quick or paper")
+    pl.add_argument("--train", nargs="+", metavar="NAME=VALUE", help="with --table: the "
+                    "training setting of a grid's run")  # fmt: skip
+    pl.add_argument("--method", help="with --table: a method table's column (rgsc, joint, ...)")
+    pl.add_argument("--seed", type=_nonneg_int, help="with --table: the run's seed (default 0)")
+    pl.add_argument("--physics", nargs="*", default=[], metavar="NAME=VALUE",
+                    help="the test setting (default: the run's training setting)")  # fmt: skip
+    pl.add_argument("--steps", type=_positive_int, help="env steps (default the episode length)")
+    pl.add_argument(
+        "--episode",
+        type=_nonneg_int,
+        default=0,
+        help="start from the protocol's test start J (reset seed EVAL_SEED + J)",
+    )
+    pl.add_argument("--every", type=_positive_int, default=1, help="keep every K-th frame")
+    pl.add_argument("--width", type=_nonneg_int, default=320, help="frame width, px (0: full)")
+    pl.add_argument("--fps", type=float, help="frames per second (default: real time)")
+    pl.add_argument("--out", type=Path, required=True, help="the .gif (or .mp4: needs ffmpeg)")
+    ru = sub.add_parser("runs", help="list the runs there are to play (and which have a policy)")
+    ru.add_argument("--profile", default="paper")
+    ru.add_argument("--table", default=None, help="only this table's runs")
+
+
+def _cmd_play(args: argparse.Namespace) -> int:
+    import time
+
+    from rgsc import play
+
+    with _input_check():
+        job = play.prepare(
+            args.run, out=args.out, table=args.table, profile=args.profile,
+            train=play.parse_setting(args.train) if args.train else None, method=args.method,
+            seed=args.seed, physics=_parse_physics(args.physics), steps=args.steps,
+            episode=args.episode, every=args.every, width=args.width, fps=args.fps,
+        )  # fmt: skip
+    t0 = time.perf_counter()
+    path, rec = play.play(job)
+    size = path.stat().st_size / 1e6
+    print(play.describe(job, rec))
+    print(f"wrote {path}: {len(rec.frames)} frames, {size:.2f} MB, "
+          f"{time.perf_counter() - t0:.1f} s")  # fmt: skip
+    return 0
+
+
+def _cmd_runs(args: argparse.Namespace) -> int:
+    from rgsc import play
+    from rgsc.paths import report_store
+
+    with _input_check():
+        table = play.list_runs(args.profile, args.table)
+    print(f"run store: {report_store(args.profile)}")
+    print(table.to_string(index=False))
+    print(f"{int(table['policy'].sum())} of {len(table)} runs have a saved policy")
+    return 0
 
 
 def _add_report_arguments(p: argparse.ArgumentParser) -> None:
@@ -390,7 +460,8 @@ def main(argv: list[str] | None = None) -> int:
         with _input_check():
             args = build_parser().parse_args(argv)
         handler = {"train": _cmd_train, "run": _cmd_run, "status": _cmd_status,
-                   "export": _cmd_export, "report": _cmd_report}[args.command]  # fmt: skip
+                   "export": _cmd_export, "report": _cmd_report, "play": _cmd_play,
+                   "runs": _cmd_runs}[args.command]  # fmt: skip
         return handler(args)
     except StoreErrorType as e:
         print(f"rgsc: error: {e}", file=sys.stderr)
