@@ -316,9 +316,17 @@ def write_animation(frames: Sequence[np.ndarray], path: str | os.PathLike, fps: 
     """Write ``frames`` to ``path`` (GIF, or MP4 by its name) atomically; returns the path."""
     p = check_out(path)
     data = _mp4_bytes(frames, fps) if p.suffix.lower() == ".mp4" else gif_bytes(frames, fps)
-    p.parent.mkdir(parents=True, exist_ok=True)
-    atomic_write_bytes(p, data)
-    return p
+    return write_bytes(p, data)
+
+
+def write_bytes(path: Path, data: bytes) -> Path:
+    """Write ``data`` to ``path`` atomically, readable as any new file is (the umask's mode)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    atomic_write_bytes(path, data)
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(path, 0o666 & ~umask)
+    return path
 
 
 # --------------------------------------------------------------------------- finding runs

@@ -108,3 +108,53 @@ def test_web_links_and_anchors_are_not_local(tmp_path, href):
     from tests.browser import _local_target
 
     assert _local_target(href, tmp_path / "p.html") is None
+
+
+def _gif_frames(src: str) -> int:
+    from PIL import Image
+
+    assert src.startswith("data:image/gif;base64,"), src[:40]
+    with Image.open(io.BytesIO(base64.b64decode(src.split(",", 1)[1]))) as im:
+        return im.n_frames
+
+
+def test_the_explorers_animation_plays_in_a_browser(tmp_path):
+    """The explorer's animation (notebook 15) as the HTML report holds it: an <img> whose GIF
+    loads (naturalWidth > 0) and has a frame per kept state, from a committed paper run."""
+    from rgsc.reporting import ReportContext, explore
+
+    ctx = ReportContext.create(
+        "paper", results_dir=str(tmp_path / "res"), figures_dir=str(tmp_path / "fig")
+    )
+    ex = explore.explore(ctx, "table1", "mass=10", "fixed", 0, "mass=10", steps=12)
+    page = tmp_path / "explore.html"
+    page.write_text(f"<html><body><h1>explorer</h1>{ex.animation().data}</body></html>")
+    with browser() as drv:
+        check = check_page(drv, page)
+        ((src, width),) = drv.execute_script(
+            "return Array.from(document.querySelectorAll('img.rgsc-animation'))"
+            ".map(i => [i.getAttribute('src'), i.naturalWidth]);"
+        )
+    assert check.problems == [] and width > 0
+    assert _gif_frames(src) == 13 and (tmp_path / "fig" / "explore_policy.gif").is_file()
+
+
+@pytest.mark.slow
+def test_the_explorer_notebook_page_reads_in_a_browser(tmp_path):
+    """Notebook 15 run by the pipeline on the paper records: its page shows the animation
+    (more than one frame) and the deviation figure, and nothing is broken."""
+    cfg = pipeline.Config(
+        "paper", results_dir=str(tmp_path / "res"), figures_dir=str(tmp_path / "fig"),
+        reports_dir=str(tmp_path / "rep"), executed_dir=str(tmp_path / "exe"), only=["15"],
+    )  # fmt: skip
+    with browser() as drv:
+        _, dirs = pipeline.run_pipeline(cfg, log=lambda m: None)
+        check = check_page(drv, dirs.reports / "15_explore_policies.html")
+        found = drv.execute_script(
+            "return Array.from(document.querySelectorAll('img.rgsc-animation'))"
+            ".map(i => [i.getAttribute('src'), i.naturalWidth]);"
+        )
+    save_screenshots([check])
+    assert check.problems == [] and check.images >= 2  # the animation and the figure
+    assert len(found) == 1 and found[0][1] > 0 and _gif_frames(found[0][0]) > 1
+    assert (dirs.figures / "explore_policy.gif").stat().st_size > 0

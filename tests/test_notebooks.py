@@ -57,8 +57,12 @@ def test_parameters_cell_agrees_with_the_pipeline(path):
     assert len(tagged) == 1, f"{path.name}: needs exactly one cell tagged 'parameters'"
     inspected = pm.inspect_notebook(str(path))
     passed = pipeline.notebook_parameters(pipeline.Config("smoke"))
-    assert set(inspected) == set(pipeline.PARAMETERS) == set(passed)
+    assert set(pipeline.PARAMETERS) == set(passed) <= set(inspected)
     for name, info in inspected.items():
+        if name not in pipeline.PARAMETERS:  # a notebook's own choices: flat typed scalars
+            t = {"str": str, "int": int, "float": float, "bool": bool}[info["inferred_type_name"]]
+            assert isinstance(ast.literal_eval(info["default"]), t), (path.name, name)
+            continue
         t = pipeline.PARAMETERS[name]
         assert info["inferred_type_name"] == t.__name__, (path.name, name)
         assert isinstance(passed[name], t)
