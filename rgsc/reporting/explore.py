@@ -183,14 +183,13 @@ class Exploration:
             ax.set_xlim(0, T)
             ax.set_xlabel("step")
             ax.set_ylabel(ylabel)
-        handles, texts = axes[0][0].get_legend_handles_labels()
-        fig.legend(handles, texts, fontsize=7, loc="lower center", ncol=len(texts), frameon=False)
+        axes[0][-1].legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1), frameon=False)
         fig.suptitle(
             f"{self.who} on {self.env_id}, {self._setting() or 'env defaults'}: the protocol's "
             f"{len(self.values)} test starts" + (f"\n{self.note}" if self.note else ""),
             fontsize=9,
         )
-        fig.tight_layout(rect=(0, 0.07, 1, 1))  # room for the legend under the panels
+        fig.tight_layout()
         save_figure(fig, self.ctx, FIGURE_STEM)
         return fig
 
