@@ -204,7 +204,31 @@ def check_claims(
         adapted_curricula_claim(ctx, source),
     ]
     frame = _with_paper(_frame(claims))
-    return frame if partial else withhold_unfinished(frame, ctx)
+    frame = frame if partial else withhold_unfinished(frame, ctx)
+    return with_protocol_verdicts(frame, ctx)
+
+
+#: The protocol verdict columns of the claims table (``verdict <protocol>``), the printed one
+#: first; from ``protocol_claims.csv`` (notebook 14, :mod:`rgsc.reporting.protocol_tables`).
+PROTOCOL_COLUMNS = ("printed", "feasible_T", "independent_starts")
+
+
+def with_protocol_verdicts(frame: pd.DataFrame, ctx: ReportContext) -> pd.DataFrame:
+    """``frame`` with a ``verdict <protocol>`` column per declared protocol where
+    ``<results>/protocol_claims.csv`` exists: the pendulum claims re-judged on the re-scored
+    saved actors (1a–1c on the test settings where that protocol's ceiling is above 0, 5a
+    with the held-out oracle); the other claims read ``not re-scored``. ``verdict`` stays the
+    printed protocol's, read from the runs' own evaluations."""
+    path = ctx.result_path("protocol_claims.csv")
+    if not path.is_file():
+        return frame
+    wide = pd.read_csv(path, index_col="id")
+    out = frame.copy()
+    for p in PROTOCOL_COLUMNS:
+        col = f"verdict {p}"
+        if col in wide.columns:
+            out[col] = wide[col].reindex(out.index).fillna("not re-scored")
+    return out
 
 
 #: The experiments whose notebook shows the curricula's claims (8, 8b).

@@ -5,6 +5,7 @@ the oracle; :func:`table_claims` makes every one of them from a trial source."""
 from __future__ import annotations
 
 import numpy as np
+import pandas as pd
 from scipy.stats import beta as beta_dist
 
 from rgsc.experiments.profiles import VARIANTS, get_experiment
@@ -33,11 +34,51 @@ from rgsc.reporting.claims.verdicts import (
 from rgsc.reporting.tables import parse_label
 
 
+def ceiling_of(source: Trials, name: str) -> pd.Series | None:
+    """The reference controller's score per test setting of ``name`` under the source's
+    protocol: ``source.ceiling(name)`` where the source has one, else the printed protocol's
+    (:func:`rgsc.reporting.tables.ceiling_values`, paper profile: the paper's own protocol);
+    None where no ceiling can be computed."""
+    fn = getattr(source, "ceiling", None)
+    if fn is not None:
+        return fn(name)
+    from rgsc.reporting.tables import AVG, ceiling_values
+
+    values, _ = ceiling_values(get_experiment(name), "paper")
+    return None if values is None else values.drop(index=[AVG], errors="ignore")
+
+
+def reachable_tests(source: Trials, name: str) -> tuple[list[str] | None, str]:
+    """The test settings of ``name`` where the ceiling is above 0 under the source's
+    protocol (None: all, where no ceiling is known), and a note naming them."""
+    ceiling = ceiling_of(source, name)
+    tests = _test_labels(name)
+    if ceiling is None:
+        return None, ""
+    keep = [t for t in tests if float(ceiling.get(t, 0.0)) > 0]
+    if len(keep) == len(tests):
+        return None, "the ceiling is above 0 on every test setting"
+    return keep, (
+        f"on the {len(keep)} of {len(tests)} test settings where the ceiling is above 0"
+        + (f" ({keep[0]} to {keep[-1]})" if keep else "")
+    )
+
+
 def trend_claim(cid: str, text: str, name: str, key: str, source: Trials, *,
                 within: str | None = None, tests: list[str] | None = None,
-                seed: int = 0) -> Claim:  # fmt: skip
+                seed: int = 0, reachable: bool = False) -> Claim:  # fmt: skip
     """Spearman ρ between a physics variable of the train setting and the row average (over
-    ``tests``, default all), within strata of ``within`` when given; > 0."""
+    ``tests``, default all), within strata of ``within`` when given; > 0.
+
+    ``reachable``: judged on the test settings where the ceiling is above 0 under the
+    source's protocol (:func:`reachable_tests`), with an effect size beside ρ in the note:
+    the row average of the largest ``key`` minus that of the smallest."""
+    reach_note = ""
+    if reachable:
+        tests, reach_note = reachable_tests(source, name)
+        if tests == []:
+            return _insufficient(cid, text, name, f"Spearman ρ({key}, row-average success)",
+                                 "ρ > 0", "the ceiling is 0 on every test setting")
     exp = get_experiment(name)
     better = "error" if not HIGHER_IS_BETTER[exp.metric] else "success"
     stat = f"Spearman ρ({key.replace('_', ' ')}, row-average {better})"
@@ -62,6 +103,11 @@ def trend_claim(cid: str, text: str, name: str, key: str, source: Trials, *,
     if not np.isfinite(rho):
         verdict = INSUFFICIENT if n_min < 2 else INCONCLUSIVE
         note = "no variation in the row averages"
+    if reachable:
+        top, bottom = labels[int(np.argmax(x))], labels[int(np.argmin(x))]
+        effect = groups[top].mean() - groups[bottom].mean()
+        extra = f"effect: {top} − {bottom} row average {effect:+.3f}"
+        note = "; ".join(v for v in (reach_note, extra, note) if v)
     return Claim(cid, text, name, stat, "ρ > 0", np.nan, rho, lo, hi, n_min, verdict, note)
 
 
@@ -117,8 +163,10 @@ def _binomial_bounds(k: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
 
 def heaviest_row_claim(cid: str, text: str, name: str, key: str, source: Trials) -> Claim:
     """The policy trained on the largest ``key`` succeeds (most trials) on every smaller test
-    value: exact binomial bounds per test setting, all above (supported) or one below
-    (contradicted) :data:`MAJORITY`."""
+    value where the ceiling is above 0 under the source's protocol (:func:`reachable_tests`;
+    a setting no controller meets tests nothing): exact binomial bounds per test setting
+    (per-trial scores in [0, 1], as under independent starts: 95% one-sided bootstrap bounds
+    of their mean), all above (supported) or one below (contradicted) :data:`MAJORITY`."""
     stat = f"lowest success rate of the heaviest-trained policy on lighter test {key}"
     threshold = f"every lighter test: success rate > {MAJORITY:g} (95% exact bound)"
     grid = source.grid(name)
@@ -126,14 +174,25 @@ def heaviest_row_claim(cid: str, text: str, name: str, key: str, source: Trials)
         return _insufficient(cid, text, name, stat, threshold, "no finished runs")
     top = max(grid, key=lambda t: parse_label(t)[key])
     frame = grid[top]
-    lighter = [t for t in frame.columns if parse_label(t)[key] < parse_label(top)[key]]
+    reach, reach_note = reachable_tests(source, name)
+    lighter = [t for t in frame.columns if parse_label(t)[key] < parse_label(top)[key]
+               and (reach is None or t in reach)]  # fmt: skip
+    if not lighter:
+        return _insufficient(cid, text, name, stat, threshold,
+                             "the ceiling is 0 on every lighter test setting")  # fmt: skip
     values = frame[lighter].to_numpy(dtype=float)
-    if not np.isin(values, (0.0, 1.0)).all():
-        raise ValueError(f"{name}: per-trial success must be 0 or 1, got {np.unique(values)}")
     n = values.shape[0]
-    k = values.sum(axis=0)
-    lower, upper = _binomial_bounds(k, n)
-    worst = int(np.argmin(k))
+    if np.isin(values, (0.0, 1.0)).all():
+        k = values.sum(axis=0)
+        lower, upper = _binomial_bounds(k, n)
+        rate = k / n
+    else:
+        rng = np.random.default_rng(0)
+        boots = values[rng.integers(0, n, size=(2000, n))].mean(axis=1)
+        lower = np.quantile(boots, 1 - LEVEL, axis=0)
+        upper = np.quantile(boots, LEVEL, axis=0)
+        rate = values.mean(axis=0)
+    worst = int(np.argmin(rate))
     if n < 2:
         verdict = INSUFFICIENT
     elif lower.min() > MAJORITY:
@@ -142,8 +201,10 @@ def heaviest_row_claim(cid: str, text: str, name: str, key: str, source: Trials)
         verdict = CONTRADICTED
     else:
         verdict = INCONCLUSIVE
-    note = f"train {top}; weakest test {lighter[worst]}: {int(k[worst])} of {n} trials"
-    return Claim(cid, text, name, stat, threshold, np.nan, float(k.min() / n),
+    note = f"train {top}; weakest test {lighter[worst]}: success rate {rate[worst]:.2f}, {n} trials"
+    if reach_note:
+        note += f"; judged {reach_note}"
+    return Claim(cid, text, name, stat, threshold, np.nan, float(rate.min()),
                  float(lower.min()), float(upper.min()), n, verdict, note)  # fmt: skip
 
 
@@ -194,27 +255,61 @@ def oracle_claim(cid: str, text: str, name: str, within: float, source: Trials, 
         with np.errstate(divide="ignore", invalid="ignore"):
             return np.where(best > 0, col / best, np.inf)
 
-    grid = _row_means(source.grid(get_experiment(name).grid))
+    frames = source.grid(get_experiment(name).grid)
+    grid = _row_means(frames)
     col = _row_means(source.methods(name)).get(column)
     if not grid or col is None:
         c = _insufficient(cid, text, name, stat, threshold, "no finished grid or RGSC runs")
         c.eta = eta_of(column)
         return c
-    point, boots = _point_and_boots(gap, [*grid.values(), col], seed)
+    held = _held_out_oracle(frames, higher)
+    if held is None or held.size < 2:
+        c = _insufficient(cid, text, name, stat, threshold, "fewer than 2 seeds in the grid")
+        c.eta = eta_of(column)
+        return c
+
+    def held_gap(m: np.ndarray) -> np.ndarray:
+        """Per resample: m[:, 0] the held-out oracle's mean, m[:, 1] the column's."""
+        if higher:
+            return m[:, 0] - m[:, 1]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return np.where(m[:, 0] > 0, m[:, 1] / m[:, 0], np.inf)
+
+    point, boots = _point_and_boots(held_gap, [held, col], seed)
     lo, hi = _quantiles(boots)
-    n_min = min(col.size, _n_min(grid.values()))
+    n_min = min(col.size, held.size)
     pick = max if higher else min
     best = pick(grid, key=lambda t: grid[t].mean())
     note = (
-        f"oracle = {best} ({grid[best].mean():.3f}, re-selected in every resample); "
-        f"{who} {col.mean():.3f} (n={col.size})"
+        f"held-out (cross-fitted) oracle {held.mean():.3f} over {held.size} seeds, each "
+        f"scored on a row chosen without it; in-sample best row {best} "
+        f"({grid[best].mean():.3f}); {who} {col.mean():.3f} (n={col.size})"
     )
     verdict = verdict_within(point, lo, bound, n_min)
-    if higher and grid[best].mean() == 0 and verdict == SUPPORTED:
+    if higher and held.mean() == 0 and verdict == SUPPORTED:
         verdict = INCONCLUSIVE
         note += "; the oracle never succeeds, so closeness to it says nothing"
     return Claim(cid, text, name, stat, threshold, np.nan, point, lo, hi, n_min, verdict,
                  note, eta_of(column))  # fmt: skip
+
+
+def _held_out_oracle(frames: dict[str, pd.DataFrame], higher: bool) -> np.ndarray | None:
+    """The cross-fitted oracle's held-out trials (:func:`rgsc.protocols.cross_fitted_oracle`)
+    from the grid's trials × tests frames: rows × trials of row averages (error negated, so
+    the best row is the highest), one held-out score per trial id."""
+    from rgsc.protocols import cross_fitted_oracle
+
+    if not frames:
+        return None
+    means = {k: f.mean(axis=1) for k, f in frames.items()}
+    ids = sorted(set().union(*(set(m.index) for m in means.values())))
+    if len(ids) < 2:
+        return None
+    sign = 1.0 if higher else -1.0
+    grid = np.array([[sign * float(m.get(i, np.nan)) for i in ids] for m in means.values()])
+    cf = cross_fitted_oracle(grid, list(range(len(ids))), list(means))
+    held = sign * cf.scores
+    return held[np.isfinite(held)]
 
 
 def _heavier_tests(name: str) -> list[str]:
@@ -230,9 +325,9 @@ def table_claims(source: Trials, variants: tuple[str, ...] = ()) -> list[Claim]:
     s = source
     return [
         trend_claim("1a", "pendulum (gym): heavier train masses generalise better",
-                    "table1", "mass", s),
+                    "table1", "mass", s, reachable=True),
         trend_claim("1b", "pendulum (second engine, pymunk for Unity): heavier train masses "
-                    "generalise better", "table6", "mass", s),
+                    "generalise better", "table6", "mass", s, reachable=True),
         heaviest_row_claim("1c", "pendulum (gym): the policy trained on the heaviest mass "
                            "succeeds on every lighter test mass", "table1", "mass", s),
         trend_claim("2a", "cart-pole: heavier carts generalise better", "table7", "cart_mass",
