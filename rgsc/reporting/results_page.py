@@ -557,6 +557,7 @@ def results_markdown(
         "",
     ]
     rule = _budget_rule(ctx)
+    lines += _reproduces_section(ctx, verdicts)
     lines += _claims_section(verdicts)
     lines += _self_test_section(paper_self_test())
     lines += _physics_section(ceiling)
@@ -565,12 +566,158 @@ def results_markdown(
         for name in names:
             if name in PAPER_TABLE_NAMES:
                 lines += _table_section(report(name, ctx), page, rule)
+        if "table7" in names:
+            lines += _learner_check_section(ctx)
+    lines += _protocols_section(ctx, page)
     lines += _differences_section(verdicts, ceiling, rule)
     lines += _heatmap_section(ctx, page)
     lines += _ablation_section(ctx, page)
     lines += _compute_section(ctx, compute)
     lines += _budget_section(ctx, page, rule)
     return "\n".join(lines).rstrip() + "\n"
+
+
+#: The claim families of "What reproduces", in the paper's order.
+FAMILIES = (
+    ("1", "pendulum: heavier train masses generalise better (1a–1c)"),
+    ("2", "cart-pole: heavier carts / poles generalise better (2a–2c)"),
+    ("3", "ball-push: lighter balls generalise better (3, 3b)"),
+    ("4", "pendulum: RGSC against joint, PER and TD-guided (4a–4d, η = 1 variants)"),
+    ("5", "RGSC (or joint) close to the oracle (5a–5d)"),
+    ("6", "cart-pole and ball-push: RGSC against joint and PER (6a–6c)"),
+    ("7", "compute: RGSC against the oracle's grid, curriculum overhead (7a–7f)"),
+    ("8", "curricula (8, 8b)"),
+)
+#: Why a pendulum verdict can differ under a variant (docs/decisions.md).
+PROTOCOL_REASONS = {
+    "feasible_T": "longer test episodes (600 steps on gym, 800 on pymunk) make every test "
+    "mass reachable by the reference controller, so the heavy masses test the learner "
+    "instead of scoring 0 for every policy",
+    "independent_starts": "each trial meets its own 6 starts instead of 6 shared ones (gym "
+    "only: the first 10 of the 200 declared draws were run)",
+}
+
+
+def _tally(values: pd.Series) -> str:
+    kinds = values.astype(str).str.replace(r" \(.*", "", regex=True)
+    counts = kinds.value_counts()
+    order = [SUPPORTED, CONTRADICTED, "inconclusive", "insufficient data", "waiting"]
+    parts = [f"{counts[k]} {k}" for k in order if k in counts]
+    parts += [f"{n} {k}" for k, n in counts.items() if k not in order]
+    return ", ".join(parts)
+
+
+def _reproduces_section(ctx: ReportContext, verdicts: pd.DataFrame) -> list[str]:
+    """Per claim family one line: its verdicts under the printed protocol and, for the
+    pendulum claims, under the feasible variants, with the reason where they differ."""
+    protocols = [
+        c for c in verdicts.columns
+        if c.startswith("verdict ") and c.split(" ", 1)[1] in PROTOCOL_REASONS
+    ]  # fmt: skip
+    out = ["## What reproduces", ""]
+    out += [
+        "Per family of the paper's claims, the verdicts under the printed protocol (the "
+        "default), and for the pendulum claims under the declared variants that make the "
+        "test feasible (re-scored from the saved actors, notebook 14: `rgsc.protocols`, "
+        '`docs/decisions.md`, "Protocol variants (declared before scoring)"). Under '
+        "every protocol claims 1a–1c are judged on the test settings where that protocol's "
+        "ceiling is above 0, and 5a–5d against the held-out (cross-fitted) oracle.",
+        "",
+    ]
+    ids = verdicts.index.astype(str)
+    for fam, text in FAMILIES:
+        rows = verdicts[ids.str.match(rf"^{fam}(?![0-9])")]
+        if not len(rows):
+            continue
+        line = f"- **{text}**: printed — {_tally(rows['verdict'])}"
+        for col in protocols:
+            p = col.split(" ", 1)[1]
+            v = rows[col]
+            v = v[v != "not re-scored"]
+            if not len(v):
+                continue
+            line += f"; {p} — {_tally(v)}"
+            changed = [
+                f"{cid} {rows.loc[cid, 'verdict']} → {v[cid]}"
+                for cid in v.index
+                if str(v[cid]).split(" (")[0] != str(rows.loc[cid, "verdict"]).split(" (")[0]
+            ]
+            if changed:
+                line += f" ({', '.join(changed)}: {PROTOCOL_REASONS[p]})"
+        out.append(line + ".")
+    if not protocols:
+        out.append("- The re-scored protocols are not built for this profile yet (notebook 14).")
+    return [*out, ""]
+
+
+def _protocols_section(ctx: ReportContext, page: Path) -> list[str]:
+    """The pendulum tables' averages under each protocol (notebook 14) and the T figure."""
+    t1, t3 = ctx.result_path("protocol_table1.csv"), ctx.result_path("protocol_table3.csv")
+    if not t1.is_file():
+        return []
+    out = ["## The pendulum tables under the declared protocols (not in the paper)", ""]
+    out += [
+        "Row averages of Table 1 (train mass) and method averages of Table 3 (gym), from "
+        "the saved actors re-scored under each protocol, with the ceiling (the reference "
+        "controller under the same protocol). Full tables: `protocol_table1.csv`, "
+        "`protocol_table6.csv`, `protocol_table3.csv`; method comparisons (different / "
+        "equivalent within ±0.10 / inconclusive): `protocol_comparisons.csv`; under "
+        "independent_starts the spread across draws: `protocol_*_draws.csv`.",
+        "",
+    ]
+    a = pd.read_csv(t1, index_col=[0, 1])
+    if len(a):
+        wide = a["Avg"].unstack("protocol")
+        order = ("printed", "feasible_T", "independent_starts", "per_episode")
+        cols = [c for c in order if c in wide]
+        out += _md_table(wide[cols], "train")
+    if t3.is_file():
+        b = pd.read_csv(t3, index_col=[0, 1])
+        if len(b):
+            avg = b.xs("Avg", level="test")
+            out += _md_table(avg.T, "method")
+    if ctx.figures_dir.joinpath("protocol_T.png").is_file():
+        rel = os.path.relpath(ctx.figures_dir / "protocol_T.png", page.parent)
+        out += [f"![Success against the test-episode length T]({rel})", ""]
+    return out
+
+
+def _md_table(frame: pd.DataFrame, head: str) -> list[str]:
+    cols = list(frame.columns)
+    lines = ["| " + " | ".join([head, *map(str, cols)]) + " |", "|" + "---|" * (len(cols) + 1)]
+    for idx, row in frame.iterrows():
+        cells = ["–" if pd.isna(v) else f"{v:.2f}" for v in row]
+        lines.append("| " + " | ".join([str(idx), *cells]) + " |")
+    return [*lines, ""]
+
+
+def _learner_check_section(ctx: ReportContext) -> list[str]:
+    """A paragraph on the learner check from ``learner_check.csv`` (notebook 13)."""
+    path = ctx.result_path("learner_check.csv")
+    if not path.is_file():
+        return []
+    f = pd.read_csv(path)
+    if not len(f):
+        return []
+    out = ["### Learner check (not in the paper)", ""]
+    parts = []
+    for r in f.itertuples(index=False):
+        done, _, total = str(r.runs).partition(" of ")
+        count = f"{done} of {total} runs" if total and done != total else f"{done} runs"
+        dead = "–" if pd.isna(r.dead) else f"{int(r.dead)} dead"
+        succ = (
+            "success –"
+            if pd.isna(r.success)
+            else f"success {r.success:.2f} [{r.ci_low:.2f}, {r.ci_high:.2f}]"
+        )
+        parts.append(f"{r.arm} on {r.train}: {count}, {dead}, {succ}")
+    out += [
+        "Are the dead cart-pole runs DDPG on this task, or rgsc's DDPG? Per arm and training "
+        "setting (notebook 13; dead by the rule declared in `rgsc.protocols`, success with "
+        "a 95% interval over seeds): " + "; ".join(parts) + ".",
+        "",
+    ]
+    return out
 
 
 def write_results(
