@@ -127,7 +127,11 @@ def table_notebook(name: str, kind: str, title: str, table_label: str) -> dict:
                 imports="experiment_specs", modules="claims, figures, tables", experiments=[name]
             ),
         ),
-        ("md", "## Runs\n\nWith `train`, the sweep trains what is missing from the store."),
+        (
+            "md",
+            "## Runs\n\nFinished of total. `rgsc run` trains the missing ones (with `train` set "
+            "by hand, this notebook does first).",
+        ),
         (
             "code",
             f'if train:\n    ctx.sweep(experiment_specs("{name}", ctx.profile))\n'
@@ -546,7 +550,11 @@ def ablation_notebook() -> dict:
                 imports="experiment_specs", modules="ablation, figures", experiments=[name]
             ),
         ),
-        ("md", "## Runs\n\nWith `train`, the sweep trains what is missing from the store."),
+        (
+            "md",
+            "## Runs\n\nFinished of total. `rgsc run` trains the missing ones (with `train` set "
+            "by hand, this notebook does first).",
+        ),
         (
             "code",
             f'if train:\n    ctx.sweep(experiment_specs("{name}", ctx.profile))\n'
@@ -639,6 +647,146 @@ def learner_check_notebook() -> dict:
     }
 
 
+def protocols_notebook() -> dict:
+    title = "Protocols — the pendulum tables re-scored under the declared variants"
+    name = "protocols"
+    cells = [
+        (
+            "md",
+            f"# {title}\n\nNot in the paper. The printed pendulum protocol (300-step episodes "
+            "from 6 shared starts) cannot be met by any controller at the heavy test masses, so "
+            "every method scores 0 there. The saved actors of Tables 1, 6 and 3 are scored "
+            "again, without training, under the variants declared in `rgsc.protocols` before "
+            "any saved policy was scored (`docs/decisions.md`, \"Protocol variants (declared "
+            "before scoring)\"): **printed** (the default, it must reproduce each run's own "
+            "evaluation), **feasible_T** (episodes long enough for the reference controller at "
+            "every mass: 600 steps on gym, 800 on pymunk), **independent_starts** (each trial "
+            "its own 6 starts, many draws) and **per_episode**. Each table is shown with the "
+            "ceiling (the reference controller) under the same protocol. The scores are kept "
+            "in `protocol_scores.csv.gz` and reused by rebuilds; `protocol_cost.csv` is what "
+            f"the scoring cost.\n\n{PARAMS_MD}",
+        ),
+        ("params", PARAMETERS_CELL),
+        (
+            "code",
+            "from rgsc.reporting import ReportContext, protocol_tables\n\n"
+            "ctx = ReportContext.create(\n    profile, runs_dir=runs_dir, "
+            "results_dir=results_dir, figures_dir=figures_dir,\n)\nctx",
+        ),
+        ("md", "## Re-score (or reuse the kept scores) and write every output"),
+        ("code", "draws = protocol_tables.draws_for(ctx)\n"
+                 "out = protocol_tables.build(ctx, independent_draws=draws)\nout['cost']"),
+        ("md", "## The printed protocol against each run's own evaluation"),
+        ("code", "out['check']"),
+        ("md", "## Table 1 (gym), per protocol, with the ceiling row"),
+        ("code", "out['table1']"),
+        ("md", "## Table 6 (pymunk), per protocol"),
+        ("code", "out['table6']"),
+        ("md", "## Table 3 (gym methods), per protocol; the oracle in-sample and cross-fitted"),
+        ("code", "out['table3']"),
+        ("md", "## independent_starts: the spread across draws beside the interval over trials"),
+        ("code", "out['table1_draws']"),
+        ("code", "out['table3_draws']"),
+        ("md", "## Table 3's methods compared (different / equivalent within ±Δ / "
+               "inconclusive), on the test settings where the ceiling is above 0"),
+        ("code", "out['comparisons']"),
+        ("md", "## The pendulum claims under each protocol"),
+        ("code", "out['claims']"),
+        ("md", "## Success against the test-episode length T"),
+        ("code", "out['curves'].pivot_table(index=['table', 'line'], columns='T', "
+                 "values='success')"),
+    ]  # fmt: skip
+    stems = [
+        "protocol_scores", "protocol_cost", "protocol_printed_check", "protocol_table1",
+        "protocol_table6", "protocol_table3", "protocol_table1_draws", "protocol_table6_draws",
+        "protocol_table3_draws", "protocol_comparisons", "protocol_T", "protocol_claims",
+    ]  # fmt: skip
+    outputs = [
+        f"{{results}}/{s}{'.csv.gz' if s == 'protocol_scores' else '.csv'}" for s in stems
+    ] + [f"{{results}}/{s}.meta.json" for s in stems]
+    return {
+        "cells": cells,
+        "makes": [name],
+        "experiments": [],
+        "outputs": outputs + [f"{{figures}}/protocol_T.{fmt}" for fmt in ("png", "svg")],
+        "optional_outputs": [],
+        "title": title,
+    }
+
+
+def explorer_notebook() -> dict:
+    title = "Policy explorer — watch a saved policy, and see why the protocol passes or fails it"
+    extra = """
+table: str = "table1"  # whose run plays: table1..table7, fig1, fig6, ablation_k, budgets, ...
+trained_on: str = "mass=10"  # with method fixed: the training setting of a grid run
+method: str = "fixed"  # or a column of a method table: rgsc, joint, per, td, rgsc_eta1, ...
+seed: int = 0  # the training seed of the run (its trial)
+test_physics: str = "mass=10"  # the test setting; empty: the training setting of the run
+steps: int = 0  # steps of the animated episode; 0: the longer T (gym 600, pymunk 800)
+episode: int = 0  # which of the 6 test starts of the protocol the episode starts from"""
+    cells = [
+        (
+            "md",
+            f"# {title}\n\nNot in the paper. One saved actor (the paper profile keeps every "
+            "run's, `data/runs/paper/<hash>/policy/`) on one test setting: its episode, "
+            "drawn by the env's own renderer, and the quantity the test protocol reads, the "
+            "deviation from upright, from each of the protocol's 6 test starts, for the "
+            "printed 300 steps and for the longer episode of `rgsc.protocols.feasible_T` "
+            "(600 on gym). The grey band is the protocol's window (the last 100 steps), the "
+            "dashed line its 15° threshold: a trial passes a test mass when the mean of the "
+            "6 window maxima is below it. By default, Table 1's run trained on mass 10 "
+            "(seed 0) on test mass 10, which swings up too slowly for 300 steps from some "
+            "starts and balances from every start by step 500. Where the store keeps no "
+            "saved actor for the choice (the quick profile keeps none), the reference "
+            "controller (`rgsc.controllers`) plays instead, and the page says so. The "
+            "command line does the same: `rgsc runs`, `rgsc play`.\n\n"
+            "**The explorer's parameters** (beside the standard ones below): `table`, "
+            "`trained_on` (a grid's training setting) or `method` (a method table's column), "
+            "`seed`, `test_physics`, `steps`, `episode`. Open in JupyterLab with ipywidgets "
+            f"installed, the last cell adds controls for them.\n\n{PARAMS_MD}",
+        ),
+        ("params", PARAMETERS_CELL + extra),
+        (
+            "code",
+            "from rgsc.reporting import ReportContext, explore\n\n"
+            "ctx = ReportContext.create(\n    profile, runs_dir=runs_dir, "
+            "results_dir=results_dir, figures_dir=figures_dir,\n    experiments=[table],\n)\n"
+            "ctx",
+        ),
+        ("md", "## The run"),
+        (
+            "code",
+            "ex = explore.explore(\n    ctx, table, trained_on, method, seed, test_physics, "
+            "steps, episode\n)\nex",
+        ),
+        ("md", "## The episode (also `explore_policy.gif` under the figures folder)"),
+        ("code", "ex.animation()"),
+        (
+            "md",
+            "## Why it passes or fails\n\nThe deviation from upright from each test start, "
+            "for 300 steps (the printed protocol) and for the longer T; the animated start in "
+            "red. Below: each start's maximum over the window, their mean and the verdict.",
+        ),
+        ("code", "ex.figure()"),
+        ("code", "ex.summary()"),
+        ("md", "## Controls (JupyterLab with ipywidgets)"),
+        (
+            "code",
+            "explore.controls(\n    ctx, table, trained_on=trained_on, method=method, "
+            "seed=seed,\n    test_physics=test_physics, steps=steps, episode=episode,\n)",
+        ),
+    ]
+    return {
+        "cells": cells,
+        "makes": ["explore_policy"],
+        "experiments": [],
+        "outputs": ["{figures}/explore_policy.gif"]
+        + [f"{{figures}}/explore_policy_deviation.{fmt}" for fmt in ("png", "svg")],
+        "optional_outputs": [],
+        "title": title,
+    }
+
+
 def definitions() -> list[tuple[str, dict]]:
     """(notebook name, definition), in run order: grids before the comparisons that use them."""
     return [
@@ -695,11 +843,13 @@ def definitions() -> list[tuple[str, dict]]:
             ),
         ),
         ("08_curricula_fig1_fig6", curricula_notebook()),
+        ("14_protocols", protocols_notebook()),
         ("09_summary", summary_notebook()),
         ("10_sb3_integration", sb3_notebook()),
         ("11_environments_fig2_5", environments_notebook()),
         ("12_ablation_k", ablation_notebook()),
         ("13_learner_check", learner_check_notebook()),
+        ("15_explore_policies", explorer_notebook()),
     ]
 
 
