@@ -379,8 +379,9 @@ def test_committed_records_keep_their_hashes(profile):
 
     A renamed or re-defaulted config field, or any change to canonical JSON, would orphan
     these records: ``quick``'s 74 are exactly ``all_specs("quick")``, and each ``paper``
-    record is a run of ``all_specs("paper")`` or of the budget study.
+    record is a run of ``all_specs("paper")``, of the budget study or of the learner check.
     """
+    from rgsc.experiments.profiles import learner_check_specs
     from rgsc.paths import committed_runs
 
     root = committed_runs(profile)
@@ -391,7 +392,8 @@ def test_committed_records_keep_their_hashes(profile):
         spec = RunSpec.from_json_dict(stored)
         assert spec.hash == name
         assert spec.to_json_dict() == stored
-    known = {s.hash for s in all_specs(profile)} | {s.hash for s in budget_specs(profile)}
+    studies = budget_specs(profile) + learner_check_specs(profile)
+    known = {s.hash for s in all_specs(profile)} | {s.hash for s in studies}
     if profile == "quick":
         assert dirs == {s.hash for s in all_specs("quick")}
     assert dirs <= known
