@@ -14,7 +14,9 @@ noise. Per run, from its record and its saved actor, with no training:
   (the cart leaving the track, the pole falling, or neither in 500 steps), re-rolled in one
   batch on the protocol's own starts;
 * ``late_pass``: the fraction of the second half's checkpoints at which the policy passes
-  its own training setting (does success hold once reached?).
+  its own training setting (does success hold once reached?);
+* ``env_steps`` and ``cpu_s``: what the run cost (its process's CPU seconds, which other
+  work on the machine does not inflate as it does wall time).
 """
 
 from __future__ import annotations
@@ -83,6 +85,9 @@ def run_row(spec: RunSpec, store) -> dict[str, Any]:
         "own_success": float(success.loc[success["test"] == own, "value"].mean()),
         **episode_ends(policy, spec.test_settings),
     }
+    timings = store.load_json(spec, "timings.json")
+    row["env_steps"] = int(timings["env_steps"])
+    row["cpu_s"] = float(timings.get("cpu_s", float("nan")))  # what a rerun would cost
     if store.has(spec, "checkpoints.csv"):
         ck = store.load_csv(spec, "checkpoints.csv")
         ck = ck[(ck["metric"] == "success") & (ck["test"] == own)]
@@ -178,7 +183,7 @@ def learner_check(ctx: ReportContext) -> LearnerCheck:
         rows.append(row)
     cols = ["arm", "train", "seed", "hash", "done", "dead", "tail_median_length",
             "saturated_fraction", "success", "own_success", "survived", "ends_track",
-            "ends_pole", "late_pass"]  # fmt: skip
+            "ends_pole", "late_pass", "env_steps", "cpu_s"]  # fmt: skip
     frame = pd.DataFrame(rows).reindex(columns=cols)
     frame["done"] = frame["done"].astype(bool)
     return LearnerCheck(ctx, frame)
