@@ -36,7 +36,13 @@ def test_notebooks_are_numbered():
     numbers = [p.stem[:2] for p in SOURCES]
     assert numbers[:10] == [f"{i:02d}" for i in range(10)] and "11" in numbers
     assert numbers == sorted(set(numbers))  # one notebook a number
-    assert [f"notebooks/{p.name}" for p in SOURCES] == [n["path"] for n in MANIFEST["notebooks"]]
+    paths = [n["path"] for n in MANIFEST["notebooks"]]
+    assert sorted(paths) == [f"notebooks/{p.name}" for p in SOURCES]
+    # The manifest's order is the run order: by number, but for the protocol tables, which
+    # the summary (09, RESULTS.md) reads, so they run before it.
+    later = [p for p in paths if not p.startswith("notebooks/14_")]
+    assert later == sorted(later)
+    assert paths.index("notebooks/14_protocols.ipynb") < paths.index("notebooks/09_summary.ipynb")
 
 
 @pytest.mark.parametrize("path", SOURCES, ids=lambda p: p.stem)
