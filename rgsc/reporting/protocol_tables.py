@@ -644,6 +644,8 @@ def draw_summary(ctx: ReportContext, scores: pd.DataFrame, name: str) -> pd.Data
                 "ci_high",
             ]
         )
+    if name == METHOD_TABLE:  # the grid's runs are the oracle's candidates, not a method
+        trials = trials[trials["group"] != "fixed"]
     for g, sub in trials.groupby("group", sort=False):
         bits = np.array([[c == "1" for c in s] for s in sub["draws"]], dtype=float)
         per_draw = bits.mean(axis=0)  # over this group's trials and tests
@@ -817,10 +819,10 @@ def protocol_T_figure(ctx: ReportContext, curves: pd.DataFrame):
 
 # ------------------------------------------------------------------------------ build
 #: What is run of ``independent_starts`` per engine (:func:`rescore`'s ``independent_draws``):
-#: on a CPU the gym actors' 200 declared draws cost about 4 CPU-hours (a forward pass of the
-#: 400-300 actor on 12,000 states takes ~0.33 s), so gym runs the first 10 of each trial's
-#: 200 draws, on the declared seeds, and pymunk (10 declared draws, ~14 CPU-minutes) is not
-#: run. Both are reported as such beside the results (docs/decisions.md).
+#: on the CPU-capped machine that re-scored the paper's actors, the first 10 draws of the 109
+#: gym actors took 681 s of wall-clock time, so the declared 200 would take about 3.8 hours;
+#: gym runs the first 10 of each trial's 200 draws, on the declared seeds, and pymunk's draws
+#: are not run. Both are reported as such beside the results (docs/decisions.md).
 RUN_DRAWS: dict[str, int | None] = {pr.GYM: 10, pr.PYMUNK: 0}
 
 

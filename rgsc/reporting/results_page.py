@@ -665,14 +665,18 @@ def _protocols_section(ctx: ReportContext, page: Path) -> list[str]:
         "independent_starts the spread across draws: `protocol_*_draws.csv`.",
         "",
     ]
-    a = pd.read_csv(t1, index_col=[0, 1])
+    a = _read_protocol_table(t1)
+    if a is None:
+        return []
     if len(a):
         wide = a["Avg"].unstack("protocol")
+        rows = list(dict.fromkeys(a.index.get_level_values(1)))
+        wide = wide.reindex(rows)
         order = ("printed", "feasible_T", "independent_starts", "per_episode")
         cols = [c for c in order if c in wide]
         out += _md_table(wide[cols], "train")
-    if t3.is_file():
-        b = pd.read_csv(t3, index_col=[0, 1])
+    b = _read_protocol_table(t3) if t3.is_file() else None
+    if b is not None:
         if len(b):
             avg = b.xs("Avg", level="test")
             out += _md_table(avg.T, "method")
@@ -680,6 +684,14 @@ def _protocols_section(ctx: ReportContext, page: Path) -> list[str]:
         rel = os.path.relpath(ctx.figures_dir / "protocol_T.png", page.parent)
         out += [f"![Success against the test-episode length T]({rel})", ""]
     return out
+
+
+def _read_protocol_table(path: Path) -> pd.DataFrame | None:
+    """A ``protocol_<table>.csv`` (protocol, row index); None where nothing was re-scored."""
+    frame = pd.read_csv(path)
+    if "protocol" not in frame.columns or not len(frame):
+        return None
+    return frame.set_index(list(frame.columns[:2]))
 
 
 def _md_table(frame: pd.DataFrame, head: str) -> list[str]:

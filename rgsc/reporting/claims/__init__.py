@@ -222,7 +222,10 @@ def with_protocol_verdicts(frame: pd.DataFrame, ctx: ReportContext) -> pd.DataFr
     path = ctx.result_path("protocol_claims.csv")
     if not path.is_file():
         return frame
-    wide = pd.read_csv(path, index_col="id")
+    wide = pd.read_csv(path)
+    if "id" not in wide.columns:  # nothing re-scored
+        return frame
+    wide = wide.set_index("id")
     out = frame.copy()
     for p in PROTOCOL_COLUMNS:
         col = f"verdict {p}"

@@ -105,7 +105,7 @@ def trend_claim(cid: str, text: str, name: str, key: str, source: Trials, *,
         note = "no variation in the row averages"
     if reachable:
         top, bottom = labels[int(np.argmax(x))], labels[int(np.argmin(x))]
-        effect = groups[top].mean() - groups[bottom].mean()
+        effect = round(float(groups[top].mean() - groups[bottom].mean()), 3) + 0.0  # no -0
         extra = f"effect: {top} − {bottom} row average {effect:+.3f}"
         note = "; ".join(v for v in (reach_note, extra, note) if v)
     return Claim(cid, text, name, stat, "ρ > 0", np.nan, rho, lo, hi, n_min, verdict, note)
@@ -202,8 +202,10 @@ def heaviest_row_claim(cid: str, text: str, name: str, key: str, source: Trials)
     else:
         verdict = INCONCLUSIVE
     note = f"train {top}; weakest test {lighter[worst]}: success rate {rate[worst]:.2f}, {n} trials"
-    if reach_note:
+    if reach_note.startswith("on the"):
         note += f"; judged {reach_note}"
+    elif reach_note:
+        note += f"; {reach_note}"
     return Claim(cid, text, name, stat, threshold, np.nan, float(rate.min()),
                  float(lower.min()), float(upper.min()), n, verdict, note)  # fmt: skip
 
