@@ -100,3 +100,14 @@ def test_the_peer_copies_sb3s_actor_exactly():
     theirs, _ = model.predict(obs, deterministic=True)
     mine = actor_of(model, env)(torch.from_numpy(obs)).detach().numpy()
     np.testing.assert_allclose(mine, theirs, rtol=1e-6, atol=1e-6)
+
+
+def test_status_counts_the_learner_check_apart_from_the_total():
+    from rgsc.experiments.results import status_table
+    from rgsc.paths import committed_runs
+
+    table = status_table("paper", RunStore(committed_runs("paper"))).set_index("experiment")
+    assert table.index[-2:].tolist() == ["total", "learner_check"]
+    assert table.loc["learner_check", "total"] == len(learner_check_specs("paper"))
+    assert table.loc["learner_check", "done"] >= 12  # Table 7's runs are its first arm
+    assert table.loc["total", "total"] == 309  # the paper's runs and the budget study only

@@ -146,7 +146,7 @@ def status_table(profile: str, store: RunStore | None = None) -> pd.DataFrame:
     seconds = {
         h: store.load_json(s, "timings.json")["total_s"] for h, s in every.items() if h in done
     }
-    estimate = _cost_estimates([(unique[h], t) for h, t in seconds.items()])
+    estimate = _cost_estimates([(every[h], t) for h, t in seconds.items()])
     rows = []
     for name, title, specs in groups:
         if not specs:  # a column this profile leaves out (quick has no η = 1 runs)
