@@ -111,3 +111,19 @@ def test_status_counts_the_learner_check_apart_from_the_total():
     assert table.loc["learner_check", "total"] == len(learner_check_specs("paper"))
     assert table.loc["learner_check", "done"] >= 12  # Table 7's runs are its first arm
     assert table.loc["total", "total"] == 309  # the paper's runs and the budget study only
+
+
+def test_a_profile_without_the_check_reports_it_empty(tmp_path):
+    from rgsc.reporting import ReportContext
+    from rgsc.reporting.learner_check import learner_check
+
+    ctx = ReportContext.create(
+        "quick", runs_dir=str(tmp_path / "store"), results_dir=str(tmp_path / "res"),
+        figures_dir=str(tmp_path / "fig"),
+    )  # fmt: skip
+    check = learner_check(ctx)
+    assert check.total == 0 and check.summary().empty
+    check.figure()
+    check.save()
+    assert (tmp_path / "fig" / "learner_check.png").is_file()
+    assert (tmp_path / "res" / "learner_check.csv").is_file()

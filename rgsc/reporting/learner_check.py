@@ -116,6 +116,8 @@ class LearnerCheck:
         """Per arm and training setting: runs done of total, dead runs, test success with a
         bootstrap 95% interval over seeds, how test episodes end, and late checkpoints."""
         rows = []
+        cols = ["arm", "train", "runs", "dead", "success", "ci_low", "ci_high", "survived",
+                "ends_track", "ends_pole", "late_pass"]  # fmt: skip
         for (arm, train), g in self.runs.groupby(["arm", "train"], sort=False):
             d = g[g["done"]]
             mean, lo, hi = bootstrap_ci(d["success"].to_numpy()) if len(d) else (np.nan,) * 3
@@ -126,7 +128,7 @@ class LearnerCheck:
                 **{k: d[k].mean() if len(d) else np.nan
                    for k in ("survived", "ends_track", "ends_pole", "late_pass")},
             })  # fmt: skip
-        return pd.DataFrame(rows)
+        return pd.DataFrame(rows, columns=cols)
 
     def save(self) -> list[Path]:
         runs = self.runs.copy()
@@ -142,6 +144,9 @@ class LearnerCheck:
         from rgsc.reporting import figures
 
         s = self.summary()
+        if s.empty:  # a profile with no learner check (quick)
+            message = f"profile {self.ctx.profile} has no learner-check runs"
+            return figures._empty(self.ctx, NAME, "Learner check", message)
         trains = list(dict.fromkeys(s["train"]))
         arms = list(dict.fromkeys(s["arm"]))
         fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(10, 3.8))
