@@ -77,8 +77,14 @@ def trend_claim(cid: str, text: str, name: str, key: str, source: Trials, *,
     if reachable:
         tests, reach_note = reachable_tests(source, name)
         if tests == []:
-            return _insufficient(cid, text, name, f"Spearman ρ({key}, row-average success)",
-                                 "ρ > 0", "the ceiling is 0 on every test setting")
+            return _insufficient(
+                cid,
+                text,
+                name,
+                f"Spearman ρ({key}, row-average success)",
+                "ρ > 0",
+                "the ceiling is 0 on every test setting",
+            )
     exp = get_experiment(name)
     better = "error" if not HIGHER_IS_BETTER[exp.metric] else "success"
     stat = f"Spearman ρ({key.replace('_', ' ')}, row-average {better})"
