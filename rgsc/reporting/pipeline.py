@@ -295,13 +295,25 @@ def _describe_failure(name: str, e: BaseException) -> str:
     return f"notebook {name} failed: {type(e).__name__}: {msg}"
 
 
+class _QuietParameterParse:
+    """Papermill reads a parameters cell line by line to warn about unknown parameters, and
+    says "Unable to parse line" for any line with two ``=`` (``trained_on: str = "mass=10"``,
+    valid Python). The parameters are injected all the same; the warning is noise."""
+
+    def filter(self, record) -> bool:
+        return not record.getMessage().startswith("Unable to parse line")
+
+
 def run_pipeline(
     cfg: Config, *, manifest: dict[str, Any] | None = None, log=None
 ) -> tuple[list[Step], Dirs]:
     """Execute and convert every selected notebook; raise :class:`NotebookFailed` at the first
     failure (after writing its executed copy, its HTML and the index)."""
+    import logging
+
     import papermill as pm
 
+    logging.getLogger("papermill.translators").addFilter(_QuietParameterParse())
     log = log or (lambda msg: print(msg, file=sys.stderr, flush=True))
     manifest = manifest or load_manifest()
     validate(cfg, manifest)
