@@ -88,9 +88,12 @@ def test_heaviest_row_uses_exact_binomial_bounds():
     assert check("1c", "t", "table1", "mass", source(8, 8)).verdict == claims.SUPPORTED
     assert check("1c", "t", "table1", "mass", source(2, 2)).verdict == claims.INCONCLUSIVE
     assert check("1c", "t", "table1", "mass", source(0, 8)).verdict == claims.CONTRADICTED
+    # fractional per-trial scores (the per-episode and independent-starts protocols) take a
+    # bootstrap bound instead: a success rate of one half everywhere is no majority
     halves = Fake({"table1": _grid("table1", lambda t: np.full((2, 10), 0.5))})
-    with pytest.raises(ValueError, match="0 or 1"):
-        check("1c", "t", "table1", "mass", halves)
+    assert check("1c", "t", "table1", "mass", halves).verdict == claims.INCONCLUSIVE
+    lows = Fake({"table1": _grid("table1", lambda t: np.full((8, 10), 0.2))})
+    assert check("1c", "t", "table1", "mass", lows).verdict == claims.CONTRADICTED
 
 
 def test_within_rule():

@@ -143,7 +143,9 @@ def test_claims_find_the_planted_structure(ctx):
     c = claims.check_claims(ctx)
     assert list(c.columns) == claims.COLUMNS[1:]
     v = c["verdict"]
-    assert v["1a"] == v["1b"] == claims.SUPPORTED  # heavier pendulums generalise better
+    assert v["1a"] == claims.SUPPORTED  # heavier pendulums generalise better
+    # pymunk's is judged on the test masses where its ceiling is above 0 (1-4) only
+    assert v["1b"] in (claims.SUPPORTED, claims.INCONCLUSIVE)
     assert v["2a"] == claims.SUPPORTED  # heavier carts
     assert v["3"] == claims.SUPPORTED  # lighter balls (error grows with mass)
     assert v["4b"] == v["4c"] == claims.SUPPORTED  # RGSC beats PER and TD
@@ -154,7 +156,8 @@ def test_claims_find_the_planted_structure(ctx):
     assert "9" not in c.index  # the physics check is not a claim of the paper
     # the paper column is the same statistic on the paper's own tables
     selftest = claims.paper_self_test()
-    assert c.loc["1a", "paper"] == pytest.approx(1.0)
+    # on the test masses where our ceiling is above 0 (1-5), the paper's Table 1 gives ρ 0.9
+    assert c.loc["1a", "paper"] == pytest.approx(0.9)
     assert c.loc["5c", "paper"] == selftest.loc["5c", "ours"]
     assert c.loc["4a′", "paper"] == selftest.loc["4a", "ours"]  # the paper has one RGSC
     for cid in c.index:

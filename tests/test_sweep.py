@@ -112,8 +112,10 @@ def test_run_all_smoke_from_a_clean_store(tmp_path):
     assert status.returncode == 0
     first, _header, *lines = status.stdout.splitlines()
     assert first == f"run store: {tmp_path / 'runs'}"
-    # every experiment, the budget study, and a total counting each run once
-    assert [line.split()[0] for line in lines] == [*EXPERIMENTS, "budgets", "total"]
+    # every experiment, the budget study, a total counting each run once, the learner check
+    assert [line.split()[0] for line in lines] == [*EXPERIMENTS, "budgets", "total",
+                                                   "learner_check"]  # fmt: skip
+    lines = lines[:-1]
     for line in lines[:-2]:
         _, done, total, *_ = line.split()
         assert done == total
