@@ -843,12 +843,12 @@ def definitions() -> list[tuple[str, dict]]:
             ),
         ),
         ("08_curricula_fig1_fig6", curricula_notebook()),
+        ("13_learner_check", learner_check_notebook()),
         ("14_protocols", protocols_notebook()),
         ("09_summary", summary_notebook()),
         ("10_sb3_integration", sb3_notebook()),
         ("11_environments_fig2_5", environments_notebook()),
         ("12_ablation_k", ablation_notebook()),
-        ("13_learner_check", learner_check_notebook()),
         ("15_explore_policies", explorer_notebook()),
     ]
 

@@ -38,11 +38,13 @@ def test_notebooks_are_numbered():
     assert numbers == sorted(set(numbers))  # one notebook a number
     paths = [n["path"] for n in MANIFEST["notebooks"]]
     assert sorted(paths) == [f"notebooks/{p.name}" for p in SOURCES]
-    # The manifest's order is the run order: by number, but for the protocol tables, which
-    # the summary (09, RESULTS.md) reads, so they run before it.
-    later = [p for p in paths if not p.startswith("notebooks/14_")]
+    # The manifest's order is the run order: by number, but for the learner check and the
+    # protocol tables, which the summary (09, RESULTS.md) reads, so they run before it.
+    early = ("notebooks/13_", "notebooks/14_")
+    later = [p for p in paths if not p.startswith(early)]
     assert later == sorted(later)
-    assert paths.index("notebooks/14_protocols.ipynb") < paths.index("notebooks/09_summary.ipynb")
+    summary = paths.index("notebooks/09_summary.ipynb")
+    assert all(paths.index(p) < summary for p in paths if p.startswith(early))
 
 
 @pytest.mark.parametrize("path", SOURCES, ids=lambda p: p.stem)
