@@ -65,8 +65,10 @@ def compare_prefix(new: Path, ref: Path) -> str:
         bad.append("curve.csv (missing or empty)")
     elif new_curve[0] != ref_curve[0] or ref_curve[: len(new_curve)] != new_curve:
         bad.append(f"curve.csv (from row {_first_difference(new_curve, ref_curve)})")
-    new_cur = json.loads(read_record_text(new / "curriculum.json"))
-    ref_cur = json.loads(read_record_text(ref / "curriculum.json"))
+    # A record with no curriculum (the learner check's SB3 runs) has only its curve to match.
+    has_cur = (ref / "curriculum.json").exists() or (ref / "curriculum.json.gz").exists()
+    new_cur = json.loads(read_record_text(new / "curriculum.json")) if has_cur else {}
+    ref_cur = json.loads(read_record_text(ref / "curriculum.json")) if has_cur else {}
     for key in CURRICULUM_ROWS:
         rows, ref_rows = new_cur.get(key, []), ref_cur.get(key, [])
         if ref_rows[: len(rows)] != rows:
