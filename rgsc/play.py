@@ -29,6 +29,7 @@ from typing import Any
 
 import numpy as np
 
+from rgsc.agents.policy import has_policy
 from rgsc.envs import ENVS, physics_keys
 from rgsc.evaluation import PENDULUM_ENVS, ball_distance, eval_seeds, pendulum_angle
 from rgsc.experiments.store import atomic_write_bytes
@@ -336,10 +337,6 @@ def run_stores() -> list[Path]:
     if os.environ.get("RGSC_RUNS"):
         return [Path(os.environ["RGSC_RUNS"]).expanduser()]
     return [committed_runs("paper"), committed_runs("quick"), ROOT / "runs"]
-
-
-def has_policy(run: Path) -> bool:
-    return (run / "policy" / "policy.json").is_file() or (run / "policy.json").is_file()
 
 
 def resolve_run(text: str) -> Path:

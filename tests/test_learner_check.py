@@ -127,3 +127,28 @@ def test_a_profile_without_the_check_reports_it_empty(tmp_path):
     check.save()
     assert (tmp_path / "fig" / "learner_check.png").is_file()
     assert (tmp_path / "res" / "learner_check.csv").is_file()
+
+
+def test_runs_kept_without_their_actor_are_reported_without_the_actors_numbers(tmp_path):
+    """Smoke's Table 7 runs trained before a profile kept actors: the check still reports."""
+    from rgsc.reporting import ReportContext
+    from rgsc.reporting.learner_check import learner_check
+
+    store = RunStore(tmp_path / "store")
+    (spec,) = [s for s in learner_check_specs("smoke", "rgsc_ou") if s.seed == 0][:1]
+    execute(spec, store, save_weights=False)
+    ctx = ReportContext.create(
+        "smoke", runs_dir=str(tmp_path / "store"), results_dir=str(tmp_path / "res"),
+        figures_dir=str(tmp_path / "fig"),
+    )  # fmt: skip
+    check = learner_check(ctx)
+    row = check.runs.set_index("hash").loc[spec.hash]
+    assert row["done"] and 0 <= row["success"] <= 1 and row["tail_median_length"] >= 1
+    assert row[["dead", "saturated_fraction", "survived"]].isna().all()
+    summary = check.summary()
+    (s,) = summary[(summary["arm"] == "rgsc_ou") & (summary["train"] == spec.train_label)].to_dict(
+        "records"
+    )
+    assert s["runs"] == "1 of 1" and s["dead"] != s["dead"]  # NaN: not known, not 0
+    check.figure()
+    check.save()

@@ -18,7 +18,7 @@ from rgsc.agents.config import DDPGConfig
 from rgsc.agents.ddpg import DDPG, TrainResult
 from rgsc.agents.networks import Actor, Critic
 from rgsc.agents.noise import GaussianNoise, NoNoise, OrnsteinUhlenbeckNoise
-from rgsc.agents.policy import Policy, load_policy, save_policy
+from rgsc.agents.policy import Policy, has_policy, load_policy, save_policy
 from rgsc.agents.replay import Batch, MinTree, PrioritizedReplayBuffer, ReplayBuffer, SumTree
 
 __all__ = [
@@ -36,6 +36,7 @@ __all__ = [
     "ReplayBuffer",
     "SumTree",
     "TrainResult",
+    "has_policy",
     "load_policy",
     "save_policy",
     "train",

@@ -136,6 +136,13 @@ def save_policy(
     return folder
 
 
+def has_policy(path: str | os.PathLike) -> bool:
+    """Whether ``path`` is a policy folder or a run folder holding one as ``policy/`` (what
+    :func:`load_policy` reads). Runs trained without ``--save-weights`` have none."""
+    folder = Path(path)
+    return (folder / META_FILE).is_file() or (folder / "policy" / META_FILE).is_file()
+
+
 def load_policy(path: str | os.PathLike, device: str | torch.device = "cpu") -> Policy:
     """Load a policy folder written by :func:`save_policy` (needs only the actor network).
 

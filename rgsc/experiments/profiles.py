@@ -226,6 +226,9 @@ PROFILES: dict[str, Profile] = {
         figure_runs={"fig1": 2, "fig6": 1, "fig_eta1": 1},
         K=2,
         budget_study=_study(episodes=4, every=2, steps=200, every_steps=100),
+        # its actors are kept so that the smoke pipeline runs the notebooks that read them
+        # (the learner check, the protocols, the explorer) as paper does
+        save_weights=True,
         learner_check_seeds=1,
     ),
     "quick": Profile(

@@ -29,6 +29,7 @@ import numpy as np
 import pandas as pd
 
 from rgsc import play
+from rgsc.agents.policy import has_policy
 from rgsc.envs import ENVS
 from rgsc.evaluation import N_EPISODES, PENDULUM_ENVS, THRESHOLD_DEG, WINDOW, eval_seeds
 from rgsc.reporting.context import ReportContext
@@ -204,7 +205,7 @@ def _choose(ctx: ReportContext, table: str, trained_on: str, method: str, seed: 
         if "not finished" not in str(e):
             raise
         return None, f"{e}; the reference controller plays instead"
-    if not play.has_policy(run):
+    if not has_policy(run):
         return None, (f"run {run.name} keeps no saved actor in {ctx.profile}'s store; the "
                       "reference controller plays instead")  # fmt: skip
     return run, ""

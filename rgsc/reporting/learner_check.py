@@ -66,25 +66,27 @@ def episode_ends(policy: Any, test_settings: list[dict[str, float]]) -> dict[str
 
 
 def run_row(spec: RunSpec, store) -> dict[str, Any]:
-    """One finished run's row (see the module docstring)."""
-    from rgsc.agents import load_policy
+    """One finished run's row (see the module docstring). A run kept without its actor
+    (trained without ``--save-weights``) has no ``dead``, ``saturated_fraction`` or
+    episode ends: those are read from the actor."""
+    from rgsc.agents import has_policy, load_policy
     from rgsc.protocols import dead_run, saturated_fraction, tail_median_length
 
     curve = store.load_curve(spec)
-    policy = load_policy(store.run_dir(spec))
-    saturated = saturated_fraction(policy)
     lengths = curve["length"].to_numpy()
     ev = store.load_eval(spec)
     success = ev[ev["metric"] == "success"]
     own = setting_label({k: v[0] for k, v in spec.variables})
-    row = {
-        "dead": dead_run(lengths, saturated),
+    row: dict[str, Any] = {
         "tail_median_length": tail_median_length(lengths),
-        "saturated_fraction": saturated,
         "success": float(success["value"].mean()),
         "own_success": float(success.loc[success["test"] == own, "value"].mean()),
-        **episode_ends(policy, spec.test_settings),
     }
+    if has_policy(store.run_dir(spec)):
+        policy = load_policy(store.run_dir(spec))
+        saturated = saturated_fraction(policy)
+        row.update(dead=dead_run(lengths, saturated), saturated_fraction=saturated,
+                   **episode_ends(policy, spec.test_settings))  # fmt: skip
     timings = store.load_json(spec, "timings.json")
     row["env_steps"] = int(timings["env_steps"])
     row["cpu_s"] = float(timings.get("cpu_s", float("nan")))  # what a rerun would cost
@@ -95,6 +97,13 @@ def run_row(spec: RunSpec, store) -> dict[str, Any]:
         late = ck[ck["env_step"] > budget / 2]
         row["late_pass"] = float(late["value"].mean()) if len(late) else float("nan")
     return row
+
+
+def _count(flags: pd.Series) -> float:
+    """True flags among the known ones (runs kept without their actor have none): NaN if none
+    is known."""
+    known = flags.dropna()
+    return int(known.astype(bool).sum()) if len(known) else np.nan
 
 
 @dataclass
@@ -123,7 +132,7 @@ class LearnerCheck:
             mean, lo, hi = bootstrap_ci(d["success"].to_numpy()) if len(d) else (np.nan,) * 3
             rows.append({
                 "arm": arm, "train": train, "runs": f"{len(d)} of {len(g)}",
-                "dead": int(d["dead"].sum()) if len(d) else np.nan,
+                "dead": _count(d["dead"]),
                 "success": mean, "ci_low": lo, "ci_high": hi,
                 **{k: d[k].mean() if len(d) else np.nan
                    for k in ("survived", "ends_track", "ends_pole", "late_pass")},

@@ -34,6 +34,7 @@ import numpy as np
 import pandas as pd
 
 from rgsc import protocols as pr
+from rgsc.agents.policy import has_policy
 from rgsc.evaluation import max_deviation_deg, pendulum_angle
 from rgsc.experiments.profiles import column_of, experiment_specs, get_experiment
 from rgsc.experiments.results import collect
@@ -88,16 +89,12 @@ def table_specs(ctx: ReportContext, name: str) -> list[RunSpec]:
     return [s for s in experiment_specs(name, ctx.profile) if s.hash in done]
 
 
-def has_actor(ctx: ReportContext, spec: RunSpec) -> bool:
-    return (ctx.store.run_dir(spec) / "policy" / "policy.json").is_file()
-
-
 def runs_to_score(ctx: ReportContext, names: Sequence[str] = TABLES) -> list[RunSpec]:
     """The finished runs of ``names`` with a saved actor, each once, by (env, hash)."""
     out: dict[str, RunSpec] = {}
     for n in names:
         for s in table_specs(ctx, n):
-            if has_actor(ctx, s):
+            if has_policy(ctx.store.run_dir(s)):
                 out[s.hash] = s
     return sorted(out.values(), key=lambda s: (s.env_id, s.hash))
 
