@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
+import hashlib
 import math
+import platform
 import warnings
 
 import gymnasium as gym
 import numpy as np
+import pymunk
 import pytest
 from gymnasium.utils.env_checker import check_env
 from hypothesis import given, settings
@@ -15,7 +18,7 @@ from hypothesis import strategies as st
 import rgsc.envs  # noqa: F401  (registers the ids)
 from rgsc.envs import make_batch
 from rgsc.envs.ball_push import BallPushEnv
-from rgsc.envs.pymunk_pendulum import wrap_angle
+from rgsc.envs.pymunk_pendulum import PymunkPendulumEnv, wrap_angle
 
 PEND = "rgsc/PymunkPendulum-v0"
 BALL = "rgsc/BallPush-v0"
@@ -374,14 +377,162 @@ def test_render(env_id, mass):
         assert quiet.render() is None
 
 
-def test_speed_limit_keeps_the_rod_on_its_pivot():
-    # Regression: clamping θ̇ used to let the rod's centre drift off the pivot (0.5 -> 0.63 m)
-    # and then spin at the limit forever with no torque.
-    env = gym.make("rgsc/PymunkPendulum-v0", mass=1.0).unwrapped
-    env.reset(seed=0, options={"state": (math.pi - 0.1, 7.9)})
+# -- pendulum: energy and the pivot joint ---------------------------------------------------
+#
+# The rigid rod's mechanical energy about the pivot, from the env's own state and constants:
+# E = (1/2) (m l^2 / 3) theta_dot^2 + m g (l / 2) cos(theta). The tests below use E in units
+# of m g l / 2 (hanging at rest -1, upright at rest +1), which makes them mass-free.
+#
+# Chipmunk integrates each substep of h = DT / SUBSTEPS with semi-implicit (symplectic) Euler.
+# Its energy is not constant: it oscillates about a modified energy E~ that the scheme keeps,
+# with |E - E~| <= (h / 2) |theta_dot| |dV/dtheta| + O(h^2) <= (h / 2) MAX_SPEED (in these
+# units, |dV/dtheta| <= 1). So if nothing adds energy (E~ does not grow), E can rise above its
+# start by at most twice that, h * MAX_SPEED (0.08 at h = 0.01), however long the run.
+# The pivot joint holds the rod's centre at l / 2 only up to an error: every position update
+# moves the centre along its tangent, off the circle by (l / 2) (theta_dot h)^2 / 2, and the
+# joint's error correction removes the fraction 1 - error_bias**h of the error per substep
+# (error_bias: the fraction left after 1 s), so the error settles below their ratio.
+
+PEND_SHAPES = [(0.5, 1.0), (1.0, 1.0), (10.0, 1.0), (1.0, 2.0)]
+SHAPE_IDS = [f"m{m:g}-l{length:g}" for m, length in PEND_SHAPES]
+
+
+def pendulum(mass, length=1.0, **consts):
+    """The registered env, or the same class with another rod length (or substeps)."""
+    if length == 1.0 and not consts:
+        return make(PEND, mass=mass)
+    cls = type("PymunkPendulumVariant", (PymunkPendulumEnv,), {"LENGTH": length, **consts})
+    return cls(mass=mass)
+
+
+def rod_energy(env):
+    """Mechanical energy of the rigid rod about the pivot, in units of m g l / 2."""
+    th, w = float(env.state[0]), float(env.state[1])
+    m, g, length = env.mass, env.GRAVITY, env.LENGTH
+    e = 0.5 * (m * length**2 / 3.0) * w * w + m * g * (length / 2.0) * math.cos(th)
+    return e / (m * g * length / 2.0)
+
+
+def energy_tolerance(env):
+    """The symplectic-Euler bound h * MAX_SPEED on a rise of ``rod_energy``."""
+    return env.DT / env.SUBSTEPS * env.MAX_SPEED
+
+
+def joint_error(env):
+    """|distance of the rod's centre from the pivot - l / 2|."""
+    return abs(math.hypot(*env._body.position) - env.LENGTH / 2.0)
+
+
+def joint_tolerance(env):
+    h, half = env.DT / env.SUBSTEPS, env.LENGTH / 2.0
+    bias = pymunk.PivotJoint(pymunk.Body(), pymunk.Body(), (0.0, 0.0)).error_bias
+    return half * (env.MAX_SPEED * h) ** 2 / 2.0 / (1.0 - bias**h)
+
+
+# Near the top (at rest and at the speed limit), at the bottom at the limit, and the starts
+# whose energy swings most (horizontal, moving up at 4 rad/s).
+HARD_STARTS = [
+    (0.0, 0.0), (1e-3, 0.0), (-0.05, 0.0), (0.05, 8.0), (-0.05, -8.0), (0.0, 8.0),
+    (math.pi - 0.05, 8.0), (-math.pi, -8.0), (math.pi / 2, -4.0), (-math.pi / 2, 4.0),
+]  # fmt: skip
+
+
+def coast(env, start, steps):
+    """Start at ``start``, no torque for ``steps``; the largest rise of energy and joint error."""
+    env.reset(options={"state": start})
+    e0, rise, err = rod_energy(env), 0.0, joint_error(env)
+    for _ in range(steps):
+        env.step([0.0])
+        rise, err = max(rise, rod_energy(env) - e0), max(err, joint_error(env))
+    return rise, err
+
+
+@pytest.mark.parametrize(("mass", "length"), PEND_SHAPES, ids=SHAPE_IDS)
+def test_pymunk_pendulum_zero_torque_never_gains_energy(mass, length):
+    env = pendulum(mass, length)
+    rng = np.random.default_rng(0)
+    starts = HARD_STARTS + [
+        (rng.uniform(-math.pi, math.pi), rng.uniform(-env.MAX_SPEED, env.MAX_SPEED))
+        for _ in range(12)
+    ]
+    episode = gym.spec(PEND).max_episode_steps
+    results = [coast(env, s, episode) for s in starts]
+    results += [coast(env, s, 2000) for s in ((1e-3, 0.0), (0.0, 8.0))]  # long runs
+    worst = max(r for r, _ in results)
+    # Measured 0.034 (l = 1, every mass) and 0.022 (l = 2) at h = 0.01; the bound is 0.08.
+    assert worst <= energy_tolerance(env), worst
+
+
+def test_pymunk_pendulum_energy_rise_is_integration_error():
+    """The rise halves when h halves: it is the integrator's O(h) wobble, not an energy source."""
+    rises = [coast(pendulum(1.0, SUBSTEPS=n), (math.pi / 2, -4.0), 40)[0] for n in (5, 10, 20)]
+    assert rises[0] > rises[1] > rises[2] > 0.0
+    assert rises[1] / rises[0] == pytest.approx(0.5, abs=0.05)
+    assert rises[2] / rises[1] == pytest.approx(0.5, abs=0.05)
+
+
+@pytest.mark.parametrize("torque", [2.0, -2.0])
+@pytest.mark.parametrize(
+    ("mass", "length"), [(0.2, 1.0), *PEND_SHAPES], ids=["m0.2-l1", *SHAPE_IDS]
+)
+def test_pymunk_pendulum_rod_stays_on_its_pivot(mass, length, torque):
+    env = pendulum(mass, length)
+    env.reset(seed=0)
+    err, at_limit = joint_error(env), 0
+    for _ in range(2000):
+        env.step([torque])
+        err = max(err, joint_error(env))
+        at_limit += abs(env.state[1]) == env.MAX_SPEED
+    # Measured at most 0.013 (l = 1) and 0.025 (l = 2); the bounds are 0.026 and 0.052.
+    assert err <= joint_tolerance(env), err
+    if mass <= 0.5 and length == 1.0:
+        assert at_limit > 500  # light rods spin at the speed limit for much of the run
+
+
+def test_pymunk_pendulum_released_at_the_speed_limit_slows_down():
+    """Driven to the speed limit and then left alone, the rod does not spin on at the limit
+    gaining energy: the limit stops binding within a few steps and the energy only falls."""
+    env = pendulum(1.0)
+    env.reset(options={"state": (math.pi - 0.1, 7.9)})
+    at_limit = 0
     for _ in range(100):
-        env.step(np.array([2.0], dtype=np.float32))  # pump hard: the limit engages
-        assert abs(math.hypot(*env._body.position) - 0.5) < 0.03
-    for _ in range(100):
-        env.step(np.array([0.0], dtype=np.float32))
-    assert abs(math.hypot(*env._body.position) - 0.5) < 0.03
+        env.step([2.0])
+        at_limit += abs(env.state[1]) == env.MAX_SPEED
+    assert at_limit > 10  # the limit engaged
+    e0, energies, limit_steps, err = rod_energy(env), [], [], 0.0
+    for t in range(2000):
+        env.step([0.0])
+        energies.append(rod_energy(env))
+        err = max(err, joint_error(env))
+        if abs(env.state[1]) == env.MAX_SPEED:
+            limit_steps.append(t)
+    assert max(energies) <= e0 + energy_tolerance(env)
+    assert limit_steps and max(limit_steps) < 20  # measured: the last at step 5
+    assert min(t for t, e in enumerate(energies) if e < 1.0) < 50  # no longer over the top
+    assert abs(env.state[1]) < env.MAX_SPEED / 2
+    assert err <= joint_tolerance(env), err
+
+
+# Digests of rgsc/PymunkPendulum-v0 trajectories (observations and rewards, seed 123, random
+# torques with 100 steps of full torque that drive the light rod to the speed limit), taken
+# with pymunk 7.4.0 on x86_64 from the code the committed records were made with. v0's
+# dynamics must never change: a fix goes into a new env version.
+V0_DIGESTS = {0.2: "be6a3b9e27d2028e", 1.0: "29d9f944221a7cb8", 10.0: "50d4ce66d16e1387"}
+
+
+@pytest.mark.skipif(
+    pymunk.version != "7.4.0" or platform.machine() != "x86_64",
+    reason="the digests belong to pymunk 7.4.0 on x86_64; another build may round differently",
+)
+@pytest.mark.parametrize("mass", sorted(V0_DIGESTS))
+def test_pymunk_pendulum_v0_trajectory_is_unchanged(mass):
+    env = make(PEND, mass=mass)
+    acts = np.random.default_rng(123).uniform(-2.0, 2.0, size=(300, 1)).astype(np.float32)
+    acts[100:200] = 2.0
+    obs, _ = env.reset(seed=123)
+    digest = hashlib.sha256(obs.tobytes())
+    for a in acts:
+        obs, r, *_ = env.step(a)
+        digest.update(obs.tobytes())
+        digest.update(np.float64(r).tobytes())
+    assert digest.hexdigest()[:16] == V0_DIGESTS[mass]
