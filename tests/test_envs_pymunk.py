@@ -513,6 +513,25 @@ def test_pymunk_pendulum_released_at_the_speed_limit_slows_down():
     assert err <= joint_tolerance(env), err
 
 
+def test_pymunk_pendulum_damps_fast_swings():
+    """Chipmunk's velocity-level joint solve takes energy out of fast swings, hardly of slow."""
+
+    def first_pass_loss(theta0):
+        env = pendulum(1.0)
+        env.reset(options={"state": (theta0, 0.0)})
+        e0 = rod_energy(env)
+        env.step([0.0])
+        w = env.state[1]
+        while env.state[1] * w > 0.0:  # on to the far turning point, once through the bottom
+            env.step([0.0])
+        return e0 - rod_energy(env)
+
+    # Measured 0.154 (7.5 rad/s at the bottom), 0.034 (5.4 rad/s) and 0.0002 (2 rad/s).
+    assert 0.1 < first_pass_loss(0.3) < 0.2
+    assert 0.02 < first_pass_loss(math.pi / 2) < 0.05
+    assert 0.0 <= first_pass_loss(2.6) < 0.003
+
+
 # Digests of rgsc/PymunkPendulum-v0 trajectories (observations and rewards, seed 123, random
 # torques with 100 steps of full torque that drive the light rod to the speed limit), taken
 # with pymunk 7.4.0 on x86_64 from the code the committed records were made with. v0's

@@ -41,8 +41,17 @@ class PymunkPendulumEnv(PhysicsMixin, gym.Env):
     semi-implicit Euler plus an iterative constraint solver), about five times closer to the
     exact solution than gym's single step. Like the gym pendulum (and Unity's
     ``Rigidbody.maxAngularVelocity``), angular speed is limited to 8 rad/s; the limit is applied
-    after every substep. As in gym the torque limit is 2 whatever the mass, so heavier rods are
-    harder to swing up (at ``mass = 1`` it takes a few pumps).
+    after every substep; where it binds, the rod's centre is put back on its circle about the
+    pivot with the velocity of a rigid rotation, so the limit only takes energy out. As in gym
+    the torque limit is 2 whatever the mass, so heavier rods are harder to swing up (at
+    ``mass = 1`` it takes a few pumps).
+
+    With no torque the rod never gains energy: its mechanical energy wobbles above its start by
+    at most about 2 % of the rise from hanging to upright (the integrator's O(h) error), and the
+    pivot holds the rod's centre within 0.013 of its distance 0.5, at the speed limit too.
+    Chipmunk's velocity-level joint solve damps fast swings, though: a free swing through the
+    bottom at 7.5 rad/s loses about 8 % of that rise per pass, one at 2 rad/s almost nothing.
+    The gym pendulum does not damp.
 
     ## Action Space
 
