@@ -18,6 +18,24 @@ from rgsc.envs.batch import make_batch
 Policy = Callable[[np.ndarray], np.ndarray]
 
 
+class StackedPolicy:
+    """Several policies as one batch policy: each acts on its own consecutive rows of the batch
+    (``rows[i]`` of them, in order), so every actor sees exactly the batch it would see alone
+    and gives the same numbers, while the envs step once for all of them."""
+
+    def __init__(self, policies: Sequence[Policy], rows: Sequence[int]):
+        if len(policies) != len(rows):
+            raise ValueError(f"got {len(policies)} policies but {len(rows)} row counts")
+        self.policies, self.bounds = list(policies), np.cumsum([0, *rows])
+
+    def __call__(self, obs: np.ndarray) -> np.ndarray:
+        parts = [
+            np.asarray(p(obs[a:b]), dtype=np.float32).reshape(b - a, -1)
+            for p, a, b in zip(self.policies, self.bounds[:-1], self.bounds[1:], strict=True)
+        ]
+        return np.concatenate(parts, axis=0)
+
+
 class Rollout(NamedTuple):
     """A batch of episodes. ``T`` is the env's episode length; ``n`` the number of members."""
 

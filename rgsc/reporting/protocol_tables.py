@@ -39,8 +39,9 @@ from rgsc.evaluation import max_deviation_deg, pendulum_angle
 from rgsc.experiments.profiles import column_of, experiment_specs, get_experiment
 from rgsc.experiments.results import collect
 from rgsc.experiments.spec import RunSpec
+from rgsc.names import setting_label
 from rgsc.reporting.context import ReportContext
-from rgsc.rollout import rollout
+from rgsc.rollout import StackedPolicy, rollout
 
 #: The tables re-scored: Table 1 (gym grid), Table 6 (pymunk grid), Table 3 (gym methods).
 TABLES = ("table1", "table6", "table3")
@@ -104,21 +105,6 @@ def _masses(spec: RunSpec) -> list[float]:
 
 
 # ------------------------------------------------------------------------------ batching
-class _Stacked:
-    """Several policies as one: each acts on its own consecutive rows of the batch (so every
-    actor sees exactly the batch it would see alone, and gives the same numbers)."""
-
-    def __init__(self, policies: Sequence[Any], rows: Sequence[int]):
-        self.policies, self.bounds = list(policies), np.cumsum([0, *rows])
-
-    def __call__(self, obs: np.ndarray) -> np.ndarray:
-        parts = [
-            np.asarray(p(obs[a:b]), dtype=np.float32).reshape(b - a, -1)
-            for p, a, b in zip(self.policies, self.bounds[:-1], self.bounds[1:], strict=True)
-        ]
-        return np.concatenate(parts, axis=0)
-
-
 def _chunks(items: list, rows_each: int, max_rows: int = MAX_ROWS) -> list[list]:
     k = max(1, max_rows // max(1, rows_each))
     return [items[i : i + k] for i in range(0, len(items), k)]
@@ -133,7 +119,7 @@ def _window_maxima(
     physics = [{"mass": float(m)} for m in masses for _ in seeds] * len(policies)
     all_seeds = list(seeds) * len(masses) * len(policies)
     ro = rollout(
-        _Stacked(policies, [n] * len(policies)), env_id, physics, all_seeds, time_limit=steps
+        StackedPolicy(policies, [n] * len(policies)), env_id, physics, all_seeds, time_limit=steps
     )
     angles = pendulum_angle(ro.obs[:, 1:], pr.ENGINE_OF[env_id])
     grid = [T for T in pr.T_GRID if T <= steps] if steps == max(pr.T_GRID) else [steps]
@@ -778,6 +764,22 @@ def T_curves(ctx: ReportContext, scores: pd.DataFrame) -> pd.DataFrame:
     return frame.sort_values(["table", "line", "T"], kind="mergesort").reset_index(drop=True)
 
 
+def _line_order(name: str, lines: pd.Series) -> list[str]:
+    """The lines of one panel in the table's own order (training masses ascending, methods as
+    declared), the ceiling last: the CSV's order is by name, which puts mass=10 before 2."""
+    exp = get_experiment(name)
+    declared = (
+        [setting_label(t) for t in exp.train_settings] if exp.kind == "grid" else list(exp.methods)
+    )
+    present = list(dict.fromkeys(lines))
+    known = [ln for ln in declared if ln in present]
+    return (
+        known
+        + sorted(ln for ln in present if ln not in known and ln != "ceiling")
+        + [ln for ln in present if ln == "ceiling"]
+    )
+
+
 def protocol_T_figure(ctx: ReportContext, curves: pd.DataFrame):
     """Success against the test-episode length T: Table 1's rows, Table 3's methods (gym) and
     Table 6's rows (pymunk), each with the ceiling; the feasible T marked."""
@@ -791,7 +793,8 @@ def protocol_T_figure(ctx: ReportContext, curves: pd.DataFrame):
     fig, axes = plt.subplots(1, 3, figsize=(13, 3.8), sharey=True)
     for ax, (name, title, env) in zip(axes, panels, strict=True):
         sub = curves[curves["table"] == name]
-        for ln, g in sub.groupby("line", sort=False):
+        for ln in _line_order(name, sub["line"]):
+            g = sub[sub["line"] == ln]
             style = (
                 dict(color="black", lw=2.2, ls="--")
                 if ln == "ceiling"
