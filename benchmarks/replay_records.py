@@ -33,7 +33,8 @@ from benchmarks.quick_wallclock import csv_rows  # noqa: E402
 from rgsc.experiments.results import spec_kind  # noqa: E402
 from rgsc.experiments.runner import execute  # noqa: E402
 from rgsc.experiments.spec import RunSpec  # noqa: E402
-from rgsc.experiments.store import RunStore, atomic_write_text, read_record_text  # noqa: E402
+from rgsc.experiments.store import RunStore, read_record_text  # noqa: E402
+from rgsc.files import atomic_write_text  # noqa: E402
 from rgsc.machine import machine_label  # noqa: E402
 
 #: The parts of ``curriculum.json`` whose leading rows a shorter run must reproduce.

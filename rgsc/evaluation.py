@@ -20,6 +20,9 @@ in at least ``min_fraction`` (default all) of its test episodes.
 
 *Ball-push (Table 2 caption).* 50 pre-defined (start, goal) tests per test mass; the error
 is the mean final Euclidean ball–goal distance.
+
+:func:`tidy_eval_rows` turns :func:`evaluate`'s rows into the rows of a record's ``eval.csv``
+and ``checkpoints.csv`` (a sweep's runs and ``rgsc train`` alike).
 """
 
 from __future__ import annotations
@@ -30,6 +33,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from rgsc.envs import ENVS
+from rgsc.names import setting_label
 from rgsc.rollout import Policy, rollout
 
 #: Evaluation episode j starts from ``reset(seed=EVAL_SEED + j)``. Training seeds are < EVAL_SEED.
@@ -230,3 +234,25 @@ def evaluate(
     else:
         raise ValueError(f"no evaluation protocol for env {env_id!r}")
     return rows
+
+
+def tidy_eval_rows(
+    method: str, train: str, trial: int, rows: list[dict[str, Any]], **extra: Any
+) -> list[dict[str, Any]]:
+    """:func:`evaluate`'s rows as a record's ``eval.csv`` / ``checkpoints.csv``
+    rows: method, training label, test label, trial, ``extra`` (episode, env step), metric,
+    value, then the test setting's values as ``test_<name>``."""
+    out = []
+    for r in rows:
+        row = {
+            "method": method,
+            "train": train,
+            "test": setting_label(r["test"]),
+            "trial": trial,
+            **extra,
+            "metric": r["metric"],
+            "value": r["value"],
+        }
+        row.update({f"test_{k}": v for k, v in r["test"].items()})
+        out.append(row)
+    return out

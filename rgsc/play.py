@@ -32,7 +32,7 @@ import numpy as np
 from rgsc.agents.policy import has_policy
 from rgsc.envs import ENVS, physics_keys
 from rgsc.evaluation import PENDULUM_ENVS, ball_distance, eval_seeds, pendulum_angle
-from rgsc.experiments.store import atomic_write_bytes
+from rgsc.files import atomic_write_bytes
 from rgsc.paths import ROOT, committed_runs
 
 Policy = Callable[[np.ndarray], np.ndarray]

@@ -24,9 +24,8 @@ from tqdm.auto import tqdm
 from rgsc.agents import DDPG, DDPGConfig
 from rgsc.curriculum import CurriculumResult, FixedCurriculum, train_with_curriculum
 from rgsc.curriculum.loop import setting_label
-from rgsc.evaluation import evaluate
-from rgsc.experiments.runner import tidy_eval_rows
-from rgsc.experiments.store import atomic_write_json, atomic_write_text
+from rgsc.evaluation import evaluate, tidy_eval_rows
+from rgsc.files import atomic_write_json, atomic_write_text
 
 
 def train(

@@ -14,7 +14,8 @@ import pandas as pd
 from rgsc.experiments.profiles import all_specs
 from rgsc.experiments.runner import settings_of
 from rgsc.experiments.spec import RunSpec
-from rgsc.experiments.store import RunStore, atomic_write_json, atomic_write_text
+from rgsc.experiments.store import RunStore
+from rgsc.files import atomic_write_json, atomic_write_text
 from rgsc.names import setting_label
 
 QUALITY = {"fixed": None, "rgsc": 0.95, "joint": 0.7, "td": 0.6, "per": 0.5}

@@ -10,7 +10,7 @@ import pytest
 
 from rgsc.experiments import run_sweep
 from rgsc.experiments.profiles import PROFILES, budget_specs, probe_specs
-from rgsc.experiments.store import atomic_write_json
+from rgsc.files import atomic_write_json
 from rgsc.reporting import ReportContext, budgets
 
 

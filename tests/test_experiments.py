@@ -12,7 +12,7 @@ from rgsc.cli import main
 from rgsc.experiments import EXPERIMENTS, PROFILES, RunSpec, RunStore, experiment_specs
 from rgsc.experiments.profiles import all_specs, budget_specs, column_of
 from rgsc.experiments.spec import CurriculumSpec
-from rgsc.experiments.store import atomic_write_text
+from rgsc.files import atomic_write_text
 
 
 def _spec(**kw) -> RunSpec:

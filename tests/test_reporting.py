@@ -435,7 +435,7 @@ def test_checkpoint_legend_follows_the_experiments_order(tmp_path):
     import pandas as pd
 
     from rgsc.experiments.profiles import experiment_specs
-    from rgsc.experiments.store import atomic_write_text
+    from rgsc.files import atomic_write_text
 
     store = fabricate_store(tmp_path / "store", "smoke")
     for spec in experiment_specs("table1", "smoke"):

@@ -12,10 +12,9 @@ Each file is written atomically (temp file in the same folder, then ``os.replace
 
 from __future__ import annotations
 
+import io
 import json
 import os
-import tempfile
-from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -23,6 +22,7 @@ import numpy as np
 import torch
 
 from rgsc.agents.networks import Actor
+from rgsc.files import atomic_write_bytes, atomic_write_text
 
 FORMAT = "rgsc-policy"
 FORMAT_VERSION = 1
@@ -80,23 +80,6 @@ class Policy:
         return save_policy(path, self.actor, metadata=meta)
 
 
-def _atomic_write(path: Path, write: Callable[[Any], None], mode: str = "wb") -> None:
-    """Write ``path`` via a temp file in the same folder and ``os.replace``."""
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, mode) as f:
-            write(f)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except FileNotFoundError:
-            pass
-        raise
-
-
 def _jsonable(x: Any) -> Any:
     if isinstance(x, dict):
         return {str(k): _jsonable(v) for k, v in x.items()}
@@ -120,7 +103,9 @@ def save_policy(
     folder = Path(path)
     folder.mkdir(parents=True, exist_ok=True)
     state = {k: v.detach().cpu() for k, v in actor.state_dict().items()}
-    _atomic_write(folder / ACTOR_FILE, lambda f: torch.save(state, f))
+    buffer = io.BytesIO()
+    torch.save(state, buffer)
+    atomic_write_bytes(folder / ACTOR_FILE, buffer.getvalue())
     meta = {
         **_jsonable(metadata or {}),
         "format": FORMAT,
@@ -132,7 +117,7 @@ def save_policy(
         "hidden_sizes": list(actor.hidden_sizes),
     }
     text = json.dumps(meta, indent=2, sort_keys=True, allow_nan=False) + "\n"
-    _atomic_write(folder / META_FILE, lambda f: f.write(text), mode="w")
+    atomic_write_text(folder / META_FILE, text)
     return folder
 
 

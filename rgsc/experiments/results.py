@@ -23,7 +23,8 @@ from rgsc.experiments.profiles import (
     learner_check_specs,
 )
 from rgsc.experiments.spec import RunSpec
-from rgsc.experiments.store import RunStore, atomic_write_text
+from rgsc.experiments.store import RunStore
+from rgsc.files import atomic_write_text
 from rgsc.names import setting_label
 
 HIGHER_IS_BETTER = {"success": True, "error": False}

@@ -18,10 +18,11 @@ import numpy as np
 import pandas as pd
 
 from rgsc.curriculum import make_curriculum, product_settings, train_with_curriculum
+from rgsc.evaluation import evaluate, tidy_eval_rows
 from rgsc.experiments.spec import RunSpec
-from rgsc.experiments.store import RunStore, StoreError, atomic_write_json
+from rgsc.experiments.store import RunStore, StoreError
+from rgsc.files import atomic_write_json
 from rgsc.machine import machine_label
-from rgsc.names import setting_label
 
 
 class NonFiniteError(RuntimeError):
@@ -45,28 +46,6 @@ def curriculum_for(spec: RunSpec):
     if c.eta is not None:
         kw["eta"] = c.eta
     return make_curriculum(spec.method, spec.variables_dict, seed=spec.seed, **kw)
-
-
-def tidy_eval_rows(
-    method: str, train: str, trial: int, rows: list[dict[str, Any]], **extra: Any
-) -> list[dict[str, Any]]:
-    """:func:`rgsc.evaluation.evaluate`'s rows as a record's ``eval.csv`` / ``checkpoints.csv``
-    rows: method, training label, test label, trial, ``extra`` (episode, env step), metric,
-    value, then the test setting's values as ``test_<name>``."""
-    out = []
-    for r in rows:
-        row = {
-            "method": method,
-            "train": train,
-            "test": setting_label(r["test"]),
-            "trial": trial,
-            **extra,
-            "metric": r["metric"],
-            "value": r["value"],
-        }
-        row.update({f"test_{k}": v for k, v in r["test"].items()})
-        out.append(row)
-    return out
 
 
 def _tidy(spec: RunSpec, rows: list[dict[str, Any]], **extra: Any) -> list[dict[str, Any]]:
@@ -149,7 +128,6 @@ class _Guard:
 
 def _train_and_record(spec: RunSpec, store: RunStore, d, save_weights: bool) -> dict[str, Any]:
     from rgsc.agents import DDPG
-    from rgsc.evaluation import evaluate
 
     fault = _fault(spec)
     if fault == "raise":
@@ -240,7 +218,6 @@ def _train_and_record(spec: RunSpec, store: RunStore, d, save_weights: bool) -> 
 def _train_and_record_sb3(spec: RunSpec, store: RunStore, d, save_weights: bool) -> dict[str, Any]:
     """The learner check's peer: Stable-Baselines3's DDPG on one fixed setting, recorded in
     the same files as an rgsc run (no ``curriculum.json``: it has no curriculum)."""
-    from rgsc.evaluation import evaluate
     from rgsc.integrations.sb3_ddpg import train_sb3_ddpg
 
     t_start, cpu_start = time.perf_counter(), time.process_time()

@@ -39,7 +39,6 @@ import io
 import json
 import os
 import shutil
-import tempfile
 import warnings
 from collections.abc import Iterator
 from pathlib import Path
@@ -48,6 +47,7 @@ from typing import Any
 import pandas as pd
 
 from rgsc.experiments.spec import RunSpec
+from rgsc.files import atomic_write_bytes, atomic_write_json, atomic_write_text, gzip_bytes, to_json
 from rgsc.paths import runs_dir
 
 MARKER = "DONE"
@@ -59,48 +59,6 @@ COMPRESS_OVER = 1 << 20
 
 class StoreError(RuntimeError):
     """The store cannot be written (read-only, disk full, ...)."""
-
-
-def atomic_write_bytes(path: Path, data: bytes) -> None:
-    """Write ``data`` to ``path`` atomically (temp file + fsync + rename)."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        with contextlib.suppress(OSError):
-            os.unlink(tmp)
-        raise
-
-
-def atomic_write_text(path: Path, text: str) -> None:
-    atomic_write_bytes(path, text.encode())
-
-
-def to_json(obj: Any) -> str:
-    """The store's JSON form: sorted keys, one-space indent, NumPy scalars and arrays allowed."""
-    return json.dumps(obj, indent=1, sort_keys=True, default=_json_default)
-
-
-def atomic_write_json(path: Path, obj: Any) -> None:
-    atomic_write_text(path, to_json(obj))
-
-
-def _json_default(o: Any) -> Any:
-    import numpy as np
-
-    if isinstance(o, np.integer):
-        return int(o)
-    if isinstance(o, np.floating):
-        return float(o)
-    if isinstance(o, np.ndarray):
-        return o.tolist()
-    raise TypeError(f"not JSON serialisable: {type(o).__name__}")
 
 
 def _sha256(path: Path) -> str:
@@ -259,12 +217,6 @@ def write_record_text(path: Path, text: str) -> Path:
         data = gzip_bytes(data)
     atomic_write_bytes(path, data)
     return path
-
-
-def gzip_bytes(data: bytes) -> bytes:
-    """``data`` gzip-compressed with no time stamp or file name in the header: the same data
-    gives the same bytes."""
-    return gzip.compress(data, compresslevel=6, mtime=0)
 
 
 def record_path(path: Path) -> Path | None:

@@ -41,7 +41,7 @@ from rgsc.curriculum.samplers import HistoryRow
 from rgsc.evaluation import eval_seeds, evaluate
 from rgsc.experiments.profiles import PENDULUM_TEST, PENDULUM_TRAIN, POLE_MASSES, get_profile
 from rgsc.experiments.results import bootstrap_ci
-from rgsc.experiments.store import atomic_write_text
+from rgsc.files import atomic_write_text
 from rgsc.integrations.gymnasium import (
     CurriculumWrapper,
     episode_length_limit,

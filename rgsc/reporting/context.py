@@ -20,7 +20,8 @@ from typing import Any
 import pandas as pd
 
 from rgsc.experiments.profiles import all_specs, budget_specs, experiment_specs, get_profile
-from rgsc.experiments.store import RunStore, atomic_write_bytes, atomic_write_text, gzip_bytes
+from rgsc.experiments.store import RunStore
+from rgsc.files import atomic_write_bytes, atomic_write_text, gzip_bytes
 from rgsc.machine import machine_label
 from rgsc.paths import output_dirs, report_store
 

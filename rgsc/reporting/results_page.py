@@ -27,7 +27,7 @@ from rgsc.experiments.profiles import (
     get_profile,
 )
 from rgsc.experiments.results import HIGHER_IS_BETTER, status_table
-from rgsc.experiments.store import atomic_write_text
+from rgsc.files import atomic_write_text
 from rgsc.machine import names_generation
 from rgsc.paths import ROOT, output_dirs
 from rgsc.reporting.ablation import ablation_report
