@@ -23,11 +23,11 @@ from rgsc.agents import (
     Policy,
     TrainResult,
     load_policy,
-    train,
 )
 from rgsc.agents.networks import Actor, Critic
 from rgsc.agents.optim import FastAdam
 from rgsc.rollout import rollout
+from rgsc.training import train
 
 ENV = "rgsc/Pendulum-v0"
 EVAL_SEEDS = list(range(10_000, 10_006))

@@ -9,10 +9,8 @@ prioritized replay, and the deterministic :class:`Policy` objects they produce.
 * :mod:`~rgsc.agents.replay`, :mod:`~rgsc.agents.noise`, :mod:`~rgsc.agents.policy`.
 
 ``load_policy(path)`` loads a saved policy folder with only the actor network; it does not
-need the training code. ``train`` (one fixed setting) is :func:`rgsc.training.train`.
+need the training code. Training one policy on one fixed setting is :func:`rgsc.training.train`.
 """
-
-from typing import Any
 
 from rgsc.agents.config import DDPGConfig
 from rgsc.agents.ddpg import DDPG, TrainResult
@@ -39,14 +37,4 @@ __all__ = [
     "has_policy",
     "load_policy",
     "save_policy",
-    "train",
 ]
-
-
-def __getattr__(name: str) -> Any:
-    # ``train`` runs the curriculum loop, which needs this package: imported on first use.
-    if name == "train":
-        from rgsc.training import train
-
-        return train
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
