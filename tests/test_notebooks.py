@@ -169,8 +169,8 @@ def test_bad_arguments_are_one_line_and_exit_2(argv, needle, capsys):
     assert needle in err and err.count("\n") == 1 and err.startswith("rgsc: error:")
 
 
-def test_the_former_pipeline_command_is_rgsc_report():
-    r = subprocess.run([PY, "-m", "rgsc.reporting.pipeline", "--profile", "nope"],
+def test_rgsc_report_run_as_a_command_is_one_line_and_exit_2():
+    r = subprocess.run([PY, "-m", "rgsc", "report", "--profile", "nope"],
                        capture_output=True, text=True, cwd=ROOT)  # fmt: skip
     assert r.returncode == 2 and r.stderr.startswith("rgsc: error:") and "nope" in r.stderr
 

@@ -515,9 +515,3 @@ in <code>files/</code> beside this page)</p>
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(page, encoding="utf-8")
     return path
-
-
-if __name__ == "__main__":  # the former spelling of ``rgsc report``
-    from rgsc.cli import main
-
-    sys.exit(main(["report", *sys.argv[1:]]))
