@@ -313,7 +313,7 @@ def _experiment_names(name: str) -> list[str]:
 
 
 def _cmd_run_sb3(args: argparse.Namespace) -> int:
-    from rgsc.integrations import study
+    from rgsc.experiments import sb3_study as study
 
     with _input_check():
         if args.results_dir:

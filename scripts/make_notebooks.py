@@ -416,7 +416,7 @@ def sb3_notebook() -> dict:
             "rate over trials); and SB3's **PPO** on Gymnasium's own `CartPole-v1`, an env "
             "rgsc did not write, its pole mass set through a setter of a few lines "
             "(`set_cartpole_pole_mass`). The sizes of each profile are the table "
-            "`rgsc.integrations.study.SIZES`; `smoke` only checks the plumbing.\n\n"
+            "`rgsc.experiments.sb3_study.SIZES`; `smoke` only checks the plumbing.\n\n"
             "These runs are not in the run store: each finished run is one JSON record under "
             "`<results>/sb3_runs/`. Opened as it is, the notebook trains nothing and shows "
             "the records it finds; **`rgsc run sb3 --profile P`** trains the missing ones "
@@ -425,7 +425,7 @@ def sb3_notebook() -> dict:
         ("params", PARAMETERS_CELL),
         (
             "code",
-            "from rgsc.reporting import ReportContext\nfrom rgsc.integrations import study\n\n"
+            "from rgsc.reporting import ReportContext\nfrom rgsc.reporting import sb3_study as study\n\n"
             "ctx = ReportContext.create(\n    profile, runs_dir=runs_dir, "
             'results_dir=results_dir, figures_dir=figures_dir,\n    experiments=["table3"],\n)'
             "\nctx",

@@ -179,11 +179,12 @@ def test_without_sb3_the_import_names_the_extra():
 
 # -- the notebook's study, and the README's snippet ----------------------------------------
 def test_the_study_trains_once_then_reads_its_records(tmp_path, monkeypatch, capsys):
-    from rgsc.integrations import study
+    from rgsc.experiments import sb3_study as runs
     from rgsc.reporting import ReportContext
+    from rgsc.reporting import sb3_study as study
 
-    tiny = study.Size(300, 1, 1, (8, 8), 1, (("learning_starts", 50), ("batch_size", 32)))
-    monkeypatch.setitem(study.SIZES, "smoke", {"pendulum": tiny})
+    tiny = runs.Size(300, 1, 1, (8, 8), 1, (("learning_starts", 50), ("batch_size", 32)))
+    monkeypatch.setitem(runs.SIZES, "smoke", {"pendulum": tiny})
     ctx = ReportContext.create(
         "smoke",
         runs_dir=str(tmp_path / "store"),
@@ -211,7 +212,7 @@ def test_the_study_trains_once_then_reads_its_records(tmp_path, monkeypatch, cap
     assert list(ci.index) == ["rgsc", "joint"] and (ci["n_trials"] == 1).all()
     assert (ci["mean"] == table.loc["Avg", ci.index].to_numpy()).all()  # one trial: no spread
     assert (ci["ci_low"] == ci["mean"]).all() and (ci["ci_high"] == ci["mean"]).all()
-    half = study.Study(again.ctx, again.records[:1], study.runs_of("smoke"))
+    half = study.Study(again.ctx, again.records[:1], runs.runs_of("smoke"))
     assert half.table("pendulum").loc["pendulum", "runs"] == "1 of 2 runs finished"
     assert {p.name for p in half.save()} == {"sb3_runs.csv"}  # no numbers until all are in
     paths = again.save()
