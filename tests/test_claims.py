@@ -9,7 +9,7 @@ import pandas as pd
 import pytest
 
 from rgsc.experiments.profiles import get_experiment
-from rgsc.experiments.runner import setting_label
+from rgsc.names import setting_label
 from rgsc.reporting import claims
 from rgsc.reporting.claims.curricula import _mean_tv_uniform
 from rgsc.reporting.paper import load_paper_table

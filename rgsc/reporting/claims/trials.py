@@ -10,7 +10,7 @@ import pandas as pd
 
 from rgsc.experiments.profiles import experiment_specs, get_experiment
 from rgsc.experiments.results import collect
-from rgsc.experiments.runner import setting_label
+from rgsc.names import setting_label
 from rgsc.reporting.context import ReportContext
 
 
