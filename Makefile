@@ -54,15 +54,16 @@ browser: ## Install headless Chromium and chromedriver (Debian or Ubuntu) for th
 		$(SUDO) env DEBIAN_FRONTEND=noninteractive apt-get install -y -q chromium chromium-driver; \
 	else echo "no apt-get here: install Chromium and chromedriver yourself"; exit 1; fi
 
-lint: $(STAMP) ## Run ruff (lint + format check)
+lint: $(STAMP) ## Run ruff (lint + format check) and the import layers (lint-imports)
 	$(VENV)/bin/ruff check .
 	$(VENV)/bin/ruff format --check .
+	$(VENV)/bin/lint-imports --no-cache
 
 format: $(STAMP) ## Apply ruff fixes and formatting
 	$(VENV)/bin/ruff check --fix .
 	$(VENV)/bin/ruff format .
 
-test: $(STAMP) lint ## Run ruff and the test suite (slow checks excluded)
+test: $(STAMP) lint ## Run ruff, lint-imports and the test suite (slow checks excluded)
 	$(PY) -m pytest -q
 
 test-slow: $(STAMP) ## Run only the long checks (marker `slow`)
@@ -109,4 +110,4 @@ check-records: $(STAMP) ## Replay the start of one committed record of each kind
 	$(PY) benchmarks/replay_records.py --reference data/runs/$(PROFILE) $(if $(MACHINE),--machine "$(MACHINE)")
 
 clean: ## Remove build outputs (keeps the run store)
-	rm -rf build reports .pytest_cache .ruff_cache
+	rm -rf build reports .pytest_cache .ruff_cache .import_linter_cache

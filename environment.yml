@@ -30,6 +30,7 @@ dependencies:
       - "ruff>=0.5"
       - "pytest-timeout>=2.2"
       - "selenium>=4.11"
+      - "import-linter>=2.1"
       # extra: ray
       - "ray>=2.9"
       # extra: sb3

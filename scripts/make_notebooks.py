@@ -425,7 +425,8 @@ def sb3_notebook() -> dict:
         ("params", PARAMETERS_CELL),
         (
             "code",
-            "from rgsc.reporting import ReportContext\nfrom rgsc.reporting import sb3_study as study\n\n"
+            "from rgsc.reporting import ReportContext\n"
+            "from rgsc.reporting import sb3_study as study\n\n"
             "ctx = ReportContext.create(\n    profile, runs_dir=runs_dir, "
             'results_dir=results_dir, figures_dir=figures_dir,\n    experiments=["table3"],\n)'
             "\nctx",

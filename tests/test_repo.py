@@ -1,12 +1,15 @@
-"""Repository hygiene: dependency lists agree, the layout exists, the torch pin holds."""
+"""Repository hygiene: dependency lists agree, the layout exists, the torch pin holds, the
+import layers (``[tool.importlinter]`` in ``pyproject.toml``) are kept."""
 
 from __future__ import annotations
 
 import re
+import shutil
+import subprocess
+import sys
 import tomllib
 
 from rgsc.paths import ROOT
-from rgsc.reporting.env_figures import ENV_FIGURES
 
 
 def _pyproject() -> dict:
@@ -37,6 +40,8 @@ def test_layout():
     assert "make test" in (ROOT / ".ci/run").read_text()
     readme = (ROOT / "README.md").read_text()
     assert "make reproduce" in readme and "make test" in readme
+    from rgsc.reporting.env_figures import ENV_FIGURES  # late: it loads matplotlib
+
     for stem, _, _ in ENV_FIGURES.values():  # Figures 2-5, as the quick pipeline makes them
         assert f"figures/quick/{stem}.png" in readme, stem
         assert (ROOT / "figures" / "quick" / f"{stem}.png").stat().st_size > 1000
@@ -58,3 +63,28 @@ def test_the_readme_snippet_runs_as_written():
     result = scope["result"]
     assert result.episodes == 2 and result.method == "rgsc"
     assert list(result.history_frame().columns[-5:]) == [f"mass={m}" for m in (2, 4, 6, 8, 10)]
+
+
+def _lint_imports(root) -> subprocess.CompletedProcess:
+    """``lint-imports`` on the package and ``pyproject.toml`` under ``root``."""
+    return subprocess.run(
+        [sys.executable, "-c", "from importlinter.cli import lint_imports_command as c; c()",
+         "--no-cache", "--config", str(root / "pyproject.toml")],
+        cwd=root, capture_output=True, text=True,
+    )  # fmt: skip
+
+
+def test_the_import_layers_are_kept():
+    r = _lint_imports(ROOT)
+    assert r.returncode == 0, r.stdout[-4000:] + r.stderr
+
+
+def test_the_import_layers_catch_a_lazy_back_arrow(tmp_path):
+    """The contract can fail: a copy of the package whose envs import the CLI inside a
+    function (an import-linter edge like any other) breaks it."""
+    shutil.copytree(ROOT / "rgsc", tmp_path / "rgsc", ignore=shutil.ignore_patterns("__pycache__"))
+    shutil.copy(ROOT / "pyproject.toml", tmp_path)
+    with open(tmp_path / "rgsc" / "envs" / "base.py", "a") as f:
+        f.write("\n\ndef _back_arrow():\n    from rgsc.cli import main\n\n    return main\n")
+    r = _lint_imports(tmp_path)
+    assert r.returncode == 1 and "rgsc.envs.base -> rgsc.cli" in r.stdout, r.stdout + r.stderr
