@@ -38,6 +38,7 @@ def _run(tmp_path: Path, *extra: str) -> dict:
     return res
 
 
+@pytest.mark.slow
 @pytest.mark.timeout(240)
 def test_bench_tiny_without_sb3(tmp_path):
     res = _run(tmp_path, "--no-sb3")
@@ -62,6 +63,7 @@ def test_bench_tiny_without_sb3(tmp_path):
     assert all(isinstance(res["targets"][k], bool) for k in ("sweep", "eval", "curriculum"))
 
 
+@pytest.mark.slow
 @pytest.mark.timeout(240)
 @pytest.mark.skipif(not HAS_SB3, reason="stable-baselines3 not installed (the bench extra)")
 def test_bench_tiny_with_sb3(tmp_path):

@@ -47,6 +47,7 @@ def test_the_checker_finds_broken_images_links_and_blank_pages(tmp_path):
     assert blank.problems == ["blank.html: blank page (one colour)"]
 
 
+@pytest.mark.slow
 def test_a_notebook_report_reads_in_a_browser(tmp_path):
     """One notebook's report and the index, from a fabricated store: images load, local
     links lead somewhere, wide tables scroll in their own box, and the page is not blank."""
@@ -66,6 +67,7 @@ def test_a_notebook_report_reads_in_a_browser(tmp_path):
     assert checks[1].images >= 2  # the table figure and the learning curves
 
 
+@pytest.mark.slow
 def test_reports_read_the_same_when_their_folder_is_moved(tmp_path):
     """``reports/<profile>/`` copied elsewhere, alone, still shows its images and links
     (the index links copies of the outputs inside the folder)."""
@@ -118,6 +120,7 @@ def _gif_frames(src: str) -> int:
         return im.n_frames
 
 
+@pytest.mark.slow
 def test_the_explorers_animation_plays_in_a_browser(tmp_path):
     """The explorer's animation (notebook 15) as the HTML report holds it: an <img> whose GIF
     loads (naturalWidth > 0) and has a frame per kept state, from a committed paper run."""

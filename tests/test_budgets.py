@@ -110,6 +110,7 @@ def test_a_rule_asking_more_than_the_cap_or_the_study_keeps_the_cap_and_says_so(
     assert row["budget"] == cap and not row["settles_within_cap"]
 
 
+@pytest.mark.slow
 def test_the_study_runs_and_reads_back(tmp_path):
     """The smoke study (tiny budgets) trains, and every read-back function takes its records:
     step-spaced checkpoints get their nominal step, and the cost table prices every

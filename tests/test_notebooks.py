@@ -268,6 +268,7 @@ def test_no_train_on_an_empty_store_refuses_before_any_notebook(tmp_path, capsys
     assert (res / "table1.csv").read_text() == "kept"
 
 
+@pytest.mark.slow
 def test_one_notebook_on_a_fabricated_store(tmp_path):
     """Plumbing: papermill + nbconvert + declared outputs, without training (made-up values)."""
     fabricate_store(tmp_path / "store", "smoke")
@@ -299,6 +300,7 @@ def test_one_notebook_on_a_fabricated_store(tmp_path):
     assert '<a href="index.html">← all reports' in html  # back to the landing page
 
 
+@pytest.mark.slow
 def test_the_ablation_notebook_shows_run_counts_until_its_runs_are_in(tmp_path):
     """Notebook 12 on a fabricated store with one K = 1 run unfinished: every declared output
     is written, with no numbers, and the report says how many runs are finished."""
@@ -453,6 +455,7 @@ def test_the_smoke_reports_read_in_a_browser(smoke_pipeline):
     assert checks[0].images >= 3  # RESULTS.md's heatmaps and table figures
 
 
+@pytest.mark.slow
 def test_the_pipeline_talks_to_its_kernels_without_tcp_noise(tmp_path):
     """Kernels run over IPC: no "running over TCP without encryption" per notebook."""
     out = {k: str(tmp_path / k) for k in ("res", "fig", "rep", "exe")}

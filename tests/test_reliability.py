@@ -100,7 +100,7 @@ def test_half_written_weights_and_stray_files_are_detected(tmp_path):
 
 
 # -- 3. a worker that crashes ------------------------------------------------------------------
-@pytest.mark.parametrize("executor", ["local", "ray"])
+@pytest.mark.parametrize("executor", ["local", pytest.param("ray", marks=pytest.mark.slow)])
 def test_crashing_and_killed_workers_leave_the_sweep_going(tmp_path, monkeypatch, executor):
     if executor == "ray":
         pytest.importorskip("ray")
@@ -117,6 +117,7 @@ def test_crashing_and_killed_workers_leave_the_sweep_going(tmp_path, monkeypatch
     assert not res.ok
 
 
+@pytest.mark.slow
 def test_cli_reports_failures_with_spec_and_traceback_and_exits_nonzero(tmp_path):
     spec = experiment_specs("table1", "smoke")[0]
     env = {"RGSC_FAULT_INJECT": f"raise:{spec.hash}"}

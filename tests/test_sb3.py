@@ -228,6 +228,7 @@ def json_roundtrip(records):
     return json.loads(json.dumps(records))
 
 
+@pytest.mark.slow
 def test_the_readme_snippet_runs(monkeypatch):
     """README's "Use RGSC with your own agent" code, at a tiny budget (its one parameter)."""
     import re

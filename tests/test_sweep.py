@@ -60,6 +60,7 @@ def test_sweep_is_deterministic_and_resumes(tmp_path):
         assert t["total_s"] >= t["train_s"]
 
 
+@pytest.mark.slow
 def test_partial_and_corrupted_runs_are_redone(tmp_path):
     specs = _specs()[:2]
     store = RunStore(tmp_path)
@@ -89,6 +90,7 @@ def test_a_failing_run_does_not_stop_the_sweep(tmp_path, monkeypatch):
         assert not store.is_done(bad, warn=False)
 
 
+@pytest.mark.slow
 def test_local_and_ray_executors_agree(tmp_path):
     pytest.importorskip("ray")
     specs = _specs()[:2]
@@ -99,6 +101,7 @@ def test_local_and_ray_executors_agree(tmp_path):
     _same_records(a, b, specs)
 
 
+@pytest.mark.slow
 def test_run_all_smoke_from_a_clean_store(tmp_path):
     env = {"RGSC_RUNS": str(tmp_path / "runs"), "PATH": "/usr/bin:/bin"}
     cmd = [sys.executable, "-m", "rgsc", "run", "all", "--profile", "smoke", "--no-progress"]
