@@ -169,8 +169,8 @@ def test_bad_arguments_are_one_line_and_exit_2(argv, needle, capsys):
     assert needle in err and err.count("\n") == 1 and err.startswith("rgsc: error:")
 
 
-def test_the_former_pipeline_command_is_rgsc_report():
-    r = subprocess.run([PY, "-m", "rgsc.reporting.pipeline", "--profile", "nope"],
+def test_rgsc_report_run_as_a_command_is_one_line_and_exit_2():
+    r = subprocess.run([PY, "-m", "rgsc", "report", "--profile", "nope"],
                        capture_output=True, text=True, cwd=ROOT)  # fmt: skip
     assert r.returncode == 2 and r.stderr.startswith("rgsc: error:") and "nope" in r.stderr
 
@@ -268,6 +268,7 @@ def test_no_train_on_an_empty_store_refuses_before_any_notebook(tmp_path, capsys
     assert (res / "table1.csv").read_text() == "kept"
 
 
+@pytest.mark.slow
 def test_one_notebook_on_a_fabricated_store(tmp_path):
     """Plumbing: papermill + nbconvert + declared outputs, without training (made-up values)."""
     fabricate_store(tmp_path / "store", "smoke")
@@ -299,6 +300,7 @@ def test_one_notebook_on_a_fabricated_store(tmp_path):
     assert '<a href="index.html">← all reports' in html  # back to the landing page
 
 
+@pytest.mark.slow
 def test_the_ablation_notebook_shows_run_counts_until_its_runs_are_in(tmp_path):
     """Notebook 12 on a fabricated store with one K = 1 run unfinished: every declared output
     is written, with no numbers, and the report says how many runs are finished."""
@@ -453,6 +455,7 @@ def test_the_smoke_reports_read_in_a_browser(smoke_pipeline):
     assert checks[0].images >= 3  # RESULTS.md's heatmaps and table figures
 
 
+@pytest.mark.slow
 def test_the_pipeline_talks_to_its_kernels_without_tcp_noise(tmp_path):
     """Kernels run over IPC: no "running over TCP without encryption" per notebook."""
     out = {k: str(tmp_path / k) for k in ("res", "fig", "rep", "exe")}
