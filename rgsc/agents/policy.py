@@ -15,6 +15,8 @@ from __future__ import annotations
 import io
 import json
 import os
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -119,6 +121,21 @@ def save_policy(
     text = json.dumps(meta, indent=2, sort_keys=True, allow_nan=False) + "\n"
     atomic_write_text(folder / META_FILE, text)
     return folder
+
+
+@contextmanager
+def torch_threads(n: int = 1) -> Iterator[None]:
+    """Run the block with ``torch.set_num_threads(n)``, then restore the previous count.
+
+    Evaluating these small actors on batches of tens to thousands of rows is fastest on one
+    thread; on a busy machine a second thread can make each forward pass many times slower
+    (its workers spin while they wait for a core)."""
+    before = torch.get_num_threads()
+    torch.set_num_threads(int(n))
+    try:
+        yield
+    finally:
+        torch.set_num_threads(before)
 
 
 def has_policy(path: str | os.PathLike) -> bool:

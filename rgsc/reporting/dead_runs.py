@@ -21,7 +21,7 @@ import numpy as np
 import pandas as pd
 
 from rgsc import protocols as pr
-from rgsc.agents.policy import has_policy, load_policy
+from rgsc.agents.policy import has_policy, load_policy, torch_threads
 from rgsc.envs.cartpole import X_THRESHOLD
 from rgsc.evaluation import CARTPOLE_STEPS, N_EPISODES, eval_seeds
 from rgsc.experiments.profiles import column_of, experiment_specs, get_experiment
@@ -36,6 +36,11 @@ GRID, METHODS = "table7", "table4"
 #: Policies re-rolled per batch (each has 12 settings × 6 starts): bounds memory, not numbers.
 POLICIES_PER_BATCH = 40
 ENDS = ("survived", "track", "pole")
+EPISODE_COLUMNS = ["hash", "test", "start", "end", "length"]
+RUN_COLUMNS = [
+    "hash", "table", "method", "train", "seed", "tail_median_length", "saturated_fraction",
+    "dead", *(f"ends_{k}" for k in ENDS), "median_fail_step",
+]  # fmt: skip
 
 
 def _finished(ctx: ReportContext) -> list[RunSpec]:
@@ -67,7 +72,7 @@ def _episodes(specs: list[RunSpec], ctx: ReportContext) -> pd.DataFrame:
         end = np.where(survived, "survived", np.where(track, "track", "pole"))
         for (h, test, j), e, n in zip(owners, end, lengths, strict=True):
             rows.append((h, test, j, str(e), int(n)))
-    return pd.DataFrame(rows, columns=["hash", "test", "start", "end", "length"])
+    return pd.DataFrame(rows, columns=EPISODE_COLUMNS)
 
 
 def _runs(specs: list[RunSpec], ctx: ReportContext, episodes: pd.DataFrame) -> pd.DataFrame:
@@ -87,7 +92,7 @@ def _runs(specs: list[RunSpec], ctx: ReportContext, episodes: pd.DataFrame) -> p
             **{f"ends_{k}": float((e["end"] == k).mean()) for k in ENDS},
             "median_fail_step": float(failed["length"].median()) if len(failed) else np.nan,
         })  # fmt: skip
-    return pd.DataFrame(rows)
+    return pd.DataFrame(rows, columns=RUN_COLUMNS)
 
 
 @dataclass
@@ -184,12 +189,11 @@ def dead_runs(ctx: ReportContext) -> DeadRuns:
     """Flag and re-roll every finished cart-pole run of Tables 7 and 4 that kept its actor."""
     specs = _finished(ctx)
     kept = [s for s in specs if has_policy(ctx.store.run_dir(s))]
-    episodes = _episodes(kept, ctx) if kept else pd.DataFrame(
-        columns=["hash", "test", "start", "end", "length"])  # fmt: skip
-    runs = _runs(kept, ctx, episodes) if kept else pd.DataFrame(
-        columns=["hash", "table", "method", "train", "seed", "tail_median_length",
-                 "saturated_fraction", "dead", "ends_survived", "ends_track", "ends_pole",
-                 "median_fail_step"])  # fmt: skip
+    episodes, runs = pd.DataFrame(columns=EPISODE_COLUMNS), pd.DataFrame(columns=RUN_COLUMNS)
+    if kept:
+        with torch_threads(1):
+            episodes = _episodes(kept, ctx)
+            runs = _runs(kept, ctx, episodes)
     runs["dead"] = runs["dead"].astype(bool)
     return DeadRuns(ctx, runs, episodes, len(specs) - len(kept))
 

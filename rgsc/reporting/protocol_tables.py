@@ -34,7 +34,7 @@ import numpy as np
 import pandas as pd
 
 from rgsc import protocols as pr
-from rgsc.agents.policy import has_policy
+from rgsc.agents.policy import has_policy, torch_threads
 from rgsc.evaluation import max_deviation_deg, pendulum_angle
 from rgsc.experiments.profiles import column_of, experiment_specs, get_experiment
 from rgsc.experiments.results import collect
@@ -326,7 +326,6 @@ def rescore(
     ``protocol_cost.csv`` back after each engine and part (so an interrupted scoring keeps
     what it did).
     """
-    import torch
 
     draws_of = dict(independent_draws or {})
     cached, cached_cost = (None, None) if recompute else _load_cached(ctx)
@@ -334,9 +333,7 @@ def rescore(
     cost_frame = cached_cost if cached_cost is not None else pd.DataFrame()
     specs = runs_to_score(ctx, names)
     all_specs = [s for n in names for s in experiment_specs(n, ctx.profile)]
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)  # small batches: one thread is several times faster
-    try:
+    with torch_threads(1):
         for env_id in sorted({s.env_id for s in all_specs}):
             env_all = [s for s in all_specs if s.env_id == env_id]
             masses, seeds = _masses(env_all[0]), sorted({s.seed for s in env_all})
@@ -370,8 +367,6 @@ def rescore(
                 cost_frame = pd.concat([cost_frame, pd.DataFrame(cost)], ignore_index=True)
                 if save:
                     _save_scores(ctx, frame, cost_frame)
-    finally:
-        torch.set_num_threads(threads)
     if save and not ctx.result_path(f"{SCORES_STEM}.csv.gz").is_file():
         _save_scores(ctx, frame, cost_frame)
     return frame, cost_frame
