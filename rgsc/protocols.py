@@ -387,7 +387,8 @@ def bound_allows(
     """
     if env_id == PYMUNK:
         return True
-    from rgsc.controllers.bound import bound_for_states, eval_start_states, steps_to_energy
+    from rgsc.controllers.bound import bound_for_states, eval_start_states
+    from rgsc.controllers.swing_up import steps_to_energy
 
     first = int(T) - int(window) + 1
     states = eval_start_states(N_EPISODES)

@@ -10,24 +10,20 @@ import pytest
 import rgsc  # noqa: F401  (registers the envs)
 from rgsc.controllers import CONTROLLED_ENVS, make_controller
 from rgsc.controllers.ball_push import BallPushController
-from rgsc.controllers.bound import (
+from rgsc.controllers.bound import bound_for_states, eval_start_states
+from rgsc.controllers.ceiling import ceiling_rows, pendulum_bound_rows
+from rgsc.controllers.energy import (
     _ALPHA_GRID,
     _EMIN_GRID,
     A_GRAV,
     _e_shadow,
-    _simulate,
-    bound_for_states,
-    brute_force_steps,
-    eval_start_states,
-    max_energy,
     mechanical_energy,
     min_angle_for_energy,
     shadow_energy,
-    steps_to_energy,
     upright_energy,
 )
-from rgsc.controllers.ceiling import ceiling_rows, pendulum_bound_rows
 from rgsc.controllers.pendulum import PendulumController
+from rgsc.controllers.swing_up import _simulate, max_energy, steps_to_energy
 from rgsc.envs.batch import make_batch
 from rgsc.envs.pendulum import pendulum_step
 from rgsc.evaluation import (
@@ -37,6 +33,7 @@ from rgsc.evaluation import (
     evaluate,
     pendulum_success,
 )
+from tests.pendulum_search import brute_force_steps
 
 PEND = "rgsc/Pendulum-v0"
 PYM = "rgsc/PymunkPendulum-v0"

@@ -13,7 +13,7 @@ import matplotlib.pyplot as plt
 import pandas as pd
 from PIL import Image
 
-from rgsc.reporting import budgets, figures, tables
+from rgsc.reporting import budgets, figures, table_style
 
 LONG = "profile paper · runs made on " + "; ".join(
     f"vm (AMD EPYC, family 25 model {i}, 2 cores)" for i in range(6)
@@ -45,11 +45,11 @@ def test_a_short_footer_stays_on_one_line():
 
 
 def test_two_places_never_prints_negative_zero():
-    assert tables.two_places(-0.001) == "0.00"
-    assert tables.two_places(-0.0) == "0.00"
-    assert tables.two_places(0.004) == "0.00"
-    assert tables.two_places(-0.25) == "-0.25"
-    assert tables.two_places(0.375) == f"{0.375:.2f}"
+    assert table_style.two_places(-0.001) == "0.00"
+    assert table_style.two_places(-0.0) == "0.00"
+    assert table_style.two_places(0.004) == "0.00"
+    assert table_style.two_places(-0.25) == "-0.25"
+    assert table_style.two_places(0.375) == f"{0.375:.2f}"
 
 
 def test_a_budget_row_shares_one_scale():
@@ -62,5 +62,5 @@ def test_a_budget_row_shares_one_scale():
 
 def test_the_html_difference_tables_never_print_negative_zero():
     frame = pd.DataFrame({"a": [-0.001, float("nan")], "b": [-0.25, 0.5]})
-    html = tables.style_table(frame, "success", diff=True).to_html()
+    html = table_style.style_table(frame, "success", diff=True).to_html()
     assert "-0.00" not in html and ">0.00<" in html and "–" in html and "-0.25" in html

@@ -19,7 +19,7 @@ import pytest
 from rgsc.cli import main
 from rgsc.experiments import EXPERIMENTS, all_specs, budget_specs, experiment_specs
 from rgsc.paths import NOTEBOOKS, ROOT
-from rgsc.reporting import ReportContext, pipeline, tables
+from rgsc.reporting import ReportContext, labels, pipeline
 from tests.browser import browser, check_page, save_screenshots
 from tests.synthetic_store import fabricate_store
 
@@ -369,16 +369,16 @@ def test_the_whole_smoke_pipeline(smoke_pipeline):
             assert p.exists() and p.stat().st_size > 0, (nb, p)
     for name, (rows, cols) in GRID_SHAPES.items():
         t = pd.read_csv(dirs.results / f"{name}.csv", index_col=0)
-        ceilings = [r for r in tables.CEILING_ROWS if r in t.index]
+        ceilings = [r for r in labels.CEILING_ROWS if r in t.index]
         assert "ceiling" in ceilings and t.shape == (rows + len(ceilings), cols), name
-        assert (tables.CEILING_MET in ceilings) == (name in ("table1", "table6")), name
+        assert (labels.CEILING_MET in ceilings) == (name in ("table1", "table6")), name
         assert t.columns[-1] == "Avg"
         assert t.drop(index=ceilings).notna().all().all(), name
         assert t.loc[[r for r in ceilings if r != "ceiling"]].notna().all().all(), name
     for name, cols in METHOD_COLS.items():
         t = pd.read_csv(dirs.results / f"{name}.csv", index_col=0)
-        assert [c for c in t.columns if c not in tables.CEILING_ROWS] == cols, name
-        assert (tables.CEILING_OPEN in t.columns) == (name == "table3"), name
+        assert [c for c in t.columns if c not in labels.CEILING_ROWS] == cols, name
+        assert (labels.CEILING_OPEN in t.columns) == (name == "table3"), name
         assert t.index[-1] == "Avg" and len(t) == len(EXPERIMENTS[name].test_settings) + 1
         assert t.drop(columns=["ceiling"], errors="ignore").notna().all().all(), name
     rc = pd.read_csv(dirs.results / "random_start_ceiling.csv")

@@ -17,7 +17,16 @@ from rgsc.experiments import EXPERIMENTS, experiment_specs
 from rgsc.experiments.profiles import PROFILES, VARIANTS, budget_specs, column_of
 from rgsc.experiments.store import RunStore
 from rgsc.names import setting_label
-from rgsc.reporting import ReportContext, claims, figures, random_ceiling, results_page, tables
+from rgsc.reporting import (
+    ReportContext,
+    claims,
+    curriculum_figures,
+    figures,
+    labels,
+    random_ceiling,
+    results_page,
+    tables,
+)
 from rgsc.reporting.claims.statistics import _spearman
 from rgsc.reporting.paper import PAPER_TABLE_NAMES, load_paper_table, paper_tables
 from tests.synthetic_store import (
@@ -96,7 +105,7 @@ def test_unknown_paper_table():
 # -- our tables ----------------------------------------------------------------------------
 def test_grid_report_shape_values_and_save(ctx):
     r = tables.grid_report("table1", ctx)
-    n_train = 5 + sum(c in r.ours.index for c in tables.CEILING_ROWS)
+    n_train = 5 + sum(c in r.ours.index for c in labels.CEILING_ROWS)
     assert r.ours.shape == (n_train, 11)
     assert list(r.ours.columns)[-1] == "Avg" and r.runs_done == r.runs_total == 15
     # planted: a mass-m policy succeeds on test masses <= m + 1
@@ -194,7 +203,7 @@ def test_claims_on_an_empty_store(tmp_path):
     r = tables.grid_report("table1", c0)
     assert (
         r.runs_done == 0
-        and r.ours.drop(index=list(tables.CEILING_ROWS), errors="ignore").isna().all().all()
+        and r.ours.drop(index=list(labels.CEILING_ROWS), errors="ignore").isna().all().all()
     )
     assert "not finished" in " ".join(r.notes)
 
@@ -275,13 +284,13 @@ def test_progress_frame_puts_runs_on_one_axis():
     # b: 5 steps, 3 in the first quarter (short early episodes), 2 in the last
     a = _tidy("a", [25, 50, 75, 100], [0.1, 0.2, 0.3, 0.4])
     b = _tidy("b", [10, 20, 25, 90, 100], [0.5, 0.6, 0.7, 0.8, 0.9])
-    out = figures.progress_frame(pd.concat([a, b]), bins=4)
+    out = curriculum_figures.progress_frame(pd.concat([a, b]), bins=4)
     got = {(r.run, r.step): r.probability for r in out.itertuples()}
     assert got == pytest.approx(
         {("a", 1): 0.1, ("a", 2): 0.2, ("a", 3): 0.3, ("a", 4): 0.4, ("b", 1): 0.6, ("b", 4): 0.85}
     )  # b: one row per quarter it has steps in, their mean; none in its 2nd and 3rd
     # a run's last step is 100%; a step ending a hair past a quarter falls in the next one
-    c = figures.progress_frame(_tidy("c", [1, 301, 1200], [0.2, 0.3, 0.4]), bins=4)
+    c = curriculum_figures.progress_frame(_tidy("c", [1, 301, 1200], [0.2, 0.3, 0.4]), bins=4)
     assert list(c["step"]) == [1, 2, 4]
 
 
@@ -303,7 +312,7 @@ def test_save_table_compressed_gives_the_same_bytes_and_one_file(ctx):
     assert "float_format" not in json.loads((ctx.results_dir / "packing.meta.json").read_text())
 
 
-@pytest.mark.parametrize("steps", [10, figures.RASTER_CELLS])
+@pytest.mark.parametrize("steps", [10, curriculum_figures.RASTER_CELLS])
 def test_large_heatmaps_are_drawn_as_images_in_the_svg(steps, tmp_path):
     import io
 
@@ -314,11 +323,11 @@ def test_large_heatmaps_are_drawn_as_images_in_the_svg(steps, tmp_path):
         for m, p in ((1, 0.4), (2, 0.6))
     )
     fig, ax = plt.subplots()
-    figures._heat(ax, frame, ["mass=1", "mass=2"], "", cbar=False, span=0.2)
+    curriculum_figures._heat(ax, frame, ["mass=1", "mass=2"], "", cbar=False, span=0.2)
     buf = io.StringIO()
     fig.savefig(buf, format="svg")
     plt.close(fig)
-    assert ("<image" in buf.getvalue()) == (2 * steps > figures.RASTER_CELLS)
+    assert ("<image" in buf.getvalue()) == (2 * steps > curriculum_figures.RASTER_CELLS)
 
 
 def test_compute_cost(ctx):
@@ -532,7 +541,7 @@ def test_results_page_shows_unfinished_tables_as_run_counts(tmp_path):
     # no figure drawn here: the mean curricula show as a run count
     means = {
         s.hash
-        for n in figures.MEAN_SOURCES
+        for n in curriculum_figures.MEAN_SOURCES
         for s in experiment_specs(n, "smoke")
         if column_of(s) == "rgsc"
     }
@@ -648,7 +657,7 @@ def test_table4_has_the_papers_two_heading_columns(ctx):
 
 
 def test_pendulum_tables_show_the_random_start_ceiling(ctx):
-    met, open_ = tables.CEILING_MET, tables.CEILING_OPEN
+    met, open_ = labels.CEILING_MET, labels.CEILING_OPEN
     t1, t6 = tables.grid_report("table1", ctx), tables.grid_report("table6", ctx)
     t3, t7 = tables.method_report("table3", ctx), tables.grid_report("table7", ctx)
     # fabricated: one start in three fails (and gym's bound excludes it), draws of 2 starts
@@ -728,7 +737,7 @@ def test_k_ablation_figure(ctx):
     fig = figures.ablation_figure(ablation.ablation_report(ctx))
     labels = [t.get_text() for t in fig.axes[0].get_legend().get_texts()]
     assert labels[0].startswith("K = 1 (3 trials): Avg") and labels[1].startswith("K = 2 (3")
-    assert labels[-1] == tables.METHOD_NAMES[tables.CEILING]
+    assert labels[-1] == labels.METHOD_NAMES[labels.CEILING]
     assert "profile synthetic-test" in fig.axes[0].get_title()
     assert fig.axes[0].get_xlabel() == "test mass"
     for fmt in ("png", "svg"):

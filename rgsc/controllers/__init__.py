@@ -15,7 +15,8 @@ rgsc/CartPoleContinuous-v0  discrete LQR on the env's step     cart_mass, pole_m
 rgsc/BallPush-v0            velocity profile + drag cancel     mass
 =========================== ================================= =========================
 
-:mod:`rgsc.controllers.bound` gives the fastest possible swing-up on the gym pendulum and
+On the gym pendulum, :mod:`rgsc.controllers.swing_up` gives the fastest possible swing-up
+(with the energies of :mod:`rgsc.controllers.energy`), and :mod:`rgsc.controllers.bound`
 whether the protocol can be met at all on each test mass.
 """
 

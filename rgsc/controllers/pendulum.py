@@ -31,7 +31,7 @@ At every step, in this order:
    puts the regulated energy exactly at ``a``; above ``a`` the same choice brakes.
 
    - gym: the regulated energy is the next state's *shadow* energy ``ẽ``, which gym's
-     integrator conserves (:mod:`rgsc.controllers.bound`); the torque is picked from a grid
+     integrator conserves (:mod:`rgsc.controllers.energy`); the torque is picked from a grid
      of 41 levels in ``[−2, 2]``.
    - pymunk: energy is not conserved in fast swings, so the regulated quantity is the
      *arrival energy*, the mechanical energy where a torque-free coast of 30 steps (model)
@@ -42,7 +42,7 @@ At every step, in this order:
      bracketing the target it brakes at full torque against θ̇.
 
 On gym the pumping reaches upright energy exactly as fast as the physical bound
-(:func:`rgsc.controllers.bound.steps_to_energy`) on most of the protocol's start states and
+(:func:`rgsc.controllers.swing_up.steps_to_energy`) on most of the protocol's start states and
 within about 6 % on the rest, never faster (checked in the tests).
 """
 
@@ -51,7 +51,7 @@ from __future__ import annotations
 import numpy as np
 import scipy.linalg
 
-from rgsc.controllers.bound import A_GRAV, _e_shadow
+from rgsc.controllers.energy import A_GRAV, _e_shadow
 from rgsc.envs.base import check_positive
 from rgsc.envs.pendulum import DT, LENGTH, MAX_SPEED, MAX_TORQUE, pendulum_dynamics
 

@@ -412,7 +412,7 @@ class Study:
 
     def heatmaps(self):
         """The RGSC curricula (π per setting × bandit step), one panel per run."""
-        from rgsc.reporting import figures
+        from rgsc.reporting.curriculum_figures import result_heatmaps
 
         panels = []
         for name, task in TASKS.items():
@@ -420,7 +420,7 @@ class Study:
                 (f"{name} ({task.algo}), seed {r.seed}", r, task.settings, task.env_id)
                 for r in self.results(name)
             ]
-        return figures.result_heatmaps(
+        return result_heatmaps(
             panels, self.ctx, "sb3_curricula", "SB3 learners under RGSC: curriculum probability"
         )
 

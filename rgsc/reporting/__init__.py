@@ -1,8 +1,14 @@
 """Reports: the paper's tables and figures regenerated from the run store, beside the paper's.
 
 * :mod:`rgsc.reporting.paper` — the paper's Tables 1–7 (``data/paper``).
-* :mod:`rgsc.reporting.tables` — our tables, the paper's and the difference, shaded like it.
-* :mod:`rgsc.reporting.figures` — curriculum heatmaps, learning curves, tables as heatmaps.
+* :mod:`rgsc.reporting.tables` — our tables, the paper's and the difference, shaded like it
+  (labels: :mod:`~rgsc.reporting.labels`; shading: :mod:`~rgsc.reporting.table_style`; the
+  ceiling rows: :mod:`~rgsc.reporting.ceilings`).
+* :mod:`rgsc.reporting.figures` — saving figures with their footer; the figures are in
+  :mod:`~rgsc.reporting.curriculum_figures` (curriculum heatmaps),
+  :mod:`~rgsc.reporting.curve_figures` (learning curves),
+  :mod:`~rgsc.reporting.table_figures` (tables as heatmaps),
+  :mod:`~rgsc.reporting.compute_figures` and :mod:`~rgsc.reporting.ablation_figures`.
 * :mod:`rgsc.reporting.env_figures` — Figures 2–5: the environments, from their renderers.
 * :mod:`rgsc.reporting.random_ceiling` — the pendulum ceiling under random start states.
 * :mod:`rgsc.reporting.budgets` — the budget study: test curves against env steps, plateaus,

@@ -7,7 +7,7 @@ from one initial state instead of K. :func:`ablation_report` gives, per K: the s
 test mass and its average, each with a bootstrap 95% interval over trials; the difference in
 average (K = 1 minus the profile's K) with its interval; and the compute (env steps, the
 curriculum's evaluation episodes included, and seconds). Until every run is finished it shows
-how many are, and no numbers. The figure is :func:`rgsc.reporting.figures.ablation_figure`.
+how many are, and no numbers. The figure is :func:`rgsc.reporting.ablation_figures.ablation_figure`.
 """
 
 from __future__ import annotations
@@ -24,15 +24,9 @@ from rgsc.experiments.results import HIGHER_IS_BETTER, bootstrap_ci, collect
 from rgsc.names import setting_label
 from rgsc.reporting.claims import StoreTrials, compare_claim, curriculum_costs
 from rgsc.reporting.context import ReportContext
-from rgsc.reporting.tables import (
-    METHOD_NAMES,
-    TableReport,
-    method_report,
-    pretty_label,
-    side_by_side,
-    style_intervals,
-    style_table,
-)
+from rgsc.reporting.labels import METHOD_NAMES, pretty_label
+from rgsc.reporting.table_style import side_by_side, style_intervals, style_table
+from rgsc.reporting.tables import TableReport, method_report
 
 NAME = "ablation_k"
 INTERVAL_COLUMNS = ["mean", "ci_low", "ci_high", "n_trials"]

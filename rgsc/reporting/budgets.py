@@ -32,7 +32,7 @@ from rgsc.experiments.profiles import (
 from rgsc.experiments.results import HIGHER_IS_BETTER
 from rgsc.names import setting_label
 from rgsc.reporting.context import ReportContext
-from rgsc.reporting.tables import key_heading, pretty_label
+from rgsc.reporting.labels import key_heading, pretty_label
 
 #: The smoothing window (checkpoints) and tolerance of the plateau rule.
 WINDOW = 3

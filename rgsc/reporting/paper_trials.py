@@ -35,8 +35,8 @@ import pandas as pd
 from scipy.stats import norm
 
 from rgsc.experiments.profiles import VARIANTS, get_experiment, get_profile
+from rgsc.reporting.labels import AVG
 from rgsc.reporting.paper import load_paper_table
-from rgsc.reporting.tables import AVG
 
 ALLOCATIONS = ("spread", "nested")
 DEFAULT_ERROR_CV = 0.1

@@ -33,9 +33,10 @@ from rgsc.paths import ROOT, output_dirs
 from rgsc.reporting.ablation import ablation_report
 from rgsc.reporting.claims import CONTRADICTED, SUPPORTED, paper_self_test, withhold_unfinished
 from rgsc.reporting.context import ReportContext
-from rgsc.reporting.figures import MEAN_SOURCES
+from rgsc.reporting.curriculum_figures import MEAN_SOURCES
+from rgsc.reporting.labels import METHOD_NAMES
 from rgsc.reporting.paper import PAPER_TABLE_NAMES
-from rgsc.reporting.tables import METHOD_NAMES, TableReport, report
+from rgsc.reporting.tables import TableReport, report
 
 #: Table groups in the order the paper sweep runs them.
 GROUPS = (

@@ -1,21 +1,21 @@
 """The paper's tables from the run store, beside the paper's own numbers.
 
 * :func:`grid_report` — Tables 1, 2, 6, 7: train setting × test setting, row ``Avg``, and a
-  ``ceiling`` row (the reference controllers of :mod:`rgsc.controllers`, when importable).
+  ``ceiling`` row (the reference controllers of :mod:`rgsc.controllers`).
 * :func:`method_report` — Tables 3, 4, 5: test setting × method (``oracle``: the grid's best
   row), an ``Avg`` row, and a ``ceiling`` column.
 
 A :class:`TableReport` shows ours, the paper's and the difference (ours − paper) side by side,
 shaded like the paper (darker is worse), plus a bootstrap interval over trials of each row's
 (grid) or method's (comparison) average. Every number comes from the store; the paper's come
-from ``data/paper``. Nothing here trains.
+from ``data/paper``. Nothing here trains. Labels and headings: :mod:`rgsc.reporting.labels`;
+shading: :mod:`rgsc.reporting.table_style`; the ceilings: :mod:`rgsc.reporting.ceilings`.
 """
 
 from __future__ import annotations
 
 import html
 from dataclasses import dataclass, field
-from functools import lru_cache
 from typing import Any
 
 import numpy as np
@@ -37,159 +37,22 @@ from rgsc.experiments.results import (
     oracle_label,
     trial_scores,
 )
-from rgsc.names import setting_label
+from rgsc.reporting.ceilings import ceiling_values, random_ceiling_values
 from rgsc.reporting.context import ReportContext
+from rgsc.reporting.labels import (
+    AVG,
+    CEILING,
+    CEILING_ROWS,
+    METHOD_KEYS,
+    heading_columns,
+    key_heading,
+    pretty_label,
+    setting_labels,
+)
 from rgsc.reporting.paper import PAPER_TABLE_NAMES, load_paper_table
-
-CEILING = "ceiling"
-#: The pendulum ceiling over random draws of start states (:mod:`rgsc.reporting.random_ceiling`):
-#: the fraction of draws a controller meets, and of draws no controller is excluded from.
-CEILING_MET = "ceiling_random_met"
-CEILING_OPEN = "ceiling_random_open"
-CEILING_ROWS = (CEILING, CEILING_MET, CEILING_OPEN)
-AVG = "Avg"
-METHOD_NAMES = {
-    "oracle": "Oracle",
-    "fixed": "Fixed",
-    "joint": "Joint",
-    "per": "PER",
-    "td": "TD-error-guided",
-    "rgsc": "RGSC (reward-guided)",
-    "rgsc_eta1": "RGSC, η = 1 (as written)",
-    "rgsc_k1": "RGSC, K = 1",
-    CEILING: "Ceiling",
-    CEILING_MET: "Ceiling, random starts: met",
-    CEILING_OPEN: "Ceiling, random starts: not excluded",
-}
-#: Heading order of two-variable settings, as the paper writes them: (pole, cart).
-DISPLAY_KEYS = {"rgsc/CartPoleContinuous-v0": ("pole_mass", "cart_mass")}
-#: A comparison's test settings as heading columns, one per variable, in the paper's order
-#: (Table 4: cart mass, then pole mass); the grids keep the paper's "(pole,cart)" labels.
-METHOD_KEYS = {"rgsc/CartPoleContinuous-v0": ("cart_mass", "pole_mass")}
+from rgsc.reporting.table_style import side_by_side, style_intervals, style_table
 
 
-# -- labels ------------------------------------------------------------------------------------
-def parse_label(label: str) -> dict[str, float]:
-    """``"cart_mass=1,pole_mass=0.1"`` -> ``{"cart_mass": 1.0, "pole_mass": 0.1}``."""
-    out = {}
-    for part in str(label).split(","):
-        k, sep, v = part.partition("=")
-        if not sep:
-            raise ValueError(f"not a setting label: {label!r}")
-        out[k] = float(v)
-    return out
-
-
-def pretty_label(label: str, env_id: str) -> str:
-    """The paper's heading for one of our labels: ``4``, ``(0.1,1)``; other labels unchanged."""
-    try:
-        s = parse_label(label)
-    except ValueError:
-        return METHOD_NAMES.get(label, label)
-    if len(s) == 1:
-        return f"{next(iter(s.values())):g}"
-    keys = DISPLAY_KEYS.get(env_id, tuple(sorted(s)))
-    return "(" + ",".join(f"{s[k]:g}" for k in keys) + ")"
-
-
-def key_heading(env_id: str, keys: list[str]) -> str:
-    """``mass``, or ``(pole, cart)`` for cart-pole (the paper's order)."""
-    keys = list(DISPLAY_KEYS.get(env_id, sorted(keys)))
-    if len(keys) == 1:
-        return keys[0]
-    return "(" + ", ".join(k.removesuffix("_mass") for k in keys) + ")"
-
-
-def heading_columns(labels: pd.Index, keys: tuple[str, ...]) -> pd.MultiIndex:
-    """One heading column per variable (``test cart``, ``test pole``) from setting labels;
-    other labels (``Avg``) go in the first column, the others left blank."""
-    rows = []
-    for label in labels:
-        try:
-            s = parse_label(label)
-        except ValueError:
-            rows.append((label, *[""] * (len(keys) - 1)))
-            continue
-        rows.append(tuple(f"{s[k]:g}" for k in keys))
-    names = [f"test {k.removesuffix('_mass')}" for k in keys]
-    return pd.MultiIndex.from_tuples(rows, names=names)
-
-
-def _labels(settings: list[dict[str, float]]) -> list[str]:
-    return [setting_label(s) for s in settings]
-
-
-# -- the ceiling -------------------------------------------------------------------------------
-def _ceiling_function():
-    """``ceiling_rows`` from :mod:`rgsc.controllers` (or its ``ceiling`` module), or the reason
-    it is not available."""
-    try:
-        import rgsc.controllers as controllers
-    except ImportError as e:
-        return None, f"ceiling not available: rgsc.controllers cannot be imported ({e})"
-    fn = getattr(controllers, "ceiling_rows", None)
-    if fn is None:
-        try:
-            from rgsc.controllers.ceiling import ceiling_rows as fn
-        except ImportError as e:
-            return None, f"ceiling not available: no rgsc.controllers.ceiling_rows ({e})"
-    return fn, ""
-
-
-@lru_cache(maxsize=32)
-def _ceiling_cached(env_id: str, tests: tuple, n_episodes: int) -> tuple[tuple[str, str, float]]:
-    fn, _ = _ceiling_function()
-    rows = fn(env_id, [dict(t) for t in tests], n_episodes=n_episodes)
-    return tuple((setting_label(r["test"]), str(r["metric"]), float(r["value"])) for r in rows)
-
-
-def ceiling_values(exp: Experiment, profile: str) -> tuple[pd.Series | None, str]:
-    """The reference controller's metric per test setting (and ``Avg``), or None and why not.
-
-    Evaluated with the profile's test protocol (same test settings and episode count).
-    """
-    fn, why = _ceiling_function()
-    if fn is None:
-        return None, why
-    n = get_profile(profile).eval_episodes[exp.env_id]
-    tests = tuple(tuple(sorted(s.items())) for s in exp.test_settings)
-    rows = _ceiling_cached(exp.env_id, tests, n)
-    values = {label: v for label, metric, v in rows if metric == exp.metric}
-    s = pd.Series(values, dtype=float).reindex(_labels(exp.test_settings))
-    s[AVG] = s.mean()
-    return s, f"ceiling: rgsc.controllers reference controller, {n} episodes per test setting"
-
-
-def random_ceiling_values(exp: Experiment, ctx: ReportContext) -> tuple[dict[str, pd.Series], str]:
-    """The pendulums' random-start ceiling per test setting (and ``Avg``), by row name
-    (:data:`CEILING_MET`, and on gym, which has a bound, :data:`CEILING_OPEN`), and a status
-    line; nothing for other envs."""
-    from rgsc.reporting import random_ceiling as rc
-
-    engine = next((e for e, (env, _) in rc.ENGINES.items() if env == exp.env_id), None)
-    if engine is None:
-        return {}, ""
-    df = rc.random_start_ceiling(ctx, engine)
-    labels = [setting_label({"mass": m}) for m in df["mass"]]
-    wanted = {CEILING_MET: "p_met"} | ({CEILING_OPEN: "p_not_excluded"} if engine == "gym" else {})
-    out = {}
-    for row, col in wanted.items():
-        s = pd.Series(df[col].to_numpy(dtype=float), index=labels).reindex(
-            _labels(exp.test_settings)
-        )
-        s[AVG] = s.mean()
-        out[row] = s
-    r = df.iloc[0]
-    bound = "" if engine == "gym" else "; no bound for this engine, so nothing is excluded"
-    status = (
-        f"random-start ceiling: {int(r['n_starts'])} random starts per test mass, "
-        f"{int(r['n_draws'])} resampled draws of {int(r['n_episodes'])}; met = the reference "
-        f"controller meets the protocol, not excluded = the bound allows it{bound}"
-    )
-    return out, status
-
-
-# -- reports -----------------------------------------------------------------------------------
 @dataclass
 class TableReport:
     """One of the paper's tables, ours beside the paper's."""
@@ -367,10 +230,10 @@ def _run_counts(name: str, ctx: ReportContext) -> tuple[int, int]:
 
 
 def _ceiling_notes(
-    paper: pd.DataFrame | None, ceiling: pd.Series | None, kind: str, metric: str
+    paper: pd.DataFrame | None, ceiling: pd.Series, kind: str, metric: str
 ) -> list[str]:
     """Cells where the paper reports better than our measured ceiling."""
-    if paper is None or ceiling is None:
+    if paper is None:
         return []
     hits = []
     for r in paper.index:
@@ -410,7 +273,7 @@ def grid_report(name: str, ctx: ReportContext) -> TableReport:
     if exp.kind != "grid":
         raise ValueError(f"{name} is a {exp.kind} experiment, not a grid")
     df = collect(name, ctx.profile, ctx.store)
-    rows, cols = _labels(exp.train_settings), [*_labels(exp.test_settings), AVG]
+    rows, cols = setting_labels(exp.train_settings), [*setting_labels(exp.test_settings), AVG]
     ours = grid_table(df, exp) if len(df) else pd.DataFrame(index=rows, columns=cols)
     ours = ours.reindex(index=rows, columns=cols).astype(float)
     ours.index.name, ours.columns.name = "train", "test"
@@ -420,8 +283,7 @@ def grid_report(name: str, ctx: ReportContext) -> TableReport:
     )
 
     ceiling, status = ceiling_values(exp, ctx.profile)
-    if ceiling is not None:
-        ours.loc[CEILING] = ceiling.reindex(cols)
+    ours.loc[CEILING] = ceiling.reindex(cols)
     randoms, random_status = random_ceiling_values(exp, ctx)
     for row, values in randoms.items():
         ours.loc[row] = values.reindex(cols)
@@ -475,7 +337,7 @@ def method_report(name: str, ctx: ReportContext) -> TableReport:
     if exp.kind != "methods":
         raise ValueError(f"{name} is a {exp.kind} experiment, not a method comparison")
     df = collect(name, ctx.profile, ctx.store)
-    rows = [*_labels(exp.test_settings), AVG]
+    rows = [*setting_labels(exp.test_settings), AVG]
     methods = columns(exp, get_profile(ctx.profile))
     cols = ["oracle", *methods]
     ours = method_table(df, exp, df) if len(df) else pd.DataFrame(index=rows, columns=cols)
@@ -511,8 +373,7 @@ def method_report(name: str, ctx: ReportContext) -> TableReport:
     )
 
     ceiling, status = ceiling_values(exp, ctx.profile)
-    if ceiling is not None:
-        ours[CEILING] = ceiling.reindex(rows)
+    ours[CEILING] = ceiling.reindex(rows)
     randoms, random_status = random_ceiling_values(exp, ctx)
     for col, values in randoms.items():
         ours[col] = values.reindex(rows)
@@ -564,56 +425,3 @@ def report(name: str, ctx: ReportContext) -> TableReport:
 def overview(ctx: ReportContext, names: tuple[str, ...] = PAPER_TABLE_NAMES) -> pd.DataFrame:
     """One row per table: runs done, our vs the paper's headline numbers, cell differences."""
     return pd.DataFrame([report(n, ctx).summary() for n in names]).set_index("table")
-
-
-# -- styling -----------------------------------------------------------------------------------
-def two_places(v: float) -> str:
-    """``v`` to two decimals, a value that rounds to zero as ``0.00`` (never ``-0.00``)."""
-    text = f"{v:.2f}"
-    return text.removeprefix("-") if text == "-0.00" else text
-
-
-def style_table(frame: pd.DataFrame, metric: str, *, diff: bool = False, vmax: float | None = None):
-    """Shade like the paper: darker is worse. A difference table is red where ours is worse."""
-    higher = HIGHER_IS_BETTER[metric]
-    sty = frame.style.format(two_places, na_rep="–")
-    if diff:
-        vals = frame.to_numpy(dtype=float)
-        m = float(np.nanmax(np.abs(vals))) if np.isfinite(vals).any() else 1.0
-        m = max(m, 0.1)
-        cmap = "RdBu" if higher else "RdBu_r"
-        sty = sty.background_gradient(cmap=cmap, vmin=-m, vmax=m, axis=None)
-    else:
-        cmap = "Greys_r" if higher else "Greys"
-        lo, hi = (0.0, vmax if vmax is not None else 1.0)
-        sty = sty.background_gradient(
-            cmap=cmap,
-            vmin=lo,
-            vmax=hi,
-            axis=None,
-            low=0.0 if not higher else 0.35,
-            high=0.35 if not higher else 0.0,
-        )
-    sty = sty.map(lambda v: "background-color: #fafafa; color: #999" if pd.isna(v) else "")
-    return sty
-
-
-def style_intervals(frame: pd.DataFrame):
-    return frame.style.format(
-        {"mean": "{:.3f}", "ci_low": "{:.3f}", "ci_high": "{:.3f}"}, na_rep="–"
-    )
-
-
-def side_by_side(parts: list[tuple[str, Any]]) -> str:
-    """HTML: titled Stylers (or HTML strings) next to each other, wrapping when narrow."""
-    cells = []
-    for title, obj in parts:
-        if obj is None:
-            continue
-        body = obj if isinstance(obj, str) else obj.to_html()
-        cells.append(f"<div><h4>{html.escape(title)}</h4>{body}</div>")
-    return (
-        "<div style='display:flex;flex-wrap:wrap;gap:2em;align-items:flex-start'>"
-        + "".join(cells)
-        + "</div>"
-    )

@@ -9,9 +9,10 @@ import pandas as pd
 
 from rgsc.experiments.profiles import get_experiment
 from rgsc.experiments.results import HIGHER_IS_BETTER
+from rgsc.reporting.ceilings import ceiling_values
 from rgsc.reporting.context import ReportContext
+from rgsc.reporting.labels import AVG
 from rgsc.reporting.paper import load_paper_table
-from rgsc.reporting.tables import AVG, ceiling_values
 
 
 def ceiling_check(ctx: ReportContext) -> pd.DataFrame:

@@ -31,18 +31,19 @@ from rgsc.reporting.claims.verdicts import (
     verdict_greater,
     verdict_within,
 )
-from rgsc.reporting.tables import parse_label
+from rgsc.reporting.labels import parse_label
 
 
 def ceiling_of(source: Trials, name: str) -> pd.Series | None:
     """The reference controller's score per test setting of ``name`` under the source's
     protocol: ``source.ceiling(name)`` where the source has one, else the printed protocol's
-    (:func:`rgsc.reporting.tables.ceiling_values`, paper profile: the paper's own protocol);
+    (:func:`rgsc.reporting.ceilings.ceiling_values`, paper profile: the paper's own protocol);
     None where no ceiling can be computed."""
     fn = getattr(source, "ceiling", None)
     if fn is not None:
         return fn(name)
-    from rgsc.reporting.tables import AVG, ceiling_values
+    from rgsc.reporting.ceilings import ceiling_values
+    from rgsc.reporting.labels import AVG
 
     values, _ = ceiling_values(get_experiment(name), "paper")
     return None if values is None else values.drop(index=[AVG], errors="ignore")
