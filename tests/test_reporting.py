@@ -22,12 +22,12 @@ from rgsc.reporting import (
     claims,
     curriculum_figures,
     figures,
-    labels,
     random_ceiling,
     results_page,
     tables,
 )
 from rgsc.reporting.claims.statistics import _spearman
+from rgsc.reporting.labels import CEILING, CEILING_MET, CEILING_OPEN, CEILING_ROWS, METHOD_NAMES
 from rgsc.reporting.paper import PAPER_TABLE_NAMES, load_paper_table, paper_tables
 from tests.synthetic_store import (
     fabricate_fixed_ceiling,
@@ -105,7 +105,7 @@ def test_unknown_paper_table():
 # -- our tables ----------------------------------------------------------------------------
 def test_grid_report_shape_values_and_save(ctx):
     r = tables.grid_report("table1", ctx)
-    n_train = 5 + sum(c in r.ours.index for c in labels.CEILING_ROWS)
+    n_train = 5 + sum(c in r.ours.index for c in CEILING_ROWS)
     assert r.ours.shape == (n_train, 11)
     assert list(r.ours.columns)[-1] == "Avg" and r.runs_done == r.runs_total == 15
     # planted: a mass-m policy succeeds on test masses <= m + 1
@@ -203,7 +203,7 @@ def test_claims_on_an_empty_store(tmp_path):
     r = tables.grid_report("table1", c0)
     assert (
         r.runs_done == 0
-        and r.ours.drop(index=list(labels.CEILING_ROWS), errors="ignore").isna().all().all()
+        and r.ours.drop(index=list(CEILING_ROWS), errors="ignore").isna().all().all()
     )
     assert "not finished" in " ".join(r.notes)
 
@@ -657,7 +657,7 @@ def test_table4_has_the_papers_two_heading_columns(ctx):
 
 
 def test_pendulum_tables_show_the_random_start_ceiling(ctx):
-    met, open_ = labels.CEILING_MET, labels.CEILING_OPEN
+    met, open_ = CEILING_MET, CEILING_OPEN
     t1, t6 = tables.grid_report("table1", ctx), tables.grid_report("table6", ctx)
     t3, t7 = tables.method_report("table3", ctx), tables.grid_report("table7", ctx)
     # fabricated: one start in three fails (and gym's bound excludes it), draws of 2 starts
@@ -737,7 +737,7 @@ def test_k_ablation_figure(ctx):
     fig = figures.ablation_figure(ablation.ablation_report(ctx))
     labels = [t.get_text() for t in fig.axes[0].get_legend().get_texts()]
     assert labels[0].startswith("K = 1 (3 trials): Avg") and labels[1].startswith("K = 2 (3")
-    assert labels[-1] == labels.METHOD_NAMES[labels.CEILING]
+    assert labels[-1] == METHOD_NAMES[CEILING]
     assert "profile synthetic-test" in fig.axes[0].get_title()
     assert fig.axes[0].get_xlabel() == "test mass"
     for fmt in ("png", "svg"):
