@@ -29,8 +29,8 @@ from rgsc.experiments.sb3_study import (
     train_missing,
 )
 from rgsc.paths import ROOT
-from rgsc.reporting import figures
 from rgsc.reporting.context import ReportContext
+from rgsc.reporting.curriculum_figures import result_heatmaps
 
 
 def sizes_frame(profile: str) -> pd.DataFrame:
@@ -205,7 +205,7 @@ class Study:
                 (f"{name} ({task.algo}), seed {r.seed}", r, task.settings, task.env_id)
                 for r in self.results(name)
             ]
-        return figures.result_heatmaps(
+        return result_heatmaps(
             panels, self.ctx, "sb3_curricula", "SB3 learners under RGSC: curriculum probability"
         )
 
