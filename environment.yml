@@ -22,6 +22,7 @@ dependencies:
       - "nbconvert>=7.10"
       - "ipykernel>=6.25"
       - "jupyterlab>=4.0"
+      - "jupytext>=1.16"
       - "ipywidgets>=8.0"
       - "ninja>=1.11"
       # extra: dev

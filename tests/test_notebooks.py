@@ -104,13 +104,6 @@ def test_notebooks_are_thin(path):
                 assert node.module.split(".")[0] == "rgsc", (path.name, node.module)
 
 
-def test_notebooks_match_their_generator():
-    r = subprocess.run(
-        [PY, str(ROOT / "scripts" / "make_notebooks.py"), "--check"], capture_output=True, text=True
-    )
-    assert r.returncode == 0, r.stdout + r.stderr
-
-
 def test_manifest_covers_every_table_and_figure_in_order():
     wanted = {f"table{i}" for i in range(1, 8)} | {"fig1", "fig6", "fig_eta1", "budgets"}
     wanted |= {"ablation_k"}  # not in the paper

@@ -5,8 +5,7 @@
 Reports never train: ``rgsc run`` does (``make reproduce`` calls it first). Every notebook
 gets ``train=False``; one whose runs are missing says so, and which command trains them.
 
-Order and outputs come from ``notebooks/manifest.json`` (written by
-``scripts/make_notebooks.py``). For each notebook:
+Order and outputs come from ``notebooks/manifest.json``. For each notebook:
 
 1. papermill executes it with the parameters ``profile``, ``runs_dir``, ``results_dir``,
    ``figures_dir`` and ``train`` on the kernel ``rgsc``; the executed copy goes to
@@ -160,7 +159,7 @@ def validate(cfg: Config, manifest: dict[str, Any]) -> None:
         ) from None
     for nb in manifest["notebooks"]:
         if not (ROOT / nb["path"]).is_file():
-            raise ValueError(f"notebook {nb['path']} is missing (scripts/make_notebooks.py)")
+            raise ValueError(f"notebook {nb['path']} is missing")
     if not cfg.train:
         _check_store_has_runs(cfg.profile, params["runs_dir"])
 
