@@ -19,7 +19,7 @@ RGSC_RUNS ?= runs/$(PROFILE)
 endif
 export RGSC_RUNS
 
-.PHONY: help install browser test test-slow lint format reproduce figures figures-committed check-fresh lab bench bench-quick check-records clean
+.PHONY: help install browser test test-slow lint format reproduce figures figures-committed check-fresh lab sync-notebooks bench bench-quick check-records clean
 
 help: ## Show this help
 	@grep -hE '^[a-zA-Z_-]+:.*?## ' $(MAKEFILE_LIST) | \
@@ -97,6 +97,12 @@ lab: $(STAMP) ## Open JupyterLab on the notebooks (kernel "rgsc"), serving the w
 	@# Root (Docker, CI machines) needs --allow-root, which Jupyter refuses to assume.
 	$(VENV)/bin/jupyter lab --ServerApp.root_dir=. --LabApp.default_url=/lab/tree/notebooks \
 		$(if $(filter 0,$(shell id -u)),--allow-root)
+
+# Each notebook is a pair (notebooks/jupytext.toml): the .ipynb papermill runs and the .py
+# reviewed. JupyterLab saves both; after an edit to either elsewhere, this copies the cells of
+# the newer into the other (the tests and `rgsc report` refuse a pair that differs).
+sync-notebooks: $(STAMP) ## Sync each notebooks/*.py with its .ipynb (jupytext), after editing one outside JupyterLab
+	$(VENV)/bin/jupytext --sync notebooks/*.ipynb
 
 bench: $(STAMP) ## Benchmark against Stable-Baselines3 (installs the bench extra; ~15 min here)
 	$(PY) -m pip install -q -e ".[bench]" torch==2.13.0

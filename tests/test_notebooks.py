@@ -104,6 +104,37 @@ def test_notebooks_are_thin(path):
                 assert node.module.split(".")[0] == "rgsc", (path.name, node.module)
 
 
+@pytest.mark.parametrize("path", SOURCES, ids=lambda p: p.stem)
+def test_each_notebook_and_its_text_have_the_same_cells(path):
+    """Review reads notebooks/<name>.py (jupytext's percent format); papermill runs the .ipynb."""
+    differs = pipeline.unpaired_cells(path)
+    assert differs == "", f"{path.name}: {differs} (run `make sync-notebooks`)"
+
+
+def test_every_text_notebook_has_its_ipynb():
+    assert [p.stem for p in sorted(NOTEBOOKS.glob("*.py"))] == [p.stem for p in SOURCES]
+
+
+def test_a_pair_that_differs_is_refused_before_anything_runs(tmp_path, monkeypatch):
+    src = NOTEBOOKS / "03_table7_cartpole"
+    nb, text = tmp_path / "03_x.ipynb", tmp_path / "03_x.py"
+    nb.write_text(src.with_suffix(".ipynb").read_text())
+    paired = src.with_suffix(".py").read_text()
+    text.write_text(paired)
+    assert pipeline.unpaired_cells(nb) == ""
+    text.write_text(paired.replace("report.save()", "report.save()  # edited"))
+    assert pipeline.unpaired_cells(nb).endswith(": its source")
+    text.write_text(paired.replace('# %% tags=["parameters"]', "# %%"))
+    assert pipeline.unpaired_cells(nb) == "cell 1: its tags"
+    text.unlink()
+    assert pipeline.unpaired_cells(nb) == "no 03_x.py"
+    text.write_text(paired.replace("report.save()", "report.save()  # edited"))
+    monkeypatch.setattr(pipeline, "NOTEBOOKS", tmp_path)  # as if it were one of notebooks/
+    manifest = {"notebooks": [{"name": "03_x", "path": str(nb)}], "kernel": "rgsc"}
+    with pytest.raises(ValueError, match=r"03_x\.ipynb and 03_x\.py differ .*make sync-notebooks"):
+        pipeline.validate(pipeline.Config("smoke", train=True), manifest)
+
+
 def test_manifest_covers_every_table_and_figure_in_order():
     wanted = {f"table{i}" for i in range(1, 8)} | {"fig1", "fig6", "fig_eta1", "budgets"}
     wanted |= {"ablation_k"}  # not in the paper

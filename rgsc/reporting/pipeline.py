@@ -5,7 +5,9 @@
 Reports never train: ``rgsc run`` does (``make reproduce`` calls it first). Every notebook
 gets ``train=False``; one whose runs are missing says so, and which command trains them.
 
-Order and outputs come from ``notebooks/manifest.json``. For each notebook:
+Order and outputs come from ``notebooks/manifest.json``. Each notebook in ``notebooks/`` is a
+jupytext pair, ``<name>.ipynb`` and ``<name>.py`` (percent format, the one reviewed); before
+anything runs, :func:`validate` checks that the two have the same cells. For each notebook:
 
 1. papermill executes it with the parameters ``profile``, ``runs_dir``, ``results_dir``,
    ``figures_dir`` and ``train`` on the kernel ``rgsc``; the executed copy goes to
@@ -158,10 +160,43 @@ def validate(cfg: Config, manifest: dict[str, Any]) -> None:
             f"no Jupyter kernel named {kernel!r}: run `make install` (it installs the kernel)"
         ) from None
     for nb in manifest["notebooks"]:
-        if not (ROOT / nb["path"]).is_file():
+        src = ROOT / nb["path"]
+        if not src.is_file():
             raise ValueError(f"notebook {nb['path']} is missing")
+        # Papermill runs the .ipynb, reviews read the .py: a report from cells nobody reviewed
+        # is refused. Notebooks outside notebooks/ (the tests' own) are not paired.
+        if src.parent == NOTEBOOKS and (differs := unpaired_cells(src)):
+            raise ValueError(
+                f"notebook {nb['path']} and {src.with_suffix('.py').name} differ ({differs}): "
+                "run `make sync-notebooks`"
+            )
     if not cfg.train:
         _check_store_has_runs(cfg.profile, params["runs_dir"])
+
+
+def unpaired_cells(notebook: str | Path) -> str:
+    """Where a notebook and its jupytext text (the ``.py`` beside it) disagree, in words, or
+    ``""`` when they have the same cells: type, source and tags (``parameters``, which
+    papermill reads). Cell ids and outputs live only in the ``.ipynb``."""
+    import jupytext
+    import nbformat
+
+    notebook = Path(notebook)
+    text = notebook.with_suffix(".py")
+    if not text.is_file():
+        return f"no {text.name}"
+
+    def cells(nb: Any) -> list[tuple[str, str, list[str]]]:
+        return [(c.cell_type, c.source, c.metadata.get("tags", [])) for c in nb.cells]
+
+    ipynb, py = cells(nbformat.read(notebook, as_version=4)), cells(jupytext.read(text))
+    for i, (a, b) in enumerate(zip(ipynb, py, strict=False)):
+        if a != b:
+            what = "type" if a[0] != b[0] else "source" if a[1] != b[1] else "tags"
+            return f"cell {i}: its {what}"
+    if len(ipynb) != len(py):
+        return f"{len(ipynb)} cells against {len(py)}"
+    return ""
 
 
 def notebook_parameters(cfg: Config, dirs: Dirs | None = None) -> dict[str, Any]:
