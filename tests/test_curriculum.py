@@ -522,3 +522,41 @@ def test_env_physics_follow_curriculum():
         agent, PENDULUM, _pendulum_curriculum("joint", seed=7), "joint", 8, seed=7, env=env
     )
     assert env.unwrapped.physics["mass"] == agent.trained[-1][0]
+
+
+_PINNED_SEEDS = [
+    [295307185, 280407403], [673493652, 920240071], [621837639, 469765680], [862124188, 377605891]
+]  # fmt: skip
+_PINNED_ROW_KEYS = [
+    "step", "index", "setting", "seeds", "return_pre", "return_post", "td_pre", "td_post",
+    "payoff", "train_episodes", "eval_s", "train_s", "episodes_done",
+]  # fmt: skip
+_PINNED_PAYOFFS = {
+    "rgsc": [299.39749945407436, 22.0117508739429, -1.3359573312363864, -0.7511570317221867],
+    "td": [0.15372677567430415, 0.09957258870607788, 0.12237751676390562, 0.11273593536019177],
+}
+_PINNED_SCALED = {
+    "rgsc": [0.0, -1.0, -1.0, -0.9965073810986793],
+    "td": [0.0, -1.0, -0.15777784379966775, -0.616321575089281],
+}
+
+
+@pytest.mark.parametrize(
+    "method, eta, final_pi",
+    [
+        ("rgsc", 0.2, [0.26306063887920134, 0.3684696805603993, 0.3684696805603993]),
+        ("rgsc", 1.0, [0.17866637169665905, 0.4106668141516704, 0.4106668141516704]),
+        ("td", 0.2, [0.30953212144121706, 0.34523393927939144, 0.34523393927939144]),
+        ("td", 1.0, [0.2537188611278827, 0.37314056943605867, 0.37314056943605867]),
+    ],
+)
+def test_loop_bandit_draws_the_pinned_settings_seeds_and_probabilities(method, eta, final_pi):
+    """Bit for bit on this CPU: the loop's Algorithm 1 (η = 1 is eq. 2 as printed)."""
+    c = make_curriculum(method, {"mass": MASSES}, seed=0, eta=eta)
+    res = train_with_curriculum(FakeAgent(), PENDULUM, c, method, budget_episodes=8, K=2, seed=0)
+    assert [r["index"] for r in res.bandit_steps] == [1, 0, 0, 0]
+    assert [r["seeds"] for r in res.bandit_steps] == _PINNED_SEEDS
+    assert [r["payoff"] for r in res.bandit_steps] == _PINNED_PAYOFFS[method]
+    assert [h.scaled_payoff for h in res.history] == _PINNED_SCALED[method]
+    assert res.history[-1].probabilities.tolist() == final_pi
+    assert all(list(r) == _PINNED_ROW_KEYS for r in res.bandit_steps)  # the records' order

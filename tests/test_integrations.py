@@ -315,3 +315,36 @@ def test_a_bandit_per_variable_runs_through_the_wrapper():
         assert env.curriculum.settings[row["index"]] == row["setting"]
     for c in result.curve:
         assert {"cart_mass", "pole_mass"} <= set(c)
+
+
+# -- pinned bits: the schedule's draws, payoffs and π for one seed --------------------------
+PINNED_SEEDS = [
+    [295307185, 280407403], [673493652, 920240071], [621837639, 469765680], [862124188, 377605891]
+]  # fmt: skip
+PINNED_ROW_KEYS = [
+    "step", "index", "setting", "seeds", "return_pre", "return_post", "td_pre", "td_post",
+    "payoff", "train_episodes", "eval_s", "train_s", "episodes_done",
+]  # fmt: skip
+
+
+@pytest.mark.parametrize(
+    "eta, final_pi",
+    [
+        (0.03, [0.1884963877306787, 0.1983140159800593] + [0.20439653209642067] * 3),
+        # eq. 2 as the paper prints it (η = 1) runs through the same step
+        (1.0, [0.09068806460201373, 0.1903433739214462] + [0.23965618715884668] * 3),
+    ],
+)
+def test_the_schedule_draws_the_pinned_settings_seeds_and_probabilities(eta, final_pi):
+    """Bit for bit on this CPU: a change here changes what an SB3 run under rgsc trains on."""
+    cur = Logged({"mass": MASSES}, seed=0, eta=eta)
+    result, _, _ = _run(K=2, steps=8 * STEPS, seed=0, curriculum=cur)
+    rows = result.bandit_steps
+    assert [r["index"] for r in rows] == [3, 1, 0, 0]
+    assert [r["seeds"] for r in rows] == PINNED_SEEDS
+    assert [r["payoff"] for r in rows] == [
+        0.43782026134054775, -1.182539419747691, -4.847982794496913, 1.4253985025999825
+    ]  # fmt: skip
+    assert [h.scaled_payoff for h in result.history] == [0.0, -1.0, -1.0, 1.0]
+    assert result.history[-1].probabilities.tolist() == final_pi
+    assert all(list(r) == PINNED_ROW_KEYS for r in rows)
