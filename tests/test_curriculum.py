@@ -369,7 +369,7 @@ def test_loop_td_payoff():
 def test_payoff_step_on_its_own():
     """Algorithm 1's bandit step called directly: R_pre, train, R_post and their mean
     difference; each phase timed; a method with no payoff is refused before any work."""
-    from rgsc.curriculum.loop import Stopwatch, payoff_step
+    from rgsc.curriculum.algorithm1 import Stopwatch, payoff_step
 
     agent, setting, seeds = FakeAgent(), {"mass": 6.0}, [3, 4]
     env = gym.make(PENDULUM, mass=6.0)

@@ -3,8 +3,10 @@
 * :mod:`~rgsc.curriculum.exp3s` — Exp3.S (eqs. 1-3) and one-bandit-per-variable (eqs. 5-6);
 * :mod:`~rgsc.curriculum.scaling` — payoff scaling to [-1, 1] (eq. 4);
 * :mod:`~rgsc.curriculum.samplers` — fixed, joint (uniform) and bandit curricula, one interface;
+* :mod:`~rgsc.curriculum.algorithm1` — Algorithm 1's bandit step, for rgsc's loop and for
+  other learners (:mod:`rgsc.integrations.schedule`);
 * :mod:`~rgsc.curriculum.loop` — :func:`train_with_curriculum` for every method
-  (``fixed``, ``joint``, ``per``, ``td``, ``rgsc``; Algorithm 1).
+  (``fixed``, ``joint``, ``per``, ``td``, ``rgsc``).
 """
 
 from rgsc.curriculum.exp3s import (

@@ -8,24 +8,12 @@
 (``per`` is DDPG with prioritized replay under joint sampling; the agent's config carries
 ``prioritized=True``, the loop treats it like ``joint``.)
 
-``rgsc`` — Algorithm 1. Per bandit step ``t``:
-
-1. draw a setting from the curriculum (eq. 1 / eqs. 5-6);
-2. draw K initial-state seeds from the loop's own generator (Algorithm 1, line 5);
-3. ``R_pre[k]``: return of the noise-free actor from initial state ``k`` (one batched
-   :func:`rgsc.rollout.rollout`);
-4. train: ``episodes_per_step`` passes over the K initial states, i.e. ``K ·
-   episodes_per_step`` ordinary training episodes (exploration noise, replay, updates as the
-   agent trains), the ``j``-th starting from ``reset(seed=seeds[j mod K])``;
-5. ``R_post[k]``: the same evaluation after training, on the same initial states;
-6. raw payoff ``δR = mean_k(R_post[k] − R_pre[k])``, given to ``curriculum.feedback``, which
-   scales it (eq. 4) and updates the bandit (eq. 2 / 6).
-
-``td`` — the same loop with the payoff from the critic instead: the transitions of step 3's
-rollout (every step with ``alive``: obs, action, reward, next obs, terminated) are scored by
-``agent.td_errors`` before and after step 4, and ``payoff = mean|TD|_pre − mean|TD|_post``
-(a *decrease* of the TD error on the setting's transitions counts as progress). No post-training
-rollout is run for ``td``.
+``rgsc`` / ``td`` — Algorithm 1 (:mod:`rgsc.curriculum.algorithm1`), one bandit step at a
+time: a setting and K initial-state seeds, then :func:`~rgsc.curriculum.algorithm1.payoff_step`
+evaluates, trains ``episodes_per_step`` passes over the K initial states (``K ·
+episodes_per_step`` ordinary training episodes: exploration noise, replay, updates as the
+agent trains; the ``j``-th from ``reset(seed=seeds[j mod K])``), evaluates again, and the raw
+payoff goes to ``curriculum.feedback``.
 
 Budget: counted in *training* episodes only; the pre/post evaluations are not training and
 are timed separately (``curriculum_eval_s``). The last bandit step is cut short when the
@@ -37,24 +25,22 @@ Or, with ``budget_steps``, counted in *training env steps*: training stops after
 a run overshoots it by less than one episode (bandit step). Cart-pole needs this: an untrained
 pole falls in about ten steps, so a budget in episodes is spent before DDPG learns anything.
 
-Training initial-state seeds (every method) come from the loop's own generator, seeded from
-``seed`` on a stream distinct from a curriculum seeded with the same number, and lie below
-:data:`rgsc.evaluation.EVAL_SEED`, so they never coincide with evaluation seeds.
+Training initial-state seeds (every method) come from the loop's own
+:class:`~rgsc.curriculum.algorithm1.TrainSeeds`, seeded from ``seed``.
 """
 
 from __future__ import annotations
 
 import functools
 import time
-from collections import defaultdict
-from collections.abc import Callable, Iterator, Sequence
-from contextlib import contextmanager
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
 
+from rgsc.curriculum.algorithm1 import Algorithm1, Stopwatch, TrainSeeds, payoff_step
 from rgsc.curriculum.exp3s import DEFAULT_BETA, DEFAULT_EPS, DEFAULT_ETA
 from rgsc.curriculum.samplers import (
     BanditCurriculum,
@@ -64,14 +50,7 @@ from rgsc.curriculum.samplers import (
     JointCurriculum,
     product_settings,
 )
-from rgsc.evaluation import EVAL_SEED
 from rgsc.names import BANDIT_METHODS, METHODS, setting_label
-from rgsc.rollout import rollout
-
-#: Training seeds are drawn from [0, TRAIN_SEED_HIGH); evaluation seeds start there.
-TRAIN_SEED_HIGH = EVAL_SEED
-#: Spawn key that separates the loop's generator from a curriculum seeded with the same seed.
-_LOOP_STREAM = 0x100F
 
 
 @dataclass
@@ -117,6 +96,31 @@ class CurriculumResult:
     @property
     def episodes(self) -> int:
         return len(self.curve)
+
+    def add_episode(
+        self,
+        env_step: int,
+        setting_index: int,
+        setting: dict[str, float],
+        episode_return: float,
+        length: int,
+        bandit_step: int,
+        wall_time: float,
+    ) -> None:
+        """Append one training episode's row to :attr:`curve`."""
+        self.curve.append(
+            {
+                "episode": len(self.curve) + 1,
+                "env_step": env_step,
+                "setting_index": int(setting_index),
+                "setting": setting_label(setting),
+                **{k: float(v) for k, v in setting.items()},
+                "return": float(episode_return),
+                "length": int(length),
+                "bandit_step": bandit_step,
+                "wall_time": wall_time,
+            }
+        )
 
     @property
     def overhead(self) -> float:
@@ -215,83 +219,6 @@ def make_curriculum(
     )
 
 
-def _transitions(ro) -> tuple[np.ndarray, ...]:
-    """The real steps of a Rollout as flat transition arrays (obs, act, rew, next, term)."""
-    alive = ro.alive
-    return (
-        np.ascontiguousarray(ro.obs[:, :-1][alive], dtype=np.float32),
-        np.ascontiguousarray(ro.actions[alive], dtype=np.float32),
-        np.ascontiguousarray(ro.rewards[alive], dtype=np.float32),
-        np.ascontiguousarray(ro.obs[:, 1:][alive], dtype=np.float32),
-        np.ascontiguousarray(ro.terminated[alive], dtype=bool),
-    )
-
-
-class Stopwatch:
-    """Seconds spent per kind of work (``with clock("eval"): ...``), so that the algorithm's
-    code does not time itself."""
-
-    def __init__(self) -> None:
-        self.seconds: dict[str, float] = defaultdict(float)
-
-    @contextmanager
-    def __call__(self, kind: str) -> Iterator[None]:
-        t0 = time.perf_counter()
-        try:
-            yield
-        finally:
-            self.seconds[kind] += time.perf_counter() - t0
-
-
-def _mean_abs_td(agent: Any, transitions: tuple[np.ndarray, ...]) -> float:
-    return float(np.mean(np.abs(agent.td_errors(*transitions))))
-
-
-def payoff_step(
-    agent: Any,
-    env_id: str,
-    method: str,
-    setting: dict[str, float],
-    seeds: list[int],
-    train: Callable[[], None],
-    clock: Stopwatch | None = None,
-) -> dict[str, Any]:
-    """Algorithm 1's bandit step on the drawn ``setting`` and its K initial-state ``seeds``
-    (steps 3-5 of the module docstring, and step 6's raw payoff): evaluate, ``train()`` (the
-    step's training episodes), evaluate again.
-
-    ``rgsc``: ``R_pre`` and ``R_post``, the noise-free actor's returns from the K initial
-    states before and after training, and ``payoff = mean_k(R_post[k] − R_pre[k])``. ``td``:
-    the mean |TD error| of the pre-training rollout's transitions before and after, and
-    ``payoff = mean|TD|_pre − mean|TD|_post``. Returns the step's record (``return_pre``,
-    ``return_post``, ``td_pre``, ``td_post``, ``payoff``); ``clock`` gets the evaluations'
-    seconds as ``eval`` and the training's as ``train``.
-    """
-    if method not in BANDIT_METHODS:
-        raise ValueError(f"payoff_step needs a bandit method ({', '.join(BANDIT_METHODS)}), "
-                         f"got {method!r}")  # fmt: skip
-    clock = clock or Stopwatch()
-    K = len(seeds)
-    with clock("eval"):
-        pre = rollout(agent.policy(), env_id, [setting] * K, seeds)
-        if method == "td":
-            transitions = _transitions(pre)
-            td_pre = _mean_abs_td(agent, transitions)
-    with clock("train"):
-        train()
-    record: dict[str, Any] = {"return_pre": pre.returns.tolist()}
-    with clock("eval"):
-        if method == "rgsc":
-            post = rollout(agent.policy(), env_id, [setting] * K, seeds)
-            record.update(return_post=post.returns.tolist(), td_pre=None, td_post=None)
-            record["payoff"] = float(np.mean(post.returns - pre.returns))
-        else:
-            td_post = _mean_abs_td(agent, transitions)
-            record.update(return_post=None, td_pre=td_pre, td_post=td_post)
-            record["payoff"] = td_pre - td_post
-    return record
-
-
 def _check_positive_int(name: str, value: Any) -> int:
     if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < 1:
         raise ValueError(f"{name} must be an integer >= 1, got {value!r}")
@@ -368,9 +295,7 @@ def train_with_curriculum(
     if eval_every and eval_every_steps:
         raise ValueError("checkpoints are spaced by eval_every or eval_every_steps, not both")
 
-    rng = np.random.default_rng(
-        np.random.SeedSequence(seed, spawn_key=(_LOOP_STREAM,)) if seed is not None else None
-    )
+    seeds = TrainSeeds(seed)
     if env is None:
         env = gym.make(env_id, **curriculum.settings[0])
     result = CurriculumResult(method, env_id, budget, K, per_step, seed, steps_budget)
@@ -384,9 +309,6 @@ def train_with_curriculum(
         if stop_when is not None and done and stop_when():
             return True
         return result.env_steps >= steps_budget if steps_budget else done >= budget
-
-    def draw_seeds(n: int) -> list[int]:
-        return [int(s) for s in rng.integers(0, TRAIN_SEED_HIGH, size=n)]
 
     def train(setting_index: int, setting: dict, seeds: list[int], bandit_step: int) -> None:
         nonlocal done
@@ -405,18 +327,8 @@ def train_with_curriculum(
         for ret, length in zip(returns, lengths, strict=True):
             done += 1
             result.env_steps += int(length)
-            result.curve.append(
-                {
-                    "episode": done,
-                    "env_step": result.env_steps,
-                    "setting_index": int(setting_index),
-                    "setting": setting_label(setting),
-                    **{k: float(v) for k, v in setting.items()},
-                    "return": float(ret),
-                    "length": int(length),
-                    "bandit_step": bandit_step,
-                    "wall_time": wall,
-                }
+            result.add_episode(
+                result.env_steps, setting_index, setting, ret, length, bandit_step, wall
             )
 
     def after_chunk() -> None:
@@ -447,36 +359,30 @@ def train_with_curriculum(
     if not wants_feedback:
         while not exhausted():
             index, setting = curriculum.next_setting()
-            train(index, setting, draw_seeds(1), 0)
+            train(index, setting, seeds.draw(1), 0)
             after_chunk()
     else:
-        step = 0
+        algorithm = Algorithm1(curriculum, K, seeds, method=method)
         while not exhausted():
-            step += 1
-            index, setting = curriculum.next_setting()
-            seeds = draw_seeds(K)
+            step = algorithm.open()
             n_train = K * per_step if steps_budget else min(K * per_step, budget - done)
-            schedule = (seeds * per_step)[:n_train]
+            schedule = (step.seeds * per_step)[:n_train]
+            train_step = functools.partial(train, step.index, step.setting, schedule, step.t)
             clock = Stopwatch()
-            row: dict[str, Any] = {"step": step, "index": index, "setting": dict(setting)}
-            row["seeds"] = seeds
-            train_step = functools.partial(train, index, setting, schedule, step)
-            row.update(payoff_step(agent, env_id, method, setting, seeds, train_step, clock))
-            payoff = row["payoff"]
-            if not np.isfinite(payoff):
-                raise FloatingPointError(
-                    f"non-finite {method} payoff {payoff!r} at bandit step {step}"
-                )
-            curriculum.feedback(index, payoff)
-            eval_s = clock.seconds["eval"]
-            result.curriculum_eval_s += eval_s
-            row.update(
-                train_episodes=n_train,
-                eval_s=eval_s,
-                train_s=clock.seconds["train"],
-                episodes_done=done,
+            measured = payoff_step(
+                agent, env_id, method, step.setting, step.seeds, train_step, clock
             )
-            result.bandit_steps.append(row)
+            algorithm.close(step, measured)
+            result.curriculum_eval_s += clock.seconds["eval"]
+            result.bandit_steps.append(
+                step.record(
+                    measured,
+                    train_episodes=n_train,
+                    eval_s=clock.seconds["eval"],
+                    train_s=clock.seconds["train"],
+                    episodes_done=done,
+                )
+            )
             after_chunk()
 
     result.history = list(curriculum.history)

@@ -9,7 +9,8 @@ ends, so it works with any learner that steps a Gymnasium env (Stable-Baselines3
     ...the learner trains on env...
     result = schedule.finish()                        # a CurriculumResult
 
-Bandit curricula, one bandit step ``t`` (as :func:`rgsc.curriculum.train_with_curriculum`):
+Bandit curricula, one bandit step ``t`` of :mod:`rgsc.curriculum.algorithm1` (the one
+:func:`rgsc.curriculum.train_with_curriculum` runs), placed on the learner's resets:
 
 1. at the reset that opens the step: draw a setting (eq. 1 / eqs. 5-6) and K initial-state
    seeds from the schedule's own generator (Algorithm 1, line 5);
@@ -25,8 +26,8 @@ The budget ends where the learner stops. A bandit step cut short by it is closed
 :meth:`~CurriculumSchedule.finish` (post-evaluation and feedback on what it trained), unless
 it trained no step at all. Curricula that take no feedback (``fixed``, ``joint``) draw at
 every reset and are only recorded. Training seeds (every method) come from the schedule's
-generator, on the stream :func:`~rgsc.curriculum.train_with_curriculum` uses for the same
-seed, below :data:`rgsc.evaluation.EVAL_SEED`.
+:class:`~rgsc.curriculum.algorithm1.TrainSeeds`: for the same seed, the seeds
+:func:`~rgsc.curriculum.train_with_curriculum` draws.
 """
 
 from __future__ import annotations
@@ -38,13 +39,8 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from rgsc.curriculum.loop import (
-    _LOOP_STREAM,
-    TRAIN_SEED_HIGH,
-    CurriculumResult,
-    _check_positive_int,
-    setting_label,
-)
+from rgsc.curriculum.algorithm1 import Algorithm1, BanditStep, TrainSeeds, return_progress
+from rgsc.curriculum.loop import CurriculumResult, _check_positive_int
 from rgsc.curriculum.samplers import BanditCurriculum, FixedCurriculum, JointCurriculum
 from rgsc.integrations.gymnasium import (
     CurriculumWrapper,
@@ -104,21 +100,19 @@ class CurriculumSchedule:
         self._eval_source = eval_env
         self._max_eval_steps = max_eval_steps
         self.eval_env: gym.Env | None = None
-        self._rng = np.random.default_rng(
-            np.random.SeedSequence(seed, spawn_key=(_LOOP_STREAM,)) if seed is not None else None
-        )
+        self._seeds = TrainSeeds(seed)
+        self._algorithm = self._new_algorithm()
         # What start() restores when it refuses: the curriculum as it was before any draw.
         self._initial_state = self.curriculum.state_dict()
-        self._initial_rng = self._rng.bit_generator.state
+        self._initial_seeds = self._seeds.state_dict()
         self._initial_draw = wrapper.draw_state()
         self._policy: Policy | None = None
         self._finished = False
         self._budget_steps = 0
-        self._step: dict[str, Any] | None = None  # the open bandit step
-        self._pending_pre = False  # the open step still needs its R_pre
+        self._step: BanditStep | None = None  # the open bandit step
+        self._return_pre: np.ndarray | None = None  # its R_pre (None: not evaluated yet)
         self._episode_seeds: list[int] = []  # per started episode of the open step
         self._ended = 0  # episodes of the open step that ended
-        self._bandit_t = 0
         self._episodes = 0
         self._env_steps = 0
         self._eval_s = 0.0
@@ -128,6 +122,14 @@ class CurriculumSchedule:
         self.result = CurriculumResult(self.method, self._env_id(), 0, self.K, 1, seed)
         self.result.settings = [dict(s) for s in self.curriculum.settings]
         wrapper.attach(self)
+
+    def _new_algorithm(self) -> Algorithm1:
+        # The wrapper holds the draw (it applies it at every reset until its feedback), so the
+        # bandit step draws and feeds back through it rather than the curriculum directly.
+        w = self.wrapper
+        return Algorithm1(
+            self.curriculum, self.K, self._seeds, draw=w.draw, feedback=lambda _, p: w.feedback(p)
+        )
 
     def _env_id(self) -> str:
         spec = self.wrapper.spec
@@ -158,8 +160,8 @@ class CurriculumSchedule:
             raise
         self._policy = policy
         self._t0 = self._step_t0 = time.perf_counter()
-        if self._pending_pre:  # drawn at a reset the learner made before starting us
-            self._pre_evaluate()
+        if self._step is not None:  # drawn at a reset the learner made before starting us
+            self._return_pre = self._evaluate()
 
     def _check(
         self,
@@ -239,27 +241,24 @@ class CurriculumSchedule:
         """Undo everything since the schedule was made (a refused start): the curriculum's
         state, the seeds' generator, the wrapper's draw; the wrapper is detached."""
         self.curriculum.load_state_dict(self._initial_state)
-        self._rng.bit_generator.state = self._initial_rng
+        self._seeds.load_state_dict(self._initial_seeds)
         self.wrapper.restore_draw_state(self._initial_draw)
         self.wrapper.detach()
-        self._step, self._pending_pre, self._episode_seeds, self._ended = None, False, [], 0
-        self._bandit_t = 0
+        self._step, self._return_pre, self._episode_seeds, self._ended = None, None, [], 0
+        self._algorithm = self._new_algorithm()
 
     # -- the wrapper's hooks -------------------------------------------------------------------
-    def _draw_seeds(self, n: int) -> list[int]:
-        return [int(s) for s in self._rng.integers(0, TRAIN_SEED_HIGH, size=n)]
-
     def before_reset(self, wrapper: CurriculumWrapper) -> int | None:
         if self._finished:
             return None
         if not self.bandit:
-            return self._draw_seeds(1)[0]
+            return self._seeds.draw(1)[0]
         if self._step is not None and self._ended >= self.K:
             self._close_step()
         if self._step is None:
             self._open_step()
         j = len(self._episode_seeds)
-        seed = self._step["seeds"][j % self.K]
+        seed = self._step.seeds[j % self.K]
         self._episode_seeds.append(seed)
         return seed
 
@@ -271,48 +270,34 @@ class CurriculumSchedule:
         index, setting = wrapper.current
         if self.bandit:
             self._ended += 1
-        self.result.curve.append(
-            {
-                "episode": self._episodes,
-                "env_step": self._env_steps,
-                "setting_index": index,
-                "setting": setting_label(setting),
-                **{k: float(v) for k, v in setting.items()},
-                "return": float(episode_return),
-                "length": int(length),
-                "bandit_step": self._bandit_t if self.bandit else 0,
-                "wall_time": time.perf_counter() - self._t0,
-            }
+        self.result.add_episode(
+            self._env_steps,
+            index,
+            setting,
+            episode_return,
+            length,
+            self._algorithm.t if self.bandit else 0,
+            time.perf_counter() - self._t0,
         )
 
     # -- bandit steps --------------------------------------------------------------------------
     def _open_step(self) -> None:
-        if self.wrapper.awaiting_feedback:
-            # A draw an earlier schedule opened and the budget ended before it trained: it was
-            # drawn from the current π and has had no training, so this step takes it over.
-            index, setting = self.wrapper.current
-        else:
-            index, setting = self.wrapper.draw()
-        self._bandit_t += 1
-        self._step = {
-            "step": self._bandit_t,
-            "index": index,
-            "setting": setting,
-            "seeds": self._draw_seeds(self.K),
-        }
+        # A draw an earlier schedule opened and the budget ended before it trained was drawn
+        # from the current π and has had no training, so this step takes it over.
+        taken_over = self.wrapper.current if self.wrapper.awaiting_feedback else None
+        self._step = self._algorithm.open(taken_over)
         self._episode_seeds, self._ended = [], 0
         self._step_t0, self._step_eval_s = time.perf_counter(), 0.0
-        self._pending_pre = True
         if self._policy is not None:
-            self._pre_evaluate()
+            self._return_pre = self._evaluate()
 
     def _evaluate(self) -> np.ndarray:
         t0 = time.perf_counter()
         returns, _ = evaluate_returns(
             self._policy,
             self.eval_env,
-            self._step["setting"],
-            self._step["seeds"],
+            self._step.setting,
+            self._step.seeds,
             self.wrapper.setter,
             max_steps=self._max_eval_steps,
         )
@@ -321,40 +306,26 @@ class CurriculumSchedule:
         self._step_eval_s += dt
         return returns
 
-    def _pre_evaluate(self) -> None:
-        self._step["return_pre"] = self._evaluate()
-        self._pending_pre = False
-
     def _close_step(self) -> None:
-        row = self._step
-        pre = row.pop("return_pre")
-        post = self._evaluate()
-        payoff = float(np.mean(post - pre))
-        if not np.isfinite(payoff):
-            raise FloatingPointError(
-                f"non-finite rgsc payoff {payoff!r} at bandit step {row['step']}"
-            )
-        self.wrapper.feedback(payoff)
-        row.update(
-            return_pre=pre.tolist(),
-            return_post=post.tolist(),
-            td_pre=None,
-            td_post=None,
-            payoff=payoff,
+        step = self._step
+        measured = return_progress(self._return_pre, self._evaluate())
+        self._algorithm.close(step, measured)
+        row = step.record(
+            measured,
             train_episodes=self._ended,
             eval_s=self._step_eval_s,
             train_s=time.perf_counter() - self._step_t0 - self._step_eval_s,
             episodes_done=self._episodes,
         )
         self.result.bandit_steps.append(row)
-        self._step = None
+        self._step, self._return_pre = None, None
 
     # -- the end -------------------------------------------------------------------------------
     def finish(self) -> CurriculumResult:
         """Close a bandit step the budget cut short (if it trained anything); the result."""
         if self._finished:
             return self.result
-        if self._step is not None and not self._pending_pre:
+        if self._step is not None and self._return_pre is not None:
             if self._ended > 0 or self.wrapper.episode_length > 0:
                 self._close_step()
         self._finished = True
