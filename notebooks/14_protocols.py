@@ -13,7 +13,7 @@
 # ---
 
 # %% [markdown]
-# # Protocols — the pendulum tables re-scored under the declared variants
+# # Protocols — the pendulum tables re-scored under the declared variants, and cart-pole's dead runs
 #
 # Not in the paper. The printed pendulum protocol (300-step episodes from 6 shared starts)
 # cannot be met by any controller at the heavy test masses, so every method scores 0 there.
@@ -113,3 +113,39 @@ out['claims']
 
 # %%
 out['curves'].pivot_table(index=['table', 'line'], columns='T', values='success')
+
+# %% [markdown]
+# ## Cart-pole: dead runs, and how the failed test episodes end (Tables 7 and 4)
+#
+# A run is *dead* by the rule declared in `rgsc.protocols` (its training episodes stay below
+# 30 steps to the end and its actor is saturated on 90% of fixed states): read from the
+# training curve and the actor, never from test success, the same rule for every method. Each
+# finished run's final actor plays the printed protocol again (Table 7's 12 settings, the 6
+# shared starts, 500 steps), and each failed episode is classified: the cart left the track,
+# or the pole fell. The re-rolled success is checked against each run's own `eval.csv`.
+
+# %%
+from rgsc.reporting import dead_runs
+
+cart = dead_runs.dead_runs(ctx)
+cart.save()
+match = cart.check()["match"]
+print(
+    f"{len(cart.runs)} runs with their actor ({cart.missing_actor} kept without one); the "
+    f"re-rolled success equals eval.csv in {int(match.sum())} of {len(match)} cells"
+)
+cart.counts()
+
+# %%
+cart.failures()
+
+# %% [markdown]
+# Table 7 with every run (`all`) and without the dead ones, with each row's run count, then
+# Table 4 the same way (its oracle is the best grid row of that version). The committed
+# tables and the claims stay on every run; this is a reading beside them.
+
+# %%
+cart.grid()
+
+# %%
+cart.methods()

@@ -145,6 +145,11 @@ class DeadRuns:
         out["match"] = out["rerolled"] == out["eval_csv"]
         return out
 
+    def _versions(self) -> list[tuple[str, bool]]:
+        """``all``, and ``without dead`` where any run could be flagged (a profile that kept
+        no actor, quick, has only the first)."""
+        return [("all", False)] + ([("without dead", True)] if len(self.runs) else [])
+
     def _eval(self, live: bool) -> tuple[pd.DataFrame, pd.DataFrame]:
         df = collect(METHODS, self.ctx.profile, self.ctx.store)
         grid_df = collect(GRID, self.ctx.profile, self.ctx.store)
@@ -157,7 +162,7 @@ class DeadRuns:
         """Table 7 (train × test success) with every run and without the dead ones: a
         ``runs`` column (``all`` / ``without dead``) and the live runs' count per row."""
         parts = []
-        for label, live in (("all", False), ("without dead", True)):
+        for label, live in self._versions():
             _, grid_df = self._eval(live)
             t = grid_table(grid_df, get_experiment(GRID))
             n = grid_df.drop_duplicates("hash").groupby("train")["hash"].size()
@@ -168,7 +173,7 @@ class DeadRuns:
     def methods(self) -> pd.DataFrame:
         """Table 4 (test × method success) with every run and without the dead ones."""
         parts = []
-        for label, live in (("all", False), ("without dead", True)):
+        for label, live in self._versions():
             df, grid_df = self._eval(live)
             t = method_table(df, get_experiment(METHODS), grid_df)
             parts.append(t.assign(runs=label).set_index("runs", append=True))
