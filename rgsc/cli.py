@@ -9,6 +9,7 @@
     rgsc run all --profile paper --dry-run   # what would train, and nothing else
     rgsc status --profile quick              # done / total per experiment, time spent and left
     rgsc export --profile quick --out DIR    # tidy CSVs
+    rgsc verify --profile paper              # every record's checksums (or --runs-dir DIR)
     rgsc report --profile quick              # every notebook, HTML report and RESULTS.md
     rgsc runs --table table1                 # the saved policies there are to play
     rgsc play RUN --physics mass=10 --steps 600 --out swing.gif   # watch one (or .mp4)
@@ -16,7 +17,7 @@
 
 Exit codes: 2 means bad input and nothing else (an unknown experiment, profile, notebook,
 env, method or physics key, a negative or non-numeric value, a budget of 0, a bad
-``RGSC_EXECUTOR``, an output path that is a file, a missing kernel), reported
+``RGSC_EXECUTOR``, an output path that is a file, a missing kernel or run store), reported
 in one line on stderr before any work starts or anything in the store is touched. An error
 during the work itself (a failing notebook, a full disk, a bug) is exit code 1, also one
 line: ``rgsc: error: ...``. A sweep's failed runs are listed with their tracebacks.
@@ -155,6 +156,15 @@ def build_parser() -> argparse.ArgumentParser:
     )
     e.add_argument("--profile", default="paper")
     e.add_argument("--out", type=Path, required=True)
+
+    v = sub.add_parser(
+        "verify",
+        help="check every record's files against the checksums in its completion marker; "
+        f"lists each bad record, exit code 1 if any; the store: {store_help}",
+    )
+    where = v.add_mutually_exclusive_group()
+    where.add_argument("--profile", default="paper")
+    where.add_argument("--runs-dir", type=Path, help="a run store folder instead")
 
     rp = sub.add_parser(
         "report", help="run the report notebooks: tables, figures, HTML reports, RESULTS.md"
@@ -424,6 +434,43 @@ def _cmd_export(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_verify(args: argparse.Namespace) -> int:
+    from rgsc.experiments.profiles import get_profile
+    from rgsc.experiments.store import RunStore
+    from rgsc.paths import report_store
+
+    if args.runs_dir is not None:
+        if not args.runs_dir.is_dir():
+            what = "is a file, not a folder" if args.runs_dir.exists() else "does not exist"
+            raise UsageError(f"--runs-dir {str(args.runs_dir)!r} {what}")
+        store = RunStore(args.runs_dir)
+    else:
+        with _input_check():
+            get_profile(args.profile)
+        store = RunStore(report_store(args.profile))
+    live = sys.stderr.isatty()
+
+    def progress(i: int, n: int) -> None:
+        # In place on a terminal; in a log, one line before the work.
+        if live:
+            print(f"\rverify: {i} of {n} runs checked in {store.root}", end="", file=sys.stderr,
+                  flush=True)  # fmt: skip
+        elif i == 0:
+            print(f"verify: checking {n} runs in {store.root}", file=sys.stderr, flush=True)
+
+    found = store.verify(progress)
+    if live:
+        print(file=sys.stderr)
+    for h, problem in found.bad.items():
+        print(f"bad record {h}: {problem}")
+    for h, problem in found.unfinished.items():
+        print(f"not finished {h}: {problem}")
+    print(f"verify: {found.good} record(s) intact, {len(found.bad)} bad, "
+          f"{len(found.unfinished)} run(s) not finished (not records yet: a sweep redoes them), "
+          f"in {store.root}")  # fmt: skip
+    return 0 if found.ok else 1
+
+
 def _cmd_report(args: argparse.Namespace) -> int:
     from rgsc.reporting import pipeline
 
@@ -460,8 +507,8 @@ def main(argv: list[str] | None = None) -> int:
         with _input_check():
             args = build_parser().parse_args(argv)
         handler = {"train": _cmd_train, "run": _cmd_run, "status": _cmd_status,
-                   "export": _cmd_export, "report": _cmd_report, "play": _cmd_play,
-                   "runs": _cmd_runs}[args.command]  # fmt: skip
+                   "export": _cmd_export, "verify": _cmd_verify, "report": _cmd_report,
+                   "play": _cmd_play, "runs": _cmd_runs}[args.command]  # fmt: skip
         return handler(args)
     except StoreErrorType as e:
         print(f"rgsc: error: {e}", file=sys.stderr)

@@ -12,7 +12,7 @@ from rgsc.cli import main
 from rgsc.experiments import EXPERIMENTS, PROFILES, RunSpec, RunStore, experiment_specs
 from rgsc.experiments.profiles import all_specs, budget_specs, column_of
 from rgsc.experiments.spec import CurriculumSpec
-from rgsc.experiments.store import atomic_write_text
+from rgsc.experiments.store import CachedRunStore, atomic_write_text
 
 
 def _spec(**kw) -> RunSpec:
@@ -271,6 +271,64 @@ def test_store_detects_partial_and_corrupted_runs(tmp_path):
         assert not store.is_done(spec)
 
 
+def test_finished_runs_are_listed_from_their_markers_and_verify_reads_every_file(tmp_path):
+    """Listing the finished runs reads markers, not files: a run still being written (no
+    marker yet) is never listed, nor one whose marker names a file that is gone. A file
+    changed after its run finished shows to ``verify`` and to a sweep (``is_done``)."""
+    store = RunStore(tmp_path)
+    good, bad, half = _spec(seed=0), _spec(seed=1), _spec(seed=2)
+    _fake_run(store, good)
+    _fake_run(store, bad)
+    store.begin(half)  # another process is writing this one
+    (store.run_dir(bad) / "eval.csv").write_text("method,metric,value\nfixed,success,0.0\n")
+    assert store.done_hashes() == {good.hash, bad.hash}
+    assert not store.is_done(bad, warn=False)
+    found = store.verify()
+    assert (found.good, found.ok) == (1, False)
+    assert found.bad == {bad.hash: "corrupted (eval.csv does not match its checksum)"}
+    assert found.unfinished == {half.hash: "partial (no completion marker)"}
+    (store.run_dir(good) / "timings.json").unlink()
+    assert store.done_hashes() == {bad.hash}
+    assert RunStore(tmp_path / "none").verify().ok  # an empty store has no bad record
+
+
+def test_a_cached_store_lists_once_and_hands_each_caller_its_own_frame(tmp_path):
+    """A report's store: one set of finished runs until refreshed (a run another process
+    finishes meanwhile waits for the next report), its own writes seen at once, and every
+    caller gets a frame of its own to add columns to."""
+    store = CachedRunStore(tmp_path)
+    a, b = _spec(seed=0), _spec(seed=1)
+    _fake_run(store, a)
+    assert store.done_hashes() == {a.hash}
+    _fake_run(RunStore(tmp_path), b)  # a sweep beside the report
+    assert store.done_hashes() == {a.hash}
+    first = store.load_eval(a)
+    first["method"] = "changed"
+    assert store.load_eval(a)["method"].tolist() == ["fixed"]
+    store.refresh()
+    assert store.done_hashes() == {a.hash, b.hash}
+
+
+def test_cli_verify_names_each_bad_record_and_passes_a_good_store(tmp_path, capsys):
+    store = RunStore(tmp_path / "runs")
+    good, bad = _spec(seed=0), _spec(seed=1)
+    _fake_run(store, good)
+    _fake_run(store, bad)
+    argv = ["verify", "--runs-dir", str(store.root)]
+    assert main(argv) == 0
+    out = capsys.readouterr().out
+    assert out.splitlines()[-1].startswith("verify: 2 record(s) intact, 0 bad")
+    (store.run_dir(bad) / "timings.json").write_text("{}")
+    assert main(argv) == 1
+    out = capsys.readouterr().out.splitlines()
+    assert out[0] == f"bad record {bad.hash}: corrupted (timings.json does not match its checksum)"
+    assert out[-1].startswith("verify: 1 record(s) intact, 1 bad")
+    (tmp_path / "file").write_text("not a store")
+    assert main(["verify", "--runs-dir", str(tmp_path / "file")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "is a file, not a folder" in err
+
+
 def test_claim_is_exclusive(tmp_path):
     store = RunStore(tmp_path)
     spec = _spec()
@@ -309,6 +367,8 @@ def test_atomic_write_leaves_no_temp_files(tmp_path):
         (["export", "--profile", "nope", "--out", "x"], "nope"),
         (["report", "--profile", "nope"], "nope"),
         (["report"], "--profile"),
+        (["verify", "--runs-dir", "nope"], "nope"),
+        (["verify", "--profile", "nope"], "nope"),
         (["frobnicate"], "frobnicate"),
     ],
 )  # fmt: skip

@@ -22,9 +22,14 @@ Promises:
 
 * Every file is written atomically: a temp file in the same directory, fsync, ``os.replace``.
   A crash leaves either the old file or the new one, never half of one.
-* A run is done only when ``DONE`` exists *and* every checksum in it matches. Anything else
-  (no marker, a truncated file, a checksum mismatch, a spec that does not hash to its
-  directory name) is a partial or corrupted run: it is reported with a warning and redone.
+* ``DONE`` is written last, so a run is finished once its marker is there: a run another
+  process is still writing has none. :meth:`RunStore.done_hashes` (what reports read) lists
+  the finished runs from their markers alone, without reading their files.
+* A sweep reuses a run only when ``DONE`` exists *and* every checksum in it matches
+  (:meth:`RunStore.is_done`). Anything else (no marker, a truncated file, a checksum
+  mismatch, a spec that does not hash to its directory name) is a partial or corrupted run:
+  it is reported with a warning and redone. :meth:`RunStore.verify` (``rgsc verify``) makes
+  the same check of every record in the store.
 * A run is claimed with an exclusive ``flock`` on ``<hash>.lock`` while it is being trained,
   so two sweeps on one store never train or write the same run at once.
 """
@@ -41,7 +46,8 @@ import os
 import shutil
 import tempfile
 import warnings
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -111,6 +117,22 @@ def _sha256(path: Path) -> str:
     return h.hexdigest()
 
 
+@dataclass
+class Verification:
+    """What :meth:`RunStore.verify` found in the store at ``root``: how many records are
+    intact, which are bad and why, and which runs are not finished (hash: reason)."""
+
+    root: Path
+    good: int = 0
+    bad: dict[str, str] = field(default_factory=dict)
+    unfinished: dict[str, str] = field(default_factory=dict)
+
+    @property
+    def ok(self) -> bool:
+        """No bad record (a run not finished is not a bad record)."""
+        return not self.bad
+
+
 class RunStore:
     """A folder of runs keyed by spec hash. Defaults to ``$RGSC_RUNS`` or ``runs/``."""
 
@@ -122,7 +144,8 @@ class RunStore:
 
     # -- state ----------------------------------------------------------------------------
     def is_done(self, spec: RunSpec, *, warn: bool = True) -> bool:
-        """True when the run's marker exists and every recorded checksum matches."""
+        """True when the run's marker exists and every recorded checksum matches: the check a
+        sweep makes before it reuses a run (anything else is redone)."""
         d = self.run_dir(spec)
         problem = self._check(d, spec)
         if problem is None:
@@ -131,7 +154,9 @@ class RunStore:
             warnings.warn(f"run {spec.hash} is {problem}; it will be redone", stacklevel=2)
         return False
 
-    def _check(self, d: Path, spec: RunSpec | None = None) -> str | None:
+    def _check(self, d: Path, spec: RunSpec | None = None, *, checksums: bool = True) -> str | None:
+        """What is wrong with run folder ``d`` (None: nothing). ``checksums=False`` checks the
+        marker, that every file it lists is there and the spec, but reads no other file."""
         if not d.exists():
             return "missing"
         marker = d / MARKER
@@ -147,7 +172,7 @@ class RunStore:
             p = d / name
             if not p.is_file():
                 return f"corrupted ({name} missing)"
-            if _sha256(p) != digest:
+            if checksums and _sha256(p) != digest:
                 return f"corrupted ({name} does not match its checksum)"
         try:
             stored = RunSpec.from_json_dict(json.loads((d / "spec.json").read_text()))
@@ -157,15 +182,45 @@ class RunStore:
             return "corrupted (spec.json does not hash to its directory)"
         return None
 
-    def done_hashes(self) -> set[str]:
-        """Hashes of every complete, intact run (unrelated files and folders are ignored)."""
+    def _run_dirs(self) -> list[Path]:
+        """Every run folder (unrelated files and dot-folders are not runs), in name order."""
         if not self.root.exists():
-            return set()
-        return {
-            d.name
-            for d in self.root.iterdir()
-            if d.is_dir() and not d.name.startswith(".") and self._check(d) is None
-        }
+            return []
+        return sorted(d for d in self.root.iterdir() if d.is_dir() and not d.name.startswith("."))
+
+    def done_hashes(self) -> set[str]:
+        """Hashes of every finished run: its completion marker is readable, every file the
+        marker lists is there and its spec hashes to its folder.
+
+        The files' checksums are not read (that is :meth:`verify`, and :meth:`is_done` before
+        a sweep reuses a run): the marker is written last, after every file, each of them
+        atomically, so a run another process is still writing is never listed."""
+        return {d.name for d in self._run_dirs() if self._check(d, checksums=False) is None}
+
+    def verify(self, progress: Callable[[int, int], None] | None = None) -> Verification:
+        """Check every record's checksums (as :meth:`is_done` does one run's).
+
+        A folder with a completion marker is a record: it is ``bad`` when anything in it fails
+        (a file missing or not matching its checksum, an unreadable marker or spec). A folder
+        with none is a run not finished (being trained, failed, or left by a crash; a sweep
+        redoes it): ``unfinished``, not bad. ``progress(i, n)`` is called before the first
+        folder (``i = 0``) and after each one.
+        """
+        dirs = self._run_dirs()
+        out = Verification(self.root)
+        if progress is not None:
+            progress(0, len(dirs))
+        for i, d in enumerate(dirs, 1):
+            problem = self._check(d)
+            if problem is None:
+                out.good += 1
+            elif (d / MARKER).exists():
+                out.bad[d.name] = problem
+            else:
+                out.unfinished[d.name] = problem
+            if progress is not None:
+                progress(i, len(dirs))
+        return out
 
     # -- claiming and writing ---------------------------------------------------------------
     def check_writable(self) -> None:
@@ -201,6 +256,8 @@ class RunStore:
         d = self.run_dir(spec)
         try:
             if d.exists():
+                # The marker goes first: a reader never takes a run being cleared for finished.
+                (d / MARKER).unlink(missing_ok=True)
                 shutil.rmtree(d)
             d.mkdir(parents=True)
             atomic_write_text(d / "spec.json", spec.canonical_json() + "\n")
@@ -246,6 +303,53 @@ class RunStore:
 
     def load_json(self, spec: RunSpec, name: str) -> Any:
         return json.loads(self.read_text(spec, name))
+
+
+class CachedRunStore(RunStore):
+    """A run store as a report reads it: the finished runs are listed once, and each record
+    file is read (and each CSV parsed) once, then served from memory.
+
+    A report so sees one set of runs from its first table to its last, even while a sweep
+    beside it finishes more (those show in the next report, or after :meth:`refresh`); a run
+    being written is never in it (see :meth:`RunStore.done_hashes`). It writes as a
+    :class:`RunStore` does, and forgets what it read when it begins or finishes a run;
+    training in other processes (a sweep's workers) shows after :meth:`refresh`."""
+
+    def __init__(self, root: str | os.PathLike | None = None):
+        super().__init__(root)
+        self.refresh()
+
+    def refresh(self) -> None:
+        """Forget the finished runs and the files read: the next read looks at the store."""
+        self._done: frozenset[str] | None = None
+        self._texts: dict[tuple[str, str], str] = {}
+        self._frames: dict[tuple[str, str], pd.DataFrame] = {}
+
+    def done_hashes(self) -> set[str]:
+        if self._done is None:
+            self._done = frozenset(super().done_hashes())
+        return set(self._done)
+
+    def begin(self, spec: RunSpec) -> Path:
+        self.refresh()
+        return super().begin(spec)
+
+    def finish(self, spec: RunSpec) -> None:
+        super().finish(spec)
+        self.refresh()
+
+    def read_text(self, spec: RunSpec, name: str) -> str:
+        key = (spec.hash, name)
+        if key not in self._texts:
+            self._texts[key] = super().read_text(spec, name)
+        return self._texts[key]
+
+    def load_csv(self, spec: RunSpec, name: str) -> pd.DataFrame:
+        """A copy of the parsed frame (callers add columns to what they get)."""
+        key = (spec.hash, name)
+        if key not in self._frames:
+            self._frames[key] = pd.read_csv(io.StringIO(super().read_text(spec, name)))
+        return self._frames[key].copy()
 
 
 def write_record_text(path: Path, text: str) -> Path:
