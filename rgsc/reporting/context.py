@@ -20,7 +20,13 @@ from typing import Any
 import pandas as pd
 
 from rgsc.experiments.profiles import all_specs, budget_specs, experiment_specs, get_profile
-from rgsc.experiments.store import RunStore, atomic_write_bytes, atomic_write_text, gzip_bytes
+from rgsc.experiments.store import (
+    CachedRunStore,
+    RunStore,
+    atomic_write_bytes,
+    atomic_write_text,
+    gzip_bytes,
+)
 from rgsc.machine import machine_label
 from rgsc.paths import output_dirs, report_store
 
@@ -76,13 +82,20 @@ def runs_made(profile: str, store: RunStore) -> dict[str, Any]:
 @dataclass
 class ReportContext:
     profile: str
-    store: RunStore
+    store: CachedRunStore
+    """The run store, read through a :class:`~rgsc.experiments.store.CachedRunStore` (a plain
+    :class:`RunStore` given is replaced by one of the same folder): the finished runs are
+    listed once and each record file is read once for the whole report."""
     results_dir: Path
     figures_dir: Path
     runs: dict[str, Any] = field(default_factory=dict)
     """What the store's finished runs of the profile say of themselves (:func:`runs_made`):
     how many, the first and last finish times, the machines. Outputs carry this, never the
     time or machine of the rebuild, so a rebuild from the same records gives the same bytes."""
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.store, CachedRunStore):
+            self.store = CachedRunStore(self.store.root)
 
     @classmethod
     def create(
@@ -104,7 +117,7 @@ class ReportContext:
         profile = profile or default_profile(experiments)
         get_profile(profile)
         root = Path(runs_dir).expanduser() if runs_dir else report_store(profile)
-        store = RunStore(root.resolve())
+        store = CachedRunStore(root.resolve())
         default = output_dirs(profile)
         res = Path(results_dir).expanduser() if results_dir else default["results"]
         fig = Path(figures_dir).expanduser() if figures_dir else default["figures"]
@@ -180,6 +193,7 @@ class ReportContext:
 
         save = get_profile(self.profile).save_weights
         result = run_sweep(specs, store=self.store, progress=False, save_weights=save)
+        self.store.refresh()  # the workers wrote the new runs through stores of their own
         self.runs = runs_made(self.profile, self.store)  # the outputs now describe these runs
         return self.check_sweep(result)
 

@@ -188,8 +188,9 @@ class LearnerCheck:
 def learner_check(ctx: ReportContext) -> LearnerCheck:
     """The profile's learner-check runs from its store (finished ones scored, others listed)."""
     rows = []
+    finished = ctx.store.done_hashes()
     for spec in learner_check_specs(ctx.profile):
-        done = ctx.store.is_done(spec, warn=False)
+        done = spec.hash in finished
         row = {"arm": learner_arm_of(spec), "train": spec.train_label, "seed": spec.seed,
                "hash": spec.hash, "done": done}  # fmt: skip
         if done:
