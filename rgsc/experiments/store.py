@@ -211,10 +211,12 @@ class RunStore:
         if progress is not None:
             progress(0, len(dirs))
         for i, d in enumerate(dirs, 1):
+            # Looked at first: a run a sweep finishes meanwhile is not taken for a bad record.
+            record = (d / MARKER).exists()
             problem = self._check(d)
             if problem is None:
                 out.good += 1
-            elif (d / MARKER).exists():
+            elif record:
                 out.bad[d.name] = problem
             else:
                 out.unfinished[d.name] = problem
