@@ -818,3 +818,31 @@ def test_output_label_counts_unrecorded_budget_runs_apart(tmp_path):
     assert "(and 3 earlier runs and 16 budget-study runs, unrecorded)" in c.label
     c.runs.update(unrecorded=0, unrecorded_budget=0)
     assert c.label == "profile paper · runs made on vm · newest t"
+
+
+def test_a_report_lists_the_finished_runs_once_and_reads_each_file_once(tmp_path, monkeypatch):
+    """Over a notebook's worth of tables, claims and figures (and the status and export
+    tables beside them), the context's store lists its finished runs once, checksums no file
+    (``rgsc verify`` does) and reads each record file once."""
+    import rgsc.experiments.store as store_mod
+    from rgsc.experiments.results import status_table
+
+    fabricate_store(tmp_path / "runs_dir", "smoke")
+    listings, hashed, reads = [], [], []
+    list_runs, sha256, read = RunStore.done_hashes, store_mod._sha256, store_mod.read_record_text
+    monkeypatch.setattr(RunStore, "done_hashes", lambda s: listings.append(1) or list_runs(s))
+    monkeypatch.setattr(store_mod, "_sha256", lambda p: hashed.append(p) or sha256(p))
+    monkeypatch.setattr(store_mod, "read_record_text", lambda p: reads.append(p) or read(p))
+    dirs = {k: str(tmp_path / k) for k in ("runs_dir", "results_dir", "figures_dir")}
+    c = ReportContext.create("smoke", **dirs)
+    for name in ("table1", "table3"):
+        c.status(name)
+        report = tables.grid_report(name, c) if name == "table1" else tables.method_report(name, c)
+        report.save()
+        claims.claims_for(name, c)
+        figures.learning_curves(name, c)
+        figures.checkpoint_curves(name, c)
+    figures.curriculum_heatmaps("fig1", c)
+    status_table("smoke", c.store)
+    assert len(listings) == 1 and not hashed
+    assert reads and len(reads) == len(set(reads)), "a record file was read twice"
