@@ -10,7 +10,8 @@ import torch
 
 from rgsc.agents import Actor, save_policy
 from rgsc.experiments.profiles import experiment_specs
-from rgsc.experiments.store import RunStore, atomic_write_json, atomic_write_text
+from rgsc.experiments.store import RunStore
+from rgsc.files import atomic_write_json, atomic_write_text
 from rgsc.reporting import ReportContext
 from rgsc.reporting.dead_runs import dead_runs
 from tests.synthetic_store import _curve, _eval_rows

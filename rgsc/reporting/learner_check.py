@@ -28,6 +28,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from rgsc.agents.policy import torch_threads
 from rgsc.envs.cartpole import X_THRESHOLD
 from rgsc.evaluation import CARTPOLE_STEPS, N_EPISODES, eval_seeds
 from rgsc.experiments.profiles import (
@@ -188,12 +189,14 @@ class LearnerCheck:
 def learner_check(ctx: ReportContext) -> LearnerCheck:
     """The profile's learner-check runs from its store (finished ones scored, others listed)."""
     rows = []
+    finished = ctx.store.done_hashes()
     for spec in learner_check_specs(ctx.profile):
-        done = ctx.store.is_done(spec, warn=False)
+        done = spec.hash in finished
         row = {"arm": learner_arm_of(spec), "train": spec.train_label, "seed": spec.seed,
                "hash": spec.hash, "done": done}  # fmt: skip
         if done:
-            row.update(run_row(spec, ctx.store))
+            with torch_threads(1):
+                row.update(run_row(spec, ctx.store))
         rows.append(row)
     cols = ["arm", "train", "seed", "hash", "done", "dead", "tail_median_length",
             "saturated_fraction", "success", "own_success", "survived", "ends_track",
