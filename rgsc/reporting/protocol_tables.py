@@ -961,12 +961,15 @@ def protocol_claims(ctx: ReportContext, scores: pd.DataFrame) -> pd.DataFrame:
 
 
 def claims_wide(frame: pd.DataFrame) -> pd.DataFrame:
-    """One row per claim, a verdict (and point estimate) column per protocol."""
+    """One row per claim, a verdict, point estimate, note and 95% interval column per
+    protocol (the intervals last, so the older columns keep their places)."""
     if not len(frame):
         return pd.DataFrame()
     v = frame.pivot(index="id", columns="protocol", values="verdict")
     o = frame.pivot(index="id", columns="protocol", values="ours")
     n = frame.pivot(index="id", columns="protocol", values="note")
+    lo = frame.pivot(index="id", columns="protocol", values="ci_low")
+    hi = frame.pivot(index="id", columns="protocol", values="ci_high")
     claim = frame.drop_duplicates("id").set_index("id")["claim"]
     cols = [p for p in CLAIM_PROTOCOLS if p in v.columns]
     out = pd.concat(
@@ -975,6 +978,8 @@ def claims_wide(frame: pd.DataFrame) -> pd.DataFrame:
             **{f"verdict {p}": v[p] for p in cols},
             **{f"ours {p}": o[p] for p in cols},
             **{f"note {p}": n[p] for p in cols},
+            **{f"ci_low {p}": lo[p] for p in cols},
+            **{f"ci_high {p}": hi[p] for p in cols},
         },
         axis=1,
     )
