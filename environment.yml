@@ -18,6 +18,7 @@ dependencies:
       - "scipy>=1.11"
       - "tqdm>=4.66"
       - "mistune>=3.0"
+      - "jinja2>=3.1"
       - "papermill>=2.5"
       - "nbconvert>=7.10"
       - "ipykernel>=6.25"

@@ -453,9 +453,10 @@ def _published_page(html_text: str, dirs: Dirs) -> str:
 
 
 def write_index(steps: list[Step], dirs: Dirs, cfg: Config, seconds: float) -> Path:
-    """``reports/<profile>/index.html``: a landing page. First the profile's RESULTS.md
-    (tables beside the paper's, claim verdicts with their evidence, heatmaps), where the
-    summary notebook wrote one; then every notebook's report, status, time and outputs."""
+    """``reports/<profile>/index.html``: a landing page. First the profile's RESULTS.md, in
+    its order (the claims summary figure, what reproduces, the claims, the tables beside the
+    paper's, the physics check, …, provenance), where the summary notebook wrote one; then
+    every notebook's report, status, time and outputs."""
     from rgsc.machine import machine_label
     from rgsc.reporting.results_page import as_html, page_path
 
