@@ -422,7 +422,9 @@ def test_the_whole_smoke_pipeline(smoke_pipeline):
     page = (dirs.results / "RESULTS.md").read_text()
     n = len(all_specs("smoke"))
     assert f"**{n} of {n} runs**" in page and "runs** are finished: numbers" not in page
-    assert "### Table 3" in page and "RGSC, η = 1 (as written)" in page
+    assert "**Table 3" in page and "RGSC, η = 1 (as written)" in page
+    assert (dirs.figures / "claims_summary.png").stat().st_size > 0  # it heads the page
+    assert page.index("claims_summary.png") < page.index("## What reproduces")
     index = (dirs.reports / "index.html").read_text()
     for nb in MANIFEST["notebooks"]:
         assert f"{nb['name']}.html" in index
@@ -509,9 +511,15 @@ def test_the_index_is_a_landing_page(tmp_path):
         "# Results: the `smoke` profile\n\n| id | verdict |\n|---|---|\n| 1a | supported |\n\n"
         "![Figure 1](../fig/fig1_curricula.png)\n[claims](claims.csv)\n"
     )
+    (dirs.results / "RESULTS.md").write_text(
+        "# Results: the `smoke` profile\n\n![claims](../fig/claims_summary.png)\n\n"
+        + (dirs.results / "RESULTS.md").read_text().split("\n\n", 1)[1]
+    )
     steps = [pipeline.Step("09_summary", "Summary", ["claims"], status="ok")]
     page = pipeline.write_index(steps, dirs, pipeline.Config("smoke"), 1.0).read_text()
     assert page.index("Results: the") < page.index('id="notebooks"')
+    # in the page's order: the claims summary first, then the tables, then the notebooks
+    assert page.index("claims_summary.png") < page.index("<table") < page.index('id="notebooks"')
     assert '<img src="../fig/fig1_curricula.png"' in page
     assert 'href="../res/claims.csv"' in page and "<td>supported</td>" in page
     assert "09_summary" in page and "overflow-x:auto" in page

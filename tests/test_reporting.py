@@ -17,7 +17,15 @@ from rgsc.experiments import EXPERIMENTS, experiment_specs
 from rgsc.experiments.profiles import PROFILES, VARIANTS, budget_specs, column_of
 from rgsc.experiments.store import RunStore
 from rgsc.names import setting_label
-from rgsc.reporting import ReportContext, claims, figures, random_ceiling, results_page, tables
+from rgsc.reporting import (
+    ReportContext,
+    claims,
+    figures,
+    random_ceiling,
+    results_page,
+    results_sections,
+    tables,
+)
 from rgsc.reporting.claims.statistics import _spearman
 from rgsc.reporting.paper import PAPER_TABLE_NAMES, load_paper_table, paper_tables
 from tests.synthetic_store import (
@@ -409,25 +417,25 @@ def test_differences_give_each_contradicted_claim_the_reasons_its_records_show()
          "twice_checked": [True, False]},
         index=["rgsc/Pendulum-v0", "rgsc/PymunkPendulum-v0"],
     )  # fmt: skip
-    text = "\n".join(results_page._differences_section(verdicts, ceiling, rule))
-    assert "3 claims are contradicted" in text and "**1a**" not in text
-    five = text.split("- **5a**")[1].split("- **")[0]
+    missed = {c["id"]: c for c in results_sections.contradicted(verdicts, ceiling, rule)}
+    assert list(missed) == ["5a", "5a′", "1b"]  # 1a is supported
+    five = "\n".join(missed["5a"]["reasons"])
     assert "the paper reports 2 cells of table3 better" in five
+    assert missed["5a"]["ours"] == "ours 0.080 [0.040, 0.130]"
     both = pd.Series({"id": "7x", "source": "table1+table3", "verdict": "contradicted"})
     assert (
         "3 cells (1 in table1, 2 in table3) better"
-        in results_page._reasons(both, verdicts, ceiling, rule)[0]
+        in results_sections.reasons(both, verdicts, ceiling, rule)[0]
     )
     assert "with η = 1 (claim 5a′) the verdict is contradicted, so η is not the reason" in five
     assert "claim 8: inconclusive" in five and "budget" not in five and "stand-in" not in five
-    pymunk = text.split("- **1b**")[1].split("\n\n")[0]
+    pymunk = "\n".join(missed["1b"]["reasons"])
     assert "did not reach twice rgsc/PymunkPendulum-v0's budget" in pymunk
     assert "stand-in" in pymunk and "ceiling" not in pymunk and "η" not in pymunk
-    assert results_page._budget_caveat("rgsc/Pendulum-v0", rule) is None  # a checked plateau
-    assert results_page._budget_caveat("rgsc/BallPush-v0", rule) is None  # not in the study
-    none = results_page._differences_section(verdicts[verdicts["verdict"] != "contradicted"],
-                                              ceiling, rule)  # fmt: skip
-    assert "No claim is contradicted by the finished tables." in none
+    assert results_sections.budget_caveat("rgsc/Pendulum-v0", rule) is None  # checked plateau
+    assert results_sections.budget_caveat("rgsc/BallPush-v0", rule) is None  # not in the study
+    kept = verdicts[verdicts["verdict"] != "contradicted"]
+    assert results_sections.contradicted(kept, ceiling, rule) == []
 
 
 def test_checkpoint_legend_follows_the_experiments_order(tmp_path):
@@ -478,32 +486,41 @@ def test_results_page_shows_unfinished_tables_as_run_counts(tmp_path):
     older = c.runs["unrecorded"]
     assert list(c.runs["per_machine"]) == ["vm (CPU X, 2 cores)"] and older == c.runs["done"] - 1
     assert f"(and {older} earlier runs, unrecorded)" in c.label
-    head = next(line for line in text.splitlines() if line.startswith("**"))
+    assert text.startswith("# Results: the `smoke` profile — ")
+    head = next(line for line in text.splitlines() if "runs** of the `smoke`" in line)
     assert "made between 2026-01-02T03:04:05+00:00 and " in head
     assert "(UTC) on vm (CPU X, 2 cores); " in head
     assert c.runs["unrecorded_budget"] == 0  # the synthetic store has no budget study
     assert f"; {older} experiment runs predate recording their machine and date." in head
     assert f"finished, and 0 of {len(budget_specs('smoke'))} of the budget study." in head
     n5 = len(experiment_specs("table5", "smoke"))
-    section = text.split("### Table 5")[1].split("###")[0]
+    section = text.split("\n**Table 5")[1].split("\n#")[0]
     assert f"**{n5 - 1} of {n5} runs** are finished" in section and "|" not in section
-    t1 = text.split("### Table 1")[1].split("###")[0]
-    assert "| train \\ test mass |" in t1 and "The paper's:" in t1
-    assert "Budget:" not in t1  # no budget study has run in this store
+    t1 = text.split("\n**Table 1")[1].split("\n**Table")[0]
+    assert "| train | ours | 95% interval | n | paper |" in t1 and "| ceiling | " in t1
+    assert "budget:" not in t1  # no budget study has run in this store
     # a finished table whose env's budget is no plateau says so beside its numbers
     unsettled = pd.DataFrame(
         {"settles_within_cap": [False], "plateau_step": [np.nan], "twice_checked": [True]},
         index=["rgsc/Pendulum-v0"],
     )
-    t1 = "\n".join(results_page._table_section(tables.report("table1", c), page, unsettled))
-    assert "- Budget: rgsc/Pendulum-v0's curves do not settle within the budget" in t1
+    notes = results_sections.table_block(tables.report("table1", c), ceiling, unsettled)["notes"]
+    assert "budget: rgsc/Pendulum-v0's curves do not settle within the budget" in notes[-1]
     assert "## Claims" in text and "| 4a′ |" in text
-    assert "## The claims on the paper's own tables" in text
+    assert "The same statistics on the paper's own Tables 1–7" in text
+    assert "[claims.csv](claims.csv)" in text and "[claims_selftest.csv](" in text
+    # the page opens on the claims summary figure, drawn beside it, as is the physics check
+    for stem in ("claims_summary", "physics_check"):
+        for fmt in ("png", "svg"):
+            assert (tmp_path / "fig" / f"{stem}.{fmt}").stat().st_size > 1000
+    first = text.split("\n## ")[0]
+    assert "claims_summary.png)" in first and "runs finished" in first.splitlines()[0]
+    order = ["claims_summary.png", "## What reproduces", "## Claims", "## Our tables",
+             "## Physics check", "## Where the paper", "## Compute", "## Provenance"]  # fmt: skip
+    assert [text.index(h) for h in order] == sorted(text.index(h) for h in order)
     physics = text.split("## Physics check")[1].split("\n## ")[0]
-    assert (
-        "| table | row | column | paper | ceiling | status | random_met | random_not_excluded |"
-        in physics
-    )
+    assert "physics_check.png)" in physics and "[ceiling_check.csv](ceiling_check.csv)" in physics
+    assert "| table | row |" not in physics  # a figure and a link, not the rows
     # the compute table prints counts as whole numbers, measurements to 3 places
     comp = text.split("## Compute")[1].split("\n## ")[0]
     task = compute["oracle_env_steps"].dropna().index[0]
@@ -522,8 +539,8 @@ def test_results_page_shows_unfinished_tables_as_run_counts(tmp_path):
     # a claim on the unfinished table waits, without numbers; one on finished tables does not
     row6b = next(line for line in text.splitlines() if line.startswith("| 6b |"))
     cells = [c.strip() for c in row6b.strip("|").split("|")]
-    assert cells[3] == f"waiting (table5: {n5 - 1} of {n5} runs)"
-    assert cells[4:7] == ["–", "–", "–"]  # ours and its interval
+    assert cells[2] == f"waiting (table5: {n5 - 1} of {n5} runs)"
+    assert cells[3] == "–"  # ours and its interval
     row1a = next(line for line in text.splitlines() if line.startswith("| 1a |"))
     assert "waiting" not in row1a
     ablation = text.split("## K ablation (not in the paper)")[1].split("\n## ")[0]
@@ -539,6 +556,10 @@ def test_results_page_shows_unfinished_tables_as_run_counts(tmp_path):
     done = len(means & store.done_hashes())
     assert f"- {results_page.MEAN_CURRICULA}: {done} of {len(means)} runs" in text
     assert results_page.results_markdown(c, verdicts, compute, ceiling, page) == text
+    # rebuilt, the page and its figures are the same bytes
+    figs = {p.name: p.read_bytes() for p in (tmp_path / "fig").iterdir()}
+    assert results_page.write_results(c, verdicts, compute, ceiling).read_text() == text
+    assert {p.name: p.read_bytes() for p in (tmp_path / "fig").iterdir()} == figs
     # verdicts read off the unfinished table (partial=True) still wait on the page
     partial = claims.check_claims(c, compute=compute, partial=True)
     assert not partial.loc["6b", "verdict"].startswith("waiting")
@@ -553,11 +574,14 @@ def test_results_page_shows_unfinished_tables_as_run_counts(tmp_path):
 def test_results_page_shows_the_mean_curricula_once_drawn(ctx):
     figures.curriculum_means(ctx)
     page = results_page.results_path(ctx)
-    text = "\n".join(results_page._heatmap_section(ctx, page))
-    assert f"### {results_page.MEAN_CURRICULA}" in text
+    _, means = results_page._heatmaps(ctx, page)
+    assert means["title"] == results_page.MEAN_CURRICULA
     fig, table = ctx.figures_dir / "curricula_mean.png", ctx.results_dir / "curricula.csv.gz"
-    assert f"({os.path.relpath(fig, page.parent)})" in text
-    assert f"[curricula.csv.gz]({os.path.relpath(table, page.parent)})" in text
+    assert means["figure"] == os.path.relpath(fig, page.parent)
+    assert means["table"] == {
+        "name": "curricula.csv.gz",
+        "link": os.path.relpath(table, page.parent),
+    }
 
 
 def test_compute_figure_of_a_store_with_no_finished_grid(tmp_path):
@@ -768,7 +792,8 @@ def test_k_ablation_with_a_run_missing_shows_run_counts_only(tmp_path):
 def test_results_page_counts_runs_per_machine_and_unrecorded_budget_runs_apart():
     """The first line says how many runs each machine made, and counts the runs that predate
     recording their machine where they belong: the experiments' and the budget study's."""
-    from rgsc.reporting.results_page import _runs_sentence, _unrecorded
+    from rgsc.reporting.results_sections import runs_sentence as _runs_sentence
+    from rgsc.reporting.results_sections import unrecorded as _unrecorded
 
     prov = {"per_machine": {"vm": 1}, "unrecorded": 0, "unrecorded_budget": 16}
     assert (
