@@ -245,7 +245,10 @@ def page_data(
     prov = provenance(ctx)
     rule = rs.budget_rule(ctx)
     status = status_table(ctx.profile, ctx.store)
-    status = status[["experiment", "done", "total", "hours", "hours_left"]].rename(
+    status = status[["experiment", "done", "total", "hours", "hours_left"]]
+    # the total and the experiments with runs missing; every experiment is in status.csv
+    status = status[(status["done"] < status["total"]) | (status["experiment"] == "total")]
+    status = status.rename(
         columns={"hours": "training hours (1 worker)", "hours_left": "hours left (estimated)"}
     )
     heatmaps, means = _heatmaps(ctx, page)
@@ -255,6 +258,7 @@ def page_data(
         "runs_sentence": rs.runs_sentence(prov, ctx.profile),
         "summary_figure": _figure(ctx, "claims_summary", page),
         "families": rs.family_lines(verdicts),
+        "protocol_reasons": rs.protocol_reasons(verdicts),
         "protocols": rs.protocol_columns(verdicts),
         "n_claims": len(verdicts),
         "tally": rs.tally(verdicts["verdict"]),
@@ -273,6 +277,7 @@ def page_data(
         "means": means,
         "ablation": _ablation(ctx, page),
         "status_table": markdown_table(status, digits=2, index=False),
+        "status_csv": _always(ctx.result_path("status.csv"), page),
         "compute_table": rs.compute_table(compute),
         "budget_cost": _link(ctx.results_dir / "budget_cost.csv", page),
         "budgets": _budgets(ctx, page, rule),

@@ -126,6 +126,11 @@ def tally(values: pd.Series) -> str:
     return ", ".join(parts)
 
 
+def protocol_reasons(verdicts: pd.DataFrame) -> list[str]:
+    """Why a verdict can differ under each re-scored protocol of ``verdicts``."""
+    return [f"*{p}*: {PROTOCOL_REASONS[p]}" for p in protocol_columns(verdicts)]
+
+
 def protocol_columns(verdicts: pd.DataFrame) -> list[str]:
     """The re-scored protocols of ``verdicts`` (``verdict <protocol>`` columns where some
     claim was re-scored)."""
@@ -140,7 +145,7 @@ def protocol_columns(verdicts: pd.DataFrame) -> list[str]:
 
 def family_lines(verdicts: pd.DataFrame) -> list[str]:
     """Per claim family one line: its verdicts under the printed protocol and the re-scored
-    ones, with the reason where they differ."""
+    ones, with the claims whose verdict differs (:func:`protocol_reasons` says why)."""
     ids = verdicts.index.astype(str)
     out = []
     for fam, text in FAMILIES:
@@ -160,7 +165,7 @@ def family_lines(verdicts: pd.DataFrame) -> list[str]:
                 if str(v[cid]).split(" (")[0] != str(rows.loc[cid, "verdict"]).split(" (")[0]
             ]
             if changed:
-                line += f" ({', '.join(changed)}: {PROTOCOL_REASONS[p]})"
+                line += f" ({', '.join(changed)})"
         out.append(line + ".")
     return out
 
@@ -193,7 +198,7 @@ def evidence(claim: pd.Series) -> str:
     ]
     stat = claim.get("statistic")
     text = "; ".join(kept[:2]) if kept else (stat if isinstance(stat, str) else "")
-    return textwrap.shorten(text.removeprefix("effect: "), 90, placeholder=" …")
+    return textwrap.shorten(text.removeprefix("effect: "), 64, placeholder=" …")
 
 
 def claims_table(verdicts: pd.DataFrame) -> str:
