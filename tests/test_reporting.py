@@ -521,14 +521,9 @@ def test_results_page_shows_unfinished_tables_as_run_counts(tmp_path):
     physics = text.split("## Physics check")[1].split("\n## ")[0]
     assert "physics_check.png)" in physics and "[ceiling_check.csv](ceiling_check.csv)" in physics
     assert "| table | row |" not in physics  # a figure and a link, not the rows
-    # the compute table prints counts as whole numbers, measurements to 3 places
+    # compute: its numbers are a link away (compute.csv), the figure beside it once drawn
     comp = text.split("## Compute")[1].split("\n## ")[0]
-    task = compute["oracle_env_steps"].dropna().index[0]
-    row = next(line for line in comp.splitlines() if line.startswith(f"| {task} |"))
-    cells = [c.strip() for c in row.strip("|").split("|")]
-    assert cells[1] == f"{int(compute.loc[task, 'oracle_env_steps']):,}"
-    assert cells[-1] == str(int(compute.loc[task, "n_trials"]))
-    assert cells[4] == f"{compute.loc[task, 'steps_ratio']:.3f}"
+    assert "[compute.csv](compute.csv)" in comp and "| total |" in comp
     # every pendulum cell above the ceiling says how often a random draw of starts reaches it
     pend = ceiling[ceiling["table"].isin(["table1", "table3", "table6"])]
     assert len(pend) and pend["random_met"].between(0, 1).all()

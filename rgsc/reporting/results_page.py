@@ -202,9 +202,7 @@ def _heatmaps(ctx: ReportContext, page: Path) -> tuple[list[dict], dict | None]:
     n = len(specs & done)
     means = {"title": MEAN_CURRICULA, "done": n, "total": len(specs),
              "figure": _figure(ctx, "curricula_mean", page) if n == len(specs) else None,
-             "table": _link(ctx.result_path("curricula.csv.gz"), page)}  # fmt: skip
-    if means["table"] is None:
-        means["figure"] = None
+             "table": _always(ctx.result_path("curricula.csv.gz"), page)}  # fmt: skip
     return out, means
 
 
@@ -278,7 +276,8 @@ def page_data(
         "ablation": _ablation(ctx, page),
         "status_table": markdown_table(status, digits=2, index=False),
         "status_csv": _always(ctx.result_path("status.csv"), page),
-        "compute_table": rs.compute_table(compute),
+        "compute_figure": _figure(ctx, "compute", page),
+        "compute_csv": _always(ctx.result_path("compute.csv"), page),
         "budget_cost": _link(ctx.results_dir / "budget_cost.csv", page),
         "budgets": _budgets(ctx, page, rule),
     }

@@ -198,7 +198,7 @@ def evidence(claim: pd.Series) -> str:
     ]
     stat = claim.get("statistic")
     text = "; ".join(kept[:2]) if kept else (stat if isinstance(stat, str) else "")
-    return textwrap.shorten(text.removeprefix("effect: "), 64, placeholder=" …")
+    return textwrap.shorten(text.removeprefix("effect: "), 56, placeholder=" …")
 
 
 def claims_table(verdicts: pd.DataFrame) -> str:
@@ -449,25 +449,6 @@ def budget_table(ctx: ReportContext, rule: pd.DataFrame) -> str:
             )  # fmt: skip
         rows.append(row)
     return markdown_table(pd.DataFrame(rows), index=False)
-
-
-#: The compute table's count columns (whole numbers, no decimals).
-COUNT_COLUMNS = {"oracle_env_steps", "rgsc_env_steps", "rgsc_eval_env_steps", "n_trials"}
-COMPUTE_COLUMNS = ["oracle_env_steps", "rgsc_env_steps", "rgsc_eval_env_steps", "steps_ratio",
-                   "steps_ratio_ci_low", "steps_ratio_ci_high", "seconds_on", "oracle_train_s",
-                   "rgsc_s", "rgsc_curriculum_eval_s", "ratio", "ratio_ci_low", "ratio_ci_high",
-                   "overhead_s", "n_trials"]  # fmt: skip
-
-
-def compute_table(compute: pd.DataFrame) -> str | None:
-    """One RGSC run against the oracle's grid per task (``compute.csv``), as Markdown."""
-    have = [c for c in COMPUTE_COLUMNS if c in compute.columns]
-    if not have:
-        return None
-    shown = compute[have].copy()
-    for c in COUNT_COLUMNS.intersection(have):  # counts, not measurements: no decimals
-        shown[c] = [_int(v, "–") for v in shown[c]]
-    return markdown_table(shown, digits=3)
 
 
 def rel(path: Path, page: Path) -> str:
