@@ -173,11 +173,14 @@ def _groups(ctx, reports, ceiling, rule, page) -> list[dict]:
             if name in reports:
                 block = rs.table_block(reports[name], ceiling, rule)
                 tables.append({**block, "links": _table_links(reports[name], page)})
-        learner = []
+        learner, dead = [], {}
         path = ctx.result_path("learner_check.csv")
         if "table7" in names and path.is_file():
             learner = rs.learner_check_parts(pd.read_csv(path))
-        out.append({"title": title, "tables": tables, "learner": learner})
+        counts, t4 = ctx.result_path("dead_runs.csv"), ctx.result_path("dead_runs_table4.csv")
+        if "table7" in names and counts.is_file() and t4.is_file():
+            dead = rs.dead_run_parts(pd.read_csv(counts), pd.read_csv(t4))
+        out.append({"title": title, "tables": tables, "learner": learner, "dead": dead})
     return out
 
 

@@ -308,6 +308,21 @@ def learner_check_parts(frame: pd.DataFrame) -> list[str]:
     return parts
 
 
+def dead_run_parts(counts: pd.DataFrame, table4: pd.DataFrame) -> dict[str, list[str]]:
+    """``dead_runs.csv`` (dead runs per table and method) and ``dead_runs_table4.csv`` (Table
+    4's averages with every run and without the dead ones), as phrases."""
+    dead = [
+        f"{'the grid (Table 7)' if r.table == 'table7' else r.method} {int(r.dead)} of {int(r.runs)}"
+        for r in counts.itertuples(index=False)
+    ]
+    avg = table4[table4["test"] == "Avg"].set_index("runs")
+    methods = [c for c in avg.columns if c not in ("test", "runs")]
+    moved = []
+    if {"all", "without dead"} <= set(avg.index):
+        moved = [f"{m} {avg.at['all', m]:.2f} → {avg.at['without dead', m]:.2f}" for m in methods]
+    return {"dead": dead, "table4": moved}
+
+
 def protocol_tables(ctx: ReportContext) -> list[str]:
     """Table 1's row averages and Table 3's method averages under each protocol
     (``protocol_table1.csv``, ``protocol_table3.csv``, notebook 14) as Markdown tables."""
