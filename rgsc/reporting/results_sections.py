@@ -311,8 +311,9 @@ def learner_check_parts(frame: pd.DataFrame) -> list[str]:
 def dead_run_parts(counts: pd.DataFrame, table4: pd.DataFrame) -> dict[str, list[str]]:
     """``dead_runs.csv`` (dead runs per table and method) and ``dead_runs_table4.csv`` (Table
     4's averages with every run and without the dead ones), as phrases."""
+    name = {"table7": "the grid (Table 7)"}
     dead = [
-        f"{'the grid (Table 7)' if r.table == 'table7' else r.method} {int(r.dead)} of {int(r.runs)}"
+        f"{name.get(r.table, r.method)} {int(r.dead)} of {int(r.runs)}"
         for r in counts.itertuples(index=False)
     ]
     avg = table4[table4["test"] == "Avg"].set_index("runs")
