@@ -122,6 +122,7 @@ def test_the_study_runs_and_reads_back(tmp_path):
     )
     study = budget_specs("smoke")
     assert run_sweep(study, store=ctx.store, progress=False, workers=2).ok
+    ctx.store.refresh()  # the sweep's workers wrote the runs: the context has not seen them
     frame = budgets.budget_frame(ctx)
     assert set(frame["env_id"]) == {s.env_id for s in study}
     cart = frame[frame["env_id"] == "rgsc/CartPoleContinuous-v0"]
