@@ -252,6 +252,7 @@ def test_claims_on_an_unfinished_table_wait_in_every_output(tmp_path):
     assert not before["verdict"].str.startswith("waiting").any()
     specs = experiment_specs("table7", "smoke")
     (store.run_dir(specs[0]) / "DONE").unlink()
+    ctx.store.refresh()  # a report context reads its store once
     after = claims.check_claims(ctx)
     n7, n4 = len(specs), len(experiment_specs("table4", "smoke"))
     waiting = after["verdict"].str.startswith("waiting")

@@ -377,6 +377,7 @@ def test_compute_sets_seconds_against_each_other_only_on_one_machine(tmp_path):
         _amend_timings(store, spec, machine="cpu A", train_s=10.0)
     for spec in rgsc:
         _amend_timings(store, spec, machine="cpu B", train_s=1000.0)
+    c.store.refresh()  # a report context reads its store once; these records changed since
     row = claims.compute_cost(c).loc["pendulum"]
     assert pd.isna(row.get("ratio", np.nan)) and row["steps_ratio"] < 1
     claim = next(v for v in claims.compute_claims(claims.compute_cost(c)) if v.id == "7a")
@@ -388,6 +389,7 @@ def test_compute_sets_seconds_against_each_other_only_on_one_machine(tmp_path):
     figures.compute_figure(claims.compute_cost(c), c)  # draws the steps, says why not seconds
 
     _amend_timings(store, rgsc[0], machine="cpu A", train_s=1000.0)  # 1 of 2 RGSC runs on A
+    c.store.refresh()
     row = claims.compute_cost(c).loc["pendulum"]
     assert row["seconds_on"] == "cpu A"
     assert row["rgsc_s"] == pytest.approx(1001.0)  # the cpu-B run is left out
@@ -563,6 +565,7 @@ def test_results_page_shows_unfinished_tables_as_run_counts(tmp_path):
     assert results_page.results_markdown(c, partial, compute, ceiling, page) == text
     # a K = 1 run missing: the section counts runs and shows no numbers
     (store.run_dir(experiment_specs("ablation_k", "smoke")[-1]) / "DONE").unlink()
+    c.store.refresh()  # a report context reads its store once
     ablation = results_page.results_markdown(c, verdicts, compute, ceiling, page)
     ablation = ablation.split("## K ablation (not in the paper)")[1].split("\n## ")[0]
     assert "numbers appear when all are" in ablation and "|" not in ablation
