@@ -60,6 +60,13 @@ def output_dirs(profile: str) -> dict[str, Path]:
     }
 
 
+def cache_dir() -> Path:
+    """Results computed from code alone, reused across notebook kernels (the reference
+    controllers' ceilings): ``$RGSC_CACHE`` if set, else ``build/cache``. Never committed;
+    each entry's name holds a fingerprint of the code and machine that made it."""
+    return Path(os.environ.get("RGSC_CACHE", BUILD / "cache")).expanduser()
+
+
 def extensions_dir() -> Path:
     """Compiled C++ extensions (:mod:`rgsc.agents.native`): ``$RGSC_EXT_DIR`` if set, else
     ``$XDG_CACHE_HOME/rgsc/extensions`` (``~/.cache/rgsc/extensions``)."""

@@ -871,3 +871,27 @@ def test_a_report_lists_the_finished_runs_once_and_reads_each_file_once(tmp_path
     status_table("smoke", c.store)
     assert len(listings) == 1 and not hashed
     assert reads and len(reads) == len(set(reads)), "a record file was read twice"
+
+
+def test_reference_ceilings_are_computed_once_per_code_version(tmp_path, monkeypatch):
+    """A second kernel reads the first one's ceiling to the bit; other code is another entry."""
+    from rgsc.reporting import ceilings
+
+    monkeypatch.setenv("RGSC_CACHE", str(tmp_path))
+    args = ("rgsc/CartPoleContinuous-v0", ((("cart_mass", 1.0), ("pole_mass", 1.0)),), 2)
+    ceilings._ceiling_cached.cache_clear()
+    first = ceilings._ceiling_cached(*args)
+    assert len(list(tmp_path.rglob("*.json"))) == 1
+
+    def no_rollouts(*a, **k):
+        raise AssertionError("the cached ceiling was recomputed")
+
+    monkeypatch.setattr(ceilings, "ceiling_rows", no_rollouts)
+    ceilings._ceiling_cached.cache_clear()
+    assert ceilings._ceiling_cached(*args) == first
+
+    monkeypatch.setattr(ceilings, "code_fingerprint", lambda: "other code")
+    ceilings._ceiling_cached.cache_clear()
+    with pytest.raises(AssertionError, match="recomputed"):
+        ceilings._ceiling_cached(*args)
+    ceilings._ceiling_cached.cache_clear()
