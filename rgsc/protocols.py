@@ -35,7 +35,9 @@ from typing import Literal, NamedTuple
 
 import numpy as np
 
+from rgsc.envs.cartpole import X_THRESHOLD
 from rgsc.evaluation import (
+    CARTPOLE_STEPS,
     N_EPISODES,
     PENDULUM_ENVS,
     PENDULUM_EPISODE_STEPS,
@@ -499,6 +501,17 @@ def tail_median_length(lengths: Sequence[float], tail: float = DEAD_TAIL) -> flo
         raise ValueError("no training episodes")
     k = max(1, math.ceil(tail * v.size))
     return float(np.median(v[-k:]))
+
+
+def cartpole_episode_ends(lengths: np.ndarray, obs: np.ndarray) -> np.ndarray:
+    """How cart-pole test episodes ended, from a rollout's ``lengths`` and ``obs``: ``survived``
+    (all :data:`~rgsc.evaluation.CARTPOLE_STEPS` steps), ``track`` (the cart left the track)
+    or ``pole`` (the pole fell)."""
+    lengths = np.asarray(lengths)
+    last = np.asarray(obs)[np.arange(len(lengths)), lengths]
+    survived = lengths >= CARTPOLE_STEPS
+    track = ~survived & (np.abs(last[:, 0]) > X_THRESHOLD)
+    return np.where(survived, "survived", np.where(track, "track", "pole"))
 
 
 def dead_run(lengths: Sequence[float], saturated: float) -> bool:

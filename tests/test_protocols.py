@@ -397,3 +397,16 @@ def test_cross_fitted_oracle_ties_and_missing_trials():
     assert pr.cross_fitted_oracle(np.array([[np.nan, 1.0]])).chosen == ((), ())
     with pytest.raises(ValueError, match="2 seeds"):
         pr.cross_fitted_oracle(np.ones((3, 1)))
+
+
+def test_cartpole_episode_ends_from_lengths_and_last_states():
+    """Survived: every step; track: the cart's last position beyond the track; else the pole."""
+    from rgsc.envs.cartpole import X_THRESHOLD
+    from rgsc.evaluation import CARTPOLE_STEPS
+
+    lengths = np.array([CARTPOLE_STEPS, 10, 12])
+    obs = np.zeros((3, CARTPOLE_STEPS + 1, 4), dtype=np.float32)
+    obs[1, 10, 0] = -(X_THRESHOLD + 0.01)  # the cart left the track
+    obs[2, 12, 2] = 0.3  # the pole fell, the cart on the track
+    obs[0, CARTPOLE_STEPS, 0] = X_THRESHOLD + 1  # ended by the time limit: survived
+    assert pr.cartpole_episode_ends(lengths, obs).tolist() == ["survived", "track", "pole"]

@@ -16,13 +16,13 @@ oracle row is chosen on the grid's own runs in each version (the best row averag
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 import pandas as pd
 
 from rgsc import protocols as pr
 from rgsc.agents.policy import has_policy, load_policy, torch_threads
-from rgsc.envs.cartpole import X_THRESHOLD
 from rgsc.evaluation import CARTPOLE_STEPS, N_EPISODES, eval_seeds
 from rgsc.experiments.profiles import column_of, experiment_specs, get_experiment
 from rgsc.experiments.results import collect, grid_table, method_table
@@ -65,12 +65,8 @@ def _episodes(specs: list[RunSpec], ctx: ReportContext) -> pd.DataFrame:
         rows_each = [len(s.test_settings) * N_EPISODES for s in chunk]
         ro = rollout(StackedPolicy(policies, rows_each), pr.CARTPOLE, physics, seeds,
                      max_steps=CARTPOLE_STEPS)  # fmt: skip
-        lengths = ro.lengths
-        last = ro.obs[np.arange(len(lengths)), lengths]
-        survived = lengths >= CARTPOLE_STEPS
-        track = ~survived & (np.abs(last[:, 0]) > X_THRESHOLD)
-        end = np.where(survived, "survived", np.where(track, "track", "pole"))
-        for (h, test, j), e, n in zip(owners, end, lengths, strict=True):
+        end = pr.cartpole_episode_ends(ro.lengths, ro.obs)
+        for (h, test, j), e, n in zip(owners, end, ro.lengths, strict=True):
             rows.append((h, test, j, str(e), int(n)))
     return pd.DataFrame(rows, columns=EPISODE_COLUMNS)
 
@@ -138,7 +134,7 @@ class DeadRuns:
         ``eval.csv``, per run and test setting; ``match`` must be True everywhere."""
         ok = self.episodes.assign(s=self.episodes["end"] == "survived")
         mine = ok.groupby(["hash", "test"])["s"].all().astype(float).rename("rerolled")
-        df = collect(METHODS, self.ctx.profile, self.ctx.store)
+        df = self._collected[0]
         df = df[df["metric"] == "success"].drop_duplicates(["hash", "test"])
         theirs = df.set_index(["hash", "test"])["value"].rename("eval_csv")
         out = pd.concat([mine, theirs], axis=1, join="inner").reset_index()
@@ -150,9 +146,16 @@ class DeadRuns:
         no actor, quick, has only the first)."""
         return [("all", False)] + ([("without dead", True)] if len(self.runs) else [])
 
+    @cached_property
+    def _collected(self) -> tuple[pd.DataFrame, pd.DataFrame]:
+        """Table 4's and Table 7's evaluation rows, read once for every version and table."""
+        return (
+            collect(METHODS, self.ctx.profile, self.ctx.store),
+            collect(GRID, self.ctx.profile, self.ctx.store),
+        )
+
     def _eval(self, live: bool) -> tuple[pd.DataFrame, pd.DataFrame]:
-        df = collect(METHODS, self.ctx.profile, self.ctx.store)
-        grid_df = collect(GRID, self.ctx.profile, self.ctx.store)
+        df, grid_df = self._collected
         if live:
             dead = set(self.runs.loc[self.runs["dead"], "hash"])
             df, grid_df = df[~df["hash"].isin(dead)], grid_df[~grid_df["hash"].isin(dead)]

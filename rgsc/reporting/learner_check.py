@@ -29,7 +29,6 @@ import numpy as np
 import pandas as pd
 
 from rgsc.agents.policy import torch_threads
-from rgsc.envs.cartpole import X_THRESHOLD
 from rgsc.evaluation import CARTPOLE_STEPS, N_EPISODES, eval_seeds
 from rgsc.experiments.profiles import (
     LEARNER_ARMS,
@@ -50,19 +49,17 @@ ARM_TITLES = {a.name: a.title for a in LEARNER_ARMS}
 def episode_ends(policy: Any, test_settings: list[dict[str, float]]) -> dict[str, float]:
     """How the protocol's test episodes end: fractions ``survived``, ``ends_track`` (the cart
     left the track) and ``ends_pole`` (the pole fell), over every setting × start."""
+    from rgsc.protocols import cartpole_episode_ends
     from rgsc.rollout import rollout
 
     physics = [dict(s) for s in test_settings for _ in range(N_EPISODES)]
     seeds = eval_seeds(N_EPISODES) * len(test_settings)
     ro = rollout(policy, LEARNER_CHECK_ENV, physics, seeds, max_steps=CARTPOLE_STEPS)
-    lengths = ro.lengths
-    last = ro.obs[np.arange(len(lengths)), lengths]
-    survived = lengths >= CARTPOLE_STEPS
-    track = ~survived & (np.abs(last[:, 0]) > X_THRESHOLD)
+    end = cartpole_episode_ends(ro.lengths, ro.obs)
     return {
-        "survived": float(survived.mean()),
-        "ends_track": float(track.mean()),
-        "ends_pole": float((~survived & ~track).mean()),
+        "survived": float((end == "survived").mean()),
+        "ends_track": float((end == "track").mean()),
+        "ends_pole": float((end == "pole").mean()),
     }
 
 
