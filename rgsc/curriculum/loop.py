@@ -219,7 +219,9 @@ def make_curriculum(
     )
 
 
-def _check_positive_int(name: str, value: Any) -> int:
+def check_positive_int(name: str, value: Any) -> int:
+    """``value`` as an int when it is an integer >= 1 (not a bool), else a ValueError naming
+    ``name`` and the value."""
     if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < 1:
         raise ValueError(f"{name} must be an integer >= 1, got {value!r}")
     return int(value)
@@ -268,7 +270,7 @@ def train_with_curriculum(
     if method not in METHODS:
         raise ValueError(f"unknown method {method!r} (known: {', '.join(METHODS)})")
     if budget_steps is not None and budget_steps != 0:
-        steps_budget = _check_positive_int("budget_steps", budget_steps)
+        steps_budget = check_positive_int("budget_steps", budget_steps)
         if budget_episodes:
             raise ValueError(
                 f"a budget counts episodes or env steps, not both: got budget_episodes="
@@ -277,9 +279,9 @@ def train_with_curriculum(
         budget = 0
     else:
         steps_budget = 0
-        budget = _check_positive_int("budget_episodes", budget_episodes)
-    K = _check_positive_int("K", K)
-    per_step = _check_positive_int("episodes_per_step", episodes_per_step)
+        budget = check_positive_int("budget_episodes", budget_episodes)
+    K = check_positive_int("K", K)
+    per_step = check_positive_int("episodes_per_step", episodes_per_step)
     wants_feedback = method in BANDIT_METHODS
     if bool(getattr(curriculum, "uses_feedback", False)) != wants_feedback:
         kind = "a bandit curriculum" if wants_feedback else "a curriculum that takes no feedback"
