@@ -349,6 +349,11 @@ def rescore(
                     stale = mine["draws"].astype(str).str.len() != n
                     frame = frame.drop(index=mine.index[stale])
                     mine = mine[~stale]
+                    if stale.any() and len(cost_frame):  # their cost goes with them
+                        old = cost_frame["env_id"].eq(env_id) & cost_frame["part"].str.contains(
+                            "independent starts (", regex=False
+                        )
+                        cost_frame = cost_frame[~old].reset_index(drop=True)
                 have = set(mine["run"])
                 todo = [s for s in env_runs if s.hash not in have]
                 cost: list[dict] = []
