@@ -181,3 +181,16 @@ def test_printed_reproduces_a_committed_paper_run():
         ev = store.load_eval(spec)
         ev = ev[ev["metric"] == "success"]
         assert [got.score[float(m)] for m in ev["test_mass"]] == list(ev["value"])
+
+
+def test_rescoring_independent_starts_drops_only_that_engines_old_cost():
+    cost = pd.DataFrame({
+        "env_id": [pr.GYM, pr.GYM, pr.GYM, pr.PYMUNK],
+        "part": ["shared starts, T grid", "independent starts (10 draws)",
+                 "ceiling, independent starts (10 draws)", "independent starts (10 draws)"],
+    })  # fmt: skip
+    kept = pt._without_independent_cost(cost, pr.GYM)
+    assert kept.values.tolist() == [
+        [pr.GYM, "shared starts, T grid"], [pr.PYMUNK, "independent starts (10 draws)"]
+    ]  # fmt: skip
+    assert pt._without_independent_cost(pd.DataFrame(), pr.GYM).empty

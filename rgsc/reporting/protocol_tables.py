@@ -278,6 +278,14 @@ def _ceiling_independent(
     return rows
 
 
+def _without_independent_cost(cost: pd.DataFrame, env_id: str) -> pd.DataFrame:
+    """``cost`` without ``env_id``'s rows of independent starts (actors' and ceiling's)."""
+    if not len(cost):
+        return cost
+    old = cost["env_id"].eq(env_id) & cost["part"].str.contains("independent starts (", regex=False)
+    return cost[~old].reset_index(drop=True)
+
+
 def _cost(env_id: str, part: str, policies: int, episodes: int, steps: int, t0: float) -> dict:
     return {
         "env_id": env_id,
@@ -349,11 +357,8 @@ def rescore(
                     stale = mine["draws"].astype(str).str.len() != n
                     frame = frame.drop(index=mine.index[stale])
                     mine = mine[~stale]
-                    if stale.any() and len(cost_frame):  # their cost goes with them
-                        old = cost_frame["env_id"].eq(env_id) & cost_frame["part"].str.contains(
-                            "independent starts (", regex=False
-                        )
-                        cost_frame = cost_frame[~old].reset_index(drop=True)
+                    if stale.any():  # their cost goes with them
+                        cost_frame = _without_independent_cost(cost_frame, env_id)
                 have = set(mine["run"])
                 todo = [s for s in env_runs if s.hash not in have]
                 cost: list[dict] = []
