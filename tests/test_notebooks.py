@@ -475,10 +475,16 @@ def test_the_smoke_reports_read_in_a_browser(smoke_pipeline):
     broken local link, nothing wider than the window outside a scroll box, not blank."""
     pages = ("index.html", "01_table1_gym_pendulum.html", "09_summary.html")  # 09: wide tables
     with browser() as drv:
-        checks = [check_page(drv, smoke_pipeline.reports / p) for p in pages]
+        checks = [check_page(drv, smoke_pipeline.reports / pages[0])]
+        first = drv.execute_script(
+            "const i = document.images[0]; return [i.getAttribute('src'), i.naturalWidth];"
+        )
+        checks += [check_page(drv, smoke_pipeline.reports / p) for p in pages[1:]]
     save_screenshots(checks)
     assert [p for c in checks for p in c.problems] == []
     assert checks[0].images >= 3  # RESULTS.md's heatmaps and table figures
+    # the landing page opens on the claims summary figure, drawn and loaded
+    assert first[0].endswith("claims_summary.png") and first[1] > 0
 
 
 @pytest.mark.slow
