@@ -32,6 +32,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
+from rgsc.checks import check_choice, check_fraction, check_int
 from rgsc.envs import ENVS
 from rgsc.names import setting_label
 from rgsc.rollout import Policy, rollout
@@ -94,8 +95,7 @@ class PendulumEval(NamedTuple):
 
 def max_deviation_deg(angles: np.ndarray, window: int) -> np.ndarray:
     """Max |angle| in degrees over the last ``window`` steps of each row of ``angles`` (n, T)."""
-    if not 1 <= window <= angles.shape[-1]:
-        raise ValueError(f"window must be in 1..{angles.shape[-1]}, got {window!r}")
+    check_int("window", window, at_least=1, at_most=angles.shape[-1])
     return np.degrees(np.abs(angles[..., -window:]).max(axis=-1))
 
 
@@ -109,8 +109,7 @@ def pendulum_success(
     window: int = WINDOW,
 ) -> PendulumEval:
     """Table 1's protocol for one trained policy (one trial)."""
-    if engine not in PENDULUM_ENVS:
-        raise ValueError(f"unknown pendulum engine {engine!r} (known: gym, pymunk)")
+    check_choice("pendulum engine", engine, PENDULUM_ENVS)
     masses = [float(m) for m in test_masses]
     physics, seeds = _grid([{"mass": m} for m in masses], n_episodes)
     ro = rollout(policy, PENDULUM_ENVS[engine], physics, seeds)
@@ -142,8 +141,7 @@ def cartpole_success(
     steps: int = CARTPOLE_STEPS,
 ) -> CartPoleEval:
     """CartPole protocol for one trial: survive all ``steps`` in ≥ ``min_fraction`` of episodes."""
-    if not 0.0 < min_fraction <= 1.0:
-        raise ValueError(f"min_fraction must be in (0, 1], got {min_fraction!r}")
+    check_fraction("min_fraction", min_fraction, low_open=True)
     settings = [dict(s) for s in test_settings]
     physics, seeds = _grid(settings, n_episodes)
     ro = rollout(policy, "rgsc/CartPoleContinuous-v0", physics, seeds, max_steps=steps)

@@ -22,6 +22,7 @@ import pandas as pd
 from tqdm.auto import tqdm
 
 from rgsc.agents import DDPG, DDPGConfig
+from rgsc.checks import check_int
 from rgsc.curriculum import CurriculumResult, FixedCurriculum, train_with_curriculum
 from rgsc.curriculum.loop import setting_label
 from rgsc.evaluation import evaluate, tidy_eval_rows
@@ -49,10 +50,9 @@ def train(
     ``stop_when()`` may end training early; ``progress`` is a tqdm-like bar in env steps.
     Returns the agent and the loop's result (``result.curve``: one row per episode).
     """
-    if isinstance(total_steps, bool) or not isinstance(total_steps, int) or total_steps < 1:
-        raise ValueError(f"total_steps must be an integer >= 1, got {total_steps!r}")
-    if eval_every is not None and (isinstance(eval_every, bool) or eval_every < 0):
-        raise ValueError(f"eval_every must be None or an integer >= 0, got {eval_every!r}")
+    check_int("total_steps", total_steps, at_least=1)
+    if eval_every is not None:
+        check_int("eval_every", eval_every, at_least=0)
     agent = DDPG.for_env(env_id, config or DDPGConfig(), seed=seed)
     result = train_with_curriculum(
         agent,

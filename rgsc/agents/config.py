@@ -8,7 +8,6 @@ a field is never renamed: either would orphan stored runs.
 from __future__ import annotations
 
 import dataclasses
-import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
@@ -16,30 +15,14 @@ from typing import Any
 import numpy as np
 import torch
 
+from rgsc.checks import check_choice, check_fraction, check_int, check_nonnegative, check_positive
+
 NOISE_KINDS = ("ou", "gaussian", "none")
 GRAD_KINDS = ("manual", "autograd")
 
 
 def _bad(name: str, value: Any, why: str) -> ValueError:
     return ValueError(f"DDPGConfig.{name} {why}, got {value!r}")
-
-
-def _check_float(name: str, value: Any, lo: float, hi: float, lo_open: bool, hi_open: bool):
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise _bad(name, value, "must be a number")
-    v = float(value)
-    ok = math.isfinite(v) and (v > lo if lo_open else v >= lo) and (v < hi if hi_open else v <= hi)
-    if not ok:
-        lb = "(" if lo_open else "["
-        rb = ")" if hi_open else "]"
-        raise _bad(name, value, f"must be in {lb}{lo}, {hi}{rb}")
-
-
-def _check_int(name: str, value: Any, lo: int) -> None:
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
-        raise _bad(name, value, "must be an integer")
-    if value < lo:
-        raise _bad(name, value, f"must be >= {lo}")
 
 
 @dataclass
@@ -103,12 +86,12 @@ class DDPGConfig:
     def __post_init__(self) -> None:
         if isinstance(self.hidden_sizes, list):
             self.hidden_sizes = tuple(self.hidden_sizes)
-        _check_float("actor_lr", self.actor_lr, 0.0, math.inf, True, True)
-        _check_float("critic_lr", self.critic_lr, 0.0, math.inf, True, True)
-        _check_float("gamma", self.gamma, 0.0, 1.0, False, False)
-        _check_float("tau", self.tau, 0.0, 1.0, True, False)
-        _check_int("batch_size", self.batch_size, 1)
-        _check_int("buffer_size", self.buffer_size, 1)
+        check_positive("DDPGConfig.actor_lr", self.actor_lr)
+        check_positive("DDPGConfig.critic_lr", self.critic_lr)
+        check_fraction("DDPGConfig.gamma", self.gamma)
+        check_fraction("DDPGConfig.tau", self.tau, low_open=True)
+        check_int("DDPGConfig.batch_size", self.batch_size, at_least=1)
+        check_int("DDPGConfig.buffer_size", self.buffer_size, at_least=1)
         hs = self.hidden_sizes
         if (
             not isinstance(hs, tuple)
@@ -117,22 +100,21 @@ class DDPGConfig:
             or any(h < 1 for h in hs)
         ):
             raise _bad("hidden_sizes", hs, "must be a tuple of at least 2 positive integers")
-        if self.noise not in NOISE_KINDS:
-            raise _bad("noise", self.noise, f"must be one of {NOISE_KINDS}")
-        _check_float("ou_theta", self.ou_theta, 0.0, math.inf, False, True)
-        _check_float("ou_sigma", self.ou_sigma, 0.0, math.inf, False, True)
-        _check_float("ou_dt", self.ou_dt, 0.0, math.inf, True, True)
-        _check_float("gaussian_sigma", self.gaussian_sigma, 0.0, math.inf, False, True)
+        check_choice("DDPGConfig.noise", self.noise, NOISE_KINDS)
+        check_nonnegative("DDPGConfig.ou_theta", self.ou_theta)
+        check_nonnegative("DDPGConfig.ou_sigma", self.ou_sigma)
+        check_positive("DDPGConfig.ou_dt", self.ou_dt)
+        check_nonnegative("DDPGConfig.gaussian_sigma", self.gaussian_sigma)
         for name in ("noise_relative", "prioritized"):
             if not isinstance(getattr(self, name), bool):
                 raise _bad(name, getattr(self, name), "must be a bool")
-        _check_int("learning_starts", self.learning_starts, 1)
-        _check_int("updates_per_step", self.updates_per_step, 0)
-        _check_float("critic_weight_decay", self.critic_weight_decay, 0.0, math.inf, False, True)
-        _check_float("per_alpha", self.per_alpha, 0.0, math.inf, False, True)
-        _check_float("per_beta0", self.per_beta0, 0.0, 1.0, False, False)
-        _check_int("per_beta_steps", self.per_beta_steps, 1)
-        _check_float("per_eps", self.per_eps, 0.0, math.inf, True, True)
+        check_int("DDPGConfig.learning_starts", self.learning_starts, at_least=1)
+        check_int("DDPGConfig.updates_per_step", self.updates_per_step, at_least=0)
+        check_nonnegative("DDPGConfig.critic_weight_decay", self.critic_weight_decay)
+        check_nonnegative("DDPGConfig.per_alpha", self.per_alpha)
+        check_fraction("DDPGConfig.per_beta0", self.per_beta0)
+        check_int("DDPGConfig.per_beta_steps", self.per_beta_steps, at_least=1)
+        check_positive("DDPGConfig.per_eps", self.per_eps)
         if not isinstance(self.device, str):
             raise _bad("device", self.device, "must be a string")
         if self.device != "auto":
@@ -140,9 +122,8 @@ class DDPGConfig:
                 torch.device(self.device)
             except (RuntimeError, TypeError, ValueError):
                 raise _bad("device", self.device, "must be 'auto' or a torch device") from None
-        _check_int("torch_threads", self.torch_threads, 1)
-        if self.grad not in GRAD_KINDS:
-            raise _bad("grad", self.grad, f"must be one of {GRAD_KINDS}")
+        check_int("DDPGConfig.torch_threads", self.torch_threads, at_least=1)
+        check_choice("DDPGConfig.grad", self.grad, GRAD_KINDS)
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-friendly dict (tuples become lists)."""

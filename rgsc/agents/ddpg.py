@@ -36,6 +36,7 @@ from rgsc.agents.noise import make_noise
 from rgsc.agents.optim import FastAdam
 from rgsc.agents.policy import Policy, save_policy
 from rgsc.agents.replay import Batch, PrioritizedReplayBuffer, ReplayBuffer
+from rgsc.checks import check_int
 
 
 class TrainResult(NamedTuple):
@@ -89,10 +90,8 @@ class DDPG:
     ):
         if not isinstance(config, DDPGConfig):
             raise TypeError(f"config must be a DDPGConfig, got {type(config).__name__}")
-        if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
-            raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
         self.config = config
-        self.seed = int(seed)
+        self.seed = check_int("seed", seed, at_least=0)
         self.obs_dim = int(obs_dim)
         self.act_dim = int(act_dim)
         high = np.asarray(action_high, dtype=np.float32).reshape(self.act_dim)
@@ -307,10 +306,7 @@ class DDPG:
         episode start. ``progress``: optional tqdm-like bar, ``update(1)`` per episode with
         the return as postfix.
         """
-        if isinstance(n_episodes, bool) or not isinstance(n_episodes, (int, np.integer)):
-            raise ValueError(f"n_episodes must be an integer, got {n_episodes!r}")
-        if n_episodes < 0:
-            raise ValueError(f"n_episodes must be >= 0, got {n_episodes!r}")
+        check_int("n_episodes", n_episodes, at_least=0)
         if seeds is not None and len(seeds) != n_episodes:
             raise ValueError(f"got {len(seeds)} seeds for {n_episodes} episodes")
         c = self.config

@@ -47,6 +47,7 @@ import torch
 from rgsc.agents.networks import Actor, Critic
 from rgsc.agents.optim import AdamState
 from rgsc.agents.replay import Batch
+from rgsc.checks import check_choice
 from rgsc.paths import extensions_dir
 
 SOURCE = Path(__file__).with_name("native_update.cpp")
@@ -57,9 +58,7 @@ MODES = ("auto", "0", "1")
 def mode() -> str:
     """``RGSC_NATIVE``'s value (``auto`` when unset); an unknown value is an error."""
     value = os.environ.get("RGSC_NATIVE", "auto").strip().lower() or "auto"
-    if value not in MODES:
-        raise ValueError(f"RGSC_NATIVE must be one of {', '.join(MODES)}; got {value!r}")
-    return value
+    return check_choice("RGSC_NATIVE", value, MODES)
 
 
 def module_name() -> str:

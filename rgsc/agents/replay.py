@@ -18,6 +18,8 @@ from typing import Any, NamedTuple
 import numpy as np
 import torch
 
+from rgsc.checks import check_fraction
+
 
 class Batch(NamedTuple):
     """A sampled minibatch; every field is a tensor on the buffer's device."""
@@ -375,8 +377,7 @@ class PrioritizedReplayBuffer(ReplayBuffer):
         """A stratified proportional minibatch with importance weights for exponent ``beta``."""
         if self.size == 0:
             raise ValueError("cannot sample from an empty replay buffer")
-        if not 0.0 <= beta <= 1.0:
-            raise ValueError(f"beta must be in [0, 1], got {beta!r}")
+        check_fraction("beta", beta)
         if batch_size != self._stage_size:
             self._stage(int(batch_size))
         total = self.sum_tree.total()

@@ -25,10 +25,10 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Any
 
+from rgsc.checks import check_positive
 from rgsc.controllers.ball_push import BallPushController
 from rgsc.controllers.cartpole import CartPoleLQR
 from rgsc.controllers.pendulum import ENGINES, PendulumController
-from rgsc.envs.base import check_positive
 from rgsc.rollout import Policy
 
 #: env id -> physics keywords and their defaults (the envs' ``PHYSICS_DEFAULTS``).

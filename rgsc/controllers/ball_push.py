@@ -21,8 +21,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from rgsc.checks import check_positive
 from rgsc.envs.ball_push import BallPushEnv
-from rgsc.envs.base import check_positive
 
 
 class BallPushController:

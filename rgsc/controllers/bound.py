@@ -40,9 +40,9 @@ from typing import Any
 
 import numpy as np
 
+from rgsc.checks import check_positive
 from rgsc.controllers.energy import A_GRAV, _as_states, _inertia, min_angle_for_energy
 from rgsc.controllers.swing_up import max_energy, steps_to_energy
-from rgsc.envs.base import check_positive
 from rgsc.evaluation import N_EPISODES, PENDULUM_EPISODE_STEPS, THRESHOLD_DEG, WINDOW, eval_seeds
 
 ENV_ID = "rgsc/Pendulum-v0"

@@ -19,7 +19,7 @@ from __future__ import annotations
 import numpy as np
 import scipy.linalg
 
-from rgsc.envs.base import check_positive
+from rgsc.checks import check_positive
 from rgsc.envs.cartpole import FORCE_MAG, cartpole_step
 
 

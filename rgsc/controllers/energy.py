@@ -36,7 +36,7 @@ from typing import Any
 
 import numpy as np
 
-from rgsc.envs.base import check_positive
+from rgsc.checks import check_positive
 from rgsc.envs.pendulum import DT, GRAVITY, LENGTH
 
 #: ``a = 3 g / (2 l)``: the gravity term of θ̈ (s⁻²); also the normalised upright energy.

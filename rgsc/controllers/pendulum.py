@@ -51,8 +51,8 @@ from __future__ import annotations
 import numpy as np
 import scipy.linalg
 
+from rgsc.checks import check_choice, check_positive
 from rgsc.controllers.energy import A_GRAV, _e_shadow
-from rgsc.envs.base import check_positive
 from rgsc.envs.pendulum import DT, LENGTH, MAX_SPEED, MAX_TORQUE, pendulum_dynamics
 
 ENGINES = {"rgsc/Pendulum-v0": "gym", "rgsc/PymunkPendulum-v0": "pymunk"}
@@ -108,8 +108,7 @@ class PendulumController:
         pump_leads: tuple[float, ...] = (1.5, 1.0, 2.0, 3.0, 4.0, 0.5),
         pump_horizon: int = 100,
     ):
-        if engine not in _ENGINE_MODEL:
-            raise ValueError(f"unknown pendulum engine {engine!r} (known: gym, pymunk)")
+        check_choice("pendulum engine", engine, _ENGINE_MODEL)
         self.mass = check_positive("mass", mass)
         self.engine = engine
         self.u_max = MAX_TORQUE

@@ -39,10 +39,10 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from rgsc.checks import check_positive
 from rgsc.controllers import make_controller
 from rgsc.controllers.bound import bound_for_states, eval_start_states
 from rgsc.controllers.pendulum import ENGINES
-from rgsc.envs.base import check_positive
 from rgsc.evaluation import (
     N_EPISODES,
     THRESHOLD_DEG,

@@ -31,6 +31,8 @@ from typing import Any
 
 import numpy as np
 
+from rgsc.checks import check_choice, check_fraction, check_int, check_nonnegative, check_positive
+
 #: Default learning rate η of eq. 2 (the paper leaves it out, i.e. η = 1; Graves et al. use
 #: 1e-3 over ~10^5 bandit steps).
 #:
@@ -65,46 +67,10 @@ IMPORTANCE_MODES = ("joint", "marginal")
 DEFAULT_BETA = 0.05
 
 
-def _check_fraction(name: str, value: Any, *, low_open: bool) -> float:
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a number, got {value!r}") from None
-    ok = math.isfinite(v) and (0.0 < v <= 1.0 if low_open else 0.0 <= v <= 1.0)
-    if isinstance(value, bool) or not ok:
-        interval = "(0, 1]" if low_open else "[0, 1]"
-        raise ValueError(f"{name} must be in {interval}, got {value!r}")
-    return v
-
-
 def _check_params(eps: Any, beta: Any, eta: Any) -> tuple[float, float, float]:
     # ε = 0 is refused: π must stay bounded away from 0, or β / π (eq. 3) is unbounded.
-    eps_f = _check_fraction("eps", eps, low_open=True)
-    try:
-        beta_f = float(beta)
-    except (TypeError, ValueError):
-        raise ValueError(f"beta must be a finite number >= 0, got {beta!r}") from None
-    if isinstance(beta, bool) or not math.isfinite(beta_f) or beta_f < 0.0:
-        raise ValueError(f"beta must be a finite number >= 0, got {beta!r}")
-    try:
-        eta_f = float(eta)
-    except (TypeError, ValueError):
-        raise ValueError(f"eta must be a finite number > 0, got {eta!r}") from None
-    if isinstance(eta, bool) or not math.isfinite(eta_f) or eta_f <= 0.0:
-        raise ValueError(f"eta must be a finite number > 0, got {eta!r}")
-    return eps_f, beta_f, eta_f
-
-
-def _check_n_arms(n_arms: Any, name: str = "n_arms") -> int:
-    if isinstance(n_arms, bool) or not isinstance(n_arms, int | np.integer) or n_arms < 1:
-        raise ValueError(f"{name} must be an integer >= 1, got {n_arms!r}")
-    return int(n_arms)
-
-
-def _check_arm(arm: Any, n_arms: int, name: str = "arm") -> int:
-    if isinstance(arm, bool) or not isinstance(arm, int | np.integer) or not 0 <= arm < n_arms:
-        raise ValueError(f"{name} must be an integer in [0, {n_arms}), got {arm!r}")
-    return int(arm)
+    eps_f = check_fraction("eps", eps, low_open=True)
+    return eps_f, check_nonnegative("beta", beta), check_positive("eta", eta)
 
 
 def _check_reward(reward: Any) -> float:
@@ -184,7 +150,7 @@ class Exp3S:
         eta: float = DEFAULT_ETA,
         seed: int | None = None,
     ):
-        self.n_arms = _check_n_arms(n_arms)
+        self.n_arms = check_int("n_arms", n_arms, at_least=1)
         self.eps, self.beta, self.eta = _check_params(eps, beta, eta)
         self._w = np.zeros(self.n_arms)
         self._p = exp3s_probabilities(self._w, self.eps)  # π_t, refreshed by every update
@@ -212,7 +178,7 @@ class Exp3S:
 
     def importance_weighted(self, arm: int, reward: float) -> np.ndarray:
         """Eq. 3: ``r̂_{t,i}`` for every arm ``i`` given the drawn ``arm`` and scaled ``reward``."""
-        arm = _check_arm(arm, self.n_arms)
+        arm = check_int("arm", arm, at_least=0, at_most=self.n_arms - 1)
         reward = _check_reward(reward)
         hit = np.zeros(self.n_arms)
         hit[arm] = reward
@@ -293,12 +259,10 @@ class MultiExp3S:
         seed: int | None = None,
         importance: str = "joint",
     ):
-        if importance not in IMPORTANCE_MODES:
-            raise ValueError(f"importance must be one of {IMPORTANCE_MODES}, got {importance!r}")
-        self.importance = importance
+        self.importance = check_choice("importance", importance, IMPORTANCE_MODES)
         if isinstance(arm_counts, int | np.integer) or len(arm_counts) == 0:
             raise ValueError(f"arm_counts must be a non-empty sequence, got {arm_counts!r}")
-        counts = [_check_n_arms(n, f"arm_counts[{m}]") for m, n in enumerate(arm_counts)]
+        counts = [check_int(f"arm_counts[{m}]", n, at_least=1) for m, n in enumerate(arm_counts)]
         self.arm_counts = tuple(counts)
         self.eps, self.beta, self.eta = _check_params(eps, beta, eta)
         # Member bandits hold the weights and t; their own generators are never used.
@@ -331,7 +295,7 @@ class MultiExp3S:
         if isinstance(arms, int | np.integer) or len(arms) != len(self.bandits):
             raise ValueError(f"arms must be a tuple of {len(self.bandits)} arms, got {arms!r}")
         return tuple(
-            _check_arm(a, n, f"arms[{m}]")
+            check_int(f"arms[{m}]", a, at_least=0, at_most=n - 1)
             for m, (a, n) in enumerate(zip(arms, self.arm_counts, strict=True))
         )
 

@@ -40,6 +40,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
+from rgsc.checks import check_choice, check_int
 from rgsc.curriculum.algorithm1 import Algorithm1, Stopwatch, TrainSeeds, payoff_step
 from rgsc.curriculum.exp3s import DEFAULT_BETA, DEFAULT_EPS, DEFAULT_ETA
 from rgsc.curriculum.samplers import (
@@ -205,8 +206,7 @@ def make_curriculum(
 
     ``fixed`` needs exactly one value per variable.
     """
-    if method not in METHODS:
-        raise ValueError(f"unknown method {method!r} (known: {', '.join(METHODS)})")
+    check_choice("method", method, METHODS)
     settings = product_settings(variables)
     if method == "fixed":
         if len(settings) != 1:
@@ -217,14 +217,6 @@ def make_curriculum(
     return BanditCurriculum(
         variables, eps=eps, beta=beta, eta=eta, seed=seed, multi=multi, importance=importance
     )
-
-
-def check_positive_int(name: str, value: Any) -> int:
-    """``value`` as an int when it is an integer >= 1 (not a bool), else a ValueError naming
-    ``name`` and the value."""
-    if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < 1:
-        raise ValueError(f"{name} must be an integer >= 1, got {value!r}")
-    return int(value)
 
 
 def train_with_curriculum(
@@ -267,10 +259,9 @@ def train_with_curriculum(
     ``stop_when()``, if given, is asked after every chunk; True ends training there, before
     the budget is spent.
     """
-    if method not in METHODS:
-        raise ValueError(f"unknown method {method!r} (known: {', '.join(METHODS)})")
+    check_choice("method", method, METHODS)
     if budget_steps is not None and budget_steps != 0:
-        steps_budget = check_positive_int("budget_steps", budget_steps)
+        steps_budget = check_int("budget_steps", budget_steps, at_least=1)
         if budget_episodes:
             raise ValueError(
                 f"a budget counts episodes or env steps, not both: got budget_episodes="
@@ -279,21 +270,17 @@ def train_with_curriculum(
         budget = 0
     else:
         steps_budget = 0
-        budget = check_positive_int("budget_episodes", budget_episodes)
-    K = check_positive_int("K", K)
-    per_step = check_positive_int("episodes_per_step", episodes_per_step)
+        budget = check_int("budget_episodes", budget_episodes, at_least=1)
+    K = check_int("K", K, at_least=1)
+    per_step = check_int("episodes_per_step", episodes_per_step, at_least=1)
     wants_feedback = method in BANDIT_METHODS
     if bool(getattr(curriculum, "uses_feedback", False)) != wants_feedback:
         kind = "a bandit curriculum" if wants_feedback else "a curriculum that takes no feedback"
         raise ValueError(f"method {method!r} needs {kind}, got {type(curriculum).__name__}")
-    if eval_every is not None and (isinstance(eval_every, bool) or eval_every < 0):
-        raise ValueError(f"eval_every must be None or an integer >= 0, got {eval_every!r}")
-    if eval_every_steps is not None and (
-        isinstance(eval_every_steps, bool) or eval_every_steps < 0
-    ):
-        raise ValueError(
-            f"eval_every_steps must be None or an integer >= 0, got {eval_every_steps!r}"
-        )
+    if eval_every is not None:
+        check_int("eval_every", eval_every, at_least=0)
+    if eval_every_steps is not None:
+        check_int("eval_every_steps", eval_every_steps, at_least=0)
     if eval_every and eval_every_steps:
         raise ValueError("checkpoints are spaced by eval_every or eval_every_steps, not both")
 

@@ -16,6 +16,8 @@ from __future__ import annotations
 
 from gymnasium.envs.registration import register, registry
 
+from rgsc.checks import check_choice
+
 #: id -> (entry point, max episode steps, physics keywords)
 ENVS: dict[str, tuple[str, int, tuple[str, ...]]] = {
     "rgsc/Pendulum-v0": ("rgsc.envs.pendulum:PendulumEnv", 300, ("mass",)),
@@ -38,10 +40,7 @@ def register_envs() -> None:
 
 def physics_keys(env_id: str) -> tuple[str, ...]:
     """The physics keywords of ``env_id``; ``ValueError`` naming it if it is unknown."""
-    try:
-        return ENVS[env_id][2]
-    except KeyError:
-        raise ValueError(f"unknown env {env_id!r} (known: {', '.join(ENVS)})") from None
+    return ENVS[check_choice("env", env_id, ENVS)][2]
 
 
 register_envs()

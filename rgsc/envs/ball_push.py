@@ -11,6 +11,7 @@ import numpy as np
 import pymunk
 from gymnasium import spaces
 
+from rgsc.checks import check_nonnegative
 from rgsc.envs.base import PhysicsMixin, check_action
 
 
@@ -124,13 +125,7 @@ class BallPushEnv(PhysicsMixin, gym.Env):
     def __init__(self, render_mode: str | None = None, drag: float = 0.5, **physics: Any):
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
-        try:
-            drag_f = float(drag)
-        except (TypeError, ValueError):
-            raise ValueError(f"drag must be a finite number >= 0, got {drag!r}") from None
-        if isinstance(drag, bool) or not math.isfinite(drag_f) or drag_f < 0.0:
-            raise ValueError(f"drag must be a finite number >= 0, got {drag!r}")
-        self.drag = drag_f
+        self.drag = check_nonnegative("drag", drag)
         self.render_mode = render_mode
         self.action_space = spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
         L, V = self.HALF_SIZE, self.MAX_SPEED

@@ -9,24 +9,12 @@ its dynamics change under it.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
 
-
-def check_positive(name: str, value: Any) -> float:
-    """Return ``value`` as a float; ``ValueError`` naming it unless it is finite and > 0."""
-    if isinstance(value, bool | str | bytes):  # "1" is a typo in a config, not a mass
-        raise ValueError(f"{name} must be a finite positive number, got {value!r}")
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a finite positive number, got {value!r}") from None
-    if not math.isfinite(v) or v <= 0.0:
-        raise ValueError(f"{name} must be a finite positive number, got {value!r}")
-    return v
+from rgsc.checks import check_positive
 
 
 def check_action(action: Any, shape: tuple[int, ...]) -> np.ndarray:

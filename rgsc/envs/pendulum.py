@@ -16,7 +16,8 @@ import numpy as np
 from gymnasium import logger, spaces
 from gymnasium.envs.classic_control import utils
 
-from rgsc.envs.base import PhysicsMixin, check_action, check_positive
+from rgsc.checks import check_positive
+from rgsc.envs.base import PhysicsMixin, check_action
 from rgsc.envs.batch import NativeBatch
 
 ENV_ID = "rgsc/Pendulum-v0"

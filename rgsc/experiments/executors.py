@@ -36,6 +36,7 @@ from typing import Any
 
 from tqdm.auto import tqdm
 
+from rgsc.checks import check_choice
 from rgsc.experiments.spec import RunSpec
 from rgsc.experiments.store import RunStore
 
@@ -135,8 +136,7 @@ def run_sweep(
         raise SystemExit(_REENTERED)
     store = store or RunStore()
     executor = executor or os.environ.get("RGSC_EXECUTOR", "local")
-    if executor not in EXECUTORS:
-        raise ValueError(f"unknown executor {executor!r} (known: {', '.join(EXECUTORS)})")
+    check_choice("executor", executor, EXECUTORS)
     unique = list({s.hash: s for s in specs}.values())
     # Checked here, in the parent, so partial or corrupted runs are warned about once.
     todo = [s for s in unique if not store.is_done(s)]

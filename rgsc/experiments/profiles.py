@@ -20,6 +20,7 @@ from dataclasses import dataclass, field
 from itertools import product
 from typing import Any
 
+from rgsc.checks import check_choice
 from rgsc.evaluation import N_BALLPUSH_TESTS, N_EPISODES
 from rgsc.experiments.spec import RunSpec
 
@@ -341,10 +342,7 @@ def learner_arm_of(spec: RunSpec) -> str | None:
 
 
 def get_profile(name: str) -> Profile:
-    try:
-        return PROFILES[name]
-    except KeyError:
-        raise ValueError(f"unknown profile {name!r} (known: {', '.join(PROFILES)})") from None
+    return PROFILES[check_choice("profile", name, PROFILES)]
 
 
 def get_experiment(name: str) -> Experiment:

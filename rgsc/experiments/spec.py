@@ -20,6 +20,7 @@ import math
 from dataclasses import dataclass, field
 from typing import Any
 
+from rgsc.checks import check_choice
 from rgsc.envs import ENVS, physics_keys
 from rgsc.names import METHODS, setting_label
 
@@ -105,10 +106,8 @@ class RunSpec:
     :mod:`rgsc.integrations.sb3_ddpg`). The SB3 peer trains ``fixed`` runs only."""
 
     def __post_init__(self) -> None:
-        if self.env_id not in ENVS:
-            raise ValueError(f"unknown env {self.env_id!r} (known: {', '.join(ENVS)})")
-        if self.method not in METHODS:
-            raise ValueError(f"unknown method {self.method!r} (known: {', '.join(METHODS)})")
+        check_choice("env", self.env_id, ENVS)
+        check_choice("method", self.method, METHODS)
         keys = physics_keys(self.env_id)
         for name, values in self.variables:
             if name not in keys:
@@ -118,8 +117,7 @@ class RunSpec:
             _check_values(name, list(values))
         if not self.variables:
             raise ValueError("a run needs at least one training variable")
-        if self.learner not in LEARNERS:
-            raise ValueError(f"unknown learner {self.learner!r} (known: {', '.join(LEARNERS)})")
+        check_choice("learner", self.learner, LEARNERS)
         if self.learner != "rgsc" and self.method != "fixed":
             raise ValueError(
                 f"learner {self.learner!r} trains method 'fixed' only, got {self.method!r}"

@@ -39,8 +39,9 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
+from rgsc.checks import check_int
 from rgsc.curriculum.algorithm1 import Algorithm1, BanditStep, TrainSeeds, return_progress
-from rgsc.curriculum.loop import CurriculumResult, check_positive_int
+from rgsc.curriculum.loop import CurriculumResult
 from rgsc.curriculum.samplers import BanditCurriculum, FixedCurriculum, JointCurriculum
 from rgsc.integrations.gymnasium import (
     CurriculumWrapper,
@@ -91,7 +92,7 @@ class CurriculumSchedule:
                 f"the env must be a CurriculumWrapper, got {type(wrapper).__name__}: wrap it "
                 "with rgsc.integrations.gymnasium.CurriculumWrapper(env, curriculum)"
             )
-        self.K = check_positive_int("K", K)
+        self.K = check_int("K", K, at_least=1)
         self.wrapper = wrapper
         self.curriculum = wrapper.curriculum
         self.method = method_of(self.curriculum)
@@ -176,7 +177,7 @@ class CurriculumSchedule:
         self.check_spaces(observation_space, action_space)
         longest = episode_length_limit(w)
         if budget_steps is not None:
-            budget = check_positive_int("budget_steps", budget_steps)
+            budget = check_int("budget_steps", budget_steps, at_least=1)
             need = self.K * (longest or 1)
             if self.bandit and need > budget:
                 per = f"{longest}-step " if longest else ""

@@ -18,6 +18,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 import rgsc  # noqa: F401  (registers the envs)
+from rgsc.checks import check_choice
 from rgsc.controllers import make_controller
 from rgsc.evaluation import eval_seeds
 from rgsc.experiments.profiles import get_experiment
@@ -74,9 +75,7 @@ def _setting(physics: dict[str, float]) -> str:
 
 def env_figure(name: str, ctx: ReportContext) -> plt.Figure:
     """Figure ``name`` (``fig2`` … ``fig5``), saved as ``<figures>/<stem>.{png,svg}``."""
-    if name not in ENV_FIGURES:
-        raise ValueError(f"unknown environment figure {name!r} (known: {', '.join(ENV_FIGURES)})")
-    stem, grid, caption = ENV_FIGURES[name]
+    stem, grid, caption = ENV_FIGURES[check_choice("environment figure", name, ENV_FIGURES)]
     env_id = get_experiment(grid).env_id
     seed = eval_seeds(1)[0]
     episodes = [controlled_episode(env_id, p, seed) for p in light_and_heavy(grid)]

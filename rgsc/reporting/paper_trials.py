@@ -34,6 +34,7 @@ import numpy as np
 import pandas as pd
 from scipy.stats import norm
 
+from rgsc.checks import check_choice
 from rgsc.experiments.profiles import VARIANTS, get_experiment, get_profile
 from rgsc.reporting.labels import AVG
 from rgsc.reporting.paper import load_paper_table
@@ -59,8 +60,7 @@ def trial_count(values: np.ndarray, stated: int) -> int:
 
 def success_trials(rates: pd.Series, n: int, allocation: str = "spread") -> pd.DataFrame:
     """Trials × tests of 0/1 with ``round(rate · n)`` ones per test (see the module docstring)."""
-    if allocation not in ALLOCATIONS:
-        raise ValueError(f"unknown allocation {allocation!r} (known: {', '.join(ALLOCATIONS)})")
+    check_choice("allocation", allocation, ALLOCATIONS)
     out = np.ones((n, rates.size))
     start = 0
     for t, k in enumerate(np.round(rates.to_numpy(dtype=float) * n).astype(int)):

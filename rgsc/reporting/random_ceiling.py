@@ -22,6 +22,7 @@ from functools import lru_cache
 
 import pandas as pd
 
+from rgsc.checks import check_choice
 from rgsc.controllers.bound import THRESHOLD_DEG, WINDOW
 from rgsc.controllers.ceiling import ceiling_rows, pendulum_bound_rows
 from rgsc.controllers.random_starts import (
@@ -132,8 +133,8 @@ def random_start_ceiling(ctx: ReportContext, engine: str | None = None) -> pd.Da
     ``fixed_*``: on the protocol's own starts. ``p_met`` ≤ expected best success rate over
     random draws ≤ ``p_not_excluded`` (pymunk: no bound, so 1); ``ci_*``: its 95% interval.
     """
-    if engine is not None and engine not in ENGINES:
-        raise ValueError(f"unknown pendulum engine {engine!r} (known: {', '.join(ENGINES)})")
+    if engine is not None:
+        check_choice("pendulum engine", engine, ENGINES)
     episodes = {e: get_profile(ctx.profile).eval_episodes[env] for e, (env, _) in ENGINES.items()}
     params = _parameters(ctx.profile) | {"episodes": episodes, "n_draws": N_DRAWS, "n_boot": N_BOOT}
     out = _cached(ctx, CEILING_STEM, params)
