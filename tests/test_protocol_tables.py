@@ -1,6 +1,7 @@
-"""The pendulum tables re-scored under the declared protocols (rgsc.reporting.protocol_tables):
-the batched scoring equals rgsc.protocols.score, the tables, comparisons, claims and figure
-from a fabricated smoke store and scores file, and byte-stable outputs."""
+"""The pendulum tables re-scored under the declared protocols (rgsc.reporting.protocol_scoring
+and rgsc.reporting.protocol_tables): the batched scoring equals rgsc.protocols.score, the
+tables, comparisons, claims and figure from a fabricated smoke store and scores file, and
+byte-stable outputs."""
 
 from __future__ import annotations
 
@@ -13,6 +14,7 @@ import pytest
 import rgsc  # noqa: F401  (registers the envs)
 from rgsc import protocols as pr
 from rgsc.experiments.profiles import experiment_specs
+from rgsc.reporting import protocol_scoring as ps
 from rgsc.reporting import protocol_tables as pt
 from rgsc.reporting.context import ReportContext
 from tests.synthetic_store import fabricate_store
@@ -33,7 +35,7 @@ def test_stacked_batch_gives_each_policy_its_own_numbers():
     pols = [pd_policy(10.0), pd_policy(3.0)]
     masses = [1.0, 6.0]
     seeds = pr.PROTOCOLS["printed"].seeds()
-    dev, grid = pt._window_maxima(pols, pr.GYM, masses, seeds, max(pr.T_GRID))
+    dev, grid = ps._window_maxima(pols, pr.GYM, masses, seeds, max(pr.T_GRID))
     assert grid == list(pr.T_GRID) and dev.shape == (2, len(grid), 2, len(seeds))
     for i, p in enumerate(pols):
         for name in ("printed", "feasible_T"):
@@ -44,10 +46,10 @@ def test_stacked_batch_gives_each_policy_its_own_numbers():
 
 def test_partial_independent_runs_the_first_declared_draws():
     full = pr.PROTOCOLS["independent_starts"]
-    part = pt.independent(pr.GYM, 10)
+    part = ps.independent(pr.GYM, 10)
     assert part.n_draws == 10 and part.seeds(3) == full.seeds(3)[: 10 * pr.N_EPISODES]
-    assert pt.independent(pr.GYM) is full
-    assert pt.independent(pr.PYMUNK).n_draws == pr.ENGINE_DRAWS[pr.PYMUNK]
+    assert ps.independent(pr.GYM) is full
+    assert ps.independent(pr.PYMUNK).n_draws == pr.ENGINE_DRAWS[pr.PYMUNK]
 
 
 def _fake_scores(ctx: ReportContext, draws: int = 4) -> pd.DataFrame:
@@ -55,9 +57,9 @@ def _fake_scores(ctx: ReportContext, draws: int = 4) -> pd.DataFrame:
     succeeds at test masses up to a limit that grows with T and with its train mass."""
     rng = np.random.default_rng(0)
     rows = []
-    specs = {s.hash: s for n in pt.TABLES for s in pt.table_specs(ctx, n)}
+    specs = {s.hash: s for n in ps.TABLES for s in ps.table_specs(ctx, n)}
     for h, s in sorted(specs.items()):
-        masses = pt._masses(s)
+        masses = ps._masses(s)
         base = rng.integers(2, 6)
         for T in pr.T_GRID:
             reach = base + (T - 300) // 150
@@ -88,7 +90,7 @@ def _fake_scores(ctx: ReportContext, draws: int = 4) -> pd.DataFrame:
             for m in masses:
                 bits = "01" * (draws // 2)
                 rows.append([env, "ceiling", k, "independent_starts", 300, m, 0.5, 0.0, bits])
-    return pt._sorted(pd.DataFrame(rows, columns=pt.SCORE_COLUMNS))
+    return ps._sorted(pd.DataFrame(rows, columns=ps.SCORE_COLUMNS))
 
 
 @pytest.fixture(scope="module")
@@ -99,7 +101,7 @@ def built(tmp_path_factory):
         "smoke", runs_dir=str(root / "runs"), results_dir=str(root / "res"),
         figures_dir=str(root / "fig"),
     )  # fmt: skip
-    pt._save_scores(ctx, _fake_scores(ctx), pd.DataFrame([{"env_id": "x", "seconds": 1.0}]))
+    ps._save_scores(ctx, _fake_scores(ctx), pd.DataFrame([{"env_id": "x", "seconds": 1.0}]))
     first = pt.build(ctx)
     files = sorted(p for p in (root / "res").iterdir() if p.name.startswith("protocol"))
     figs = sorted((root / "fig").iterdir())
@@ -120,7 +122,7 @@ def test_build_writes_every_output_byte_stable(built):
     assert expected <= set(snapshot)
     assert snapshot == again
     meta = json.loads((ctx.results_dir / "protocol_scores.meta.json").read_text())
-    assert meta["declaration"] == pt.fingerprint()
+    assert meta["declaration"] == ps.fingerprint()
 
 
 def test_tables_put_printed_first_with_the_protocols_ceiling(built):
@@ -161,9 +163,9 @@ def test_the_curves_cover_the_T_grid(built):
 
 def test_a_changed_declaration_is_not_reused(built, monkeypatch):
     ctx = built[0]
-    assert pt._load_cached(ctx)[0] is not None
-    monkeypatch.setattr(pt, "fingerprint", lambda: "other")
-    assert pt._load_cached(ctx)[0] is None
+    assert ps._load_cached(ctx)[0] is not None
+    monkeypatch.setattr(ps, "fingerprint", lambda: "other")
+    assert ps._load_cached(ctx)[0] is None
 
 
 @pytest.mark.slow
@@ -189,8 +191,8 @@ def test_rescoring_independent_starts_drops_only_that_engines_old_cost():
         "part": ["shared starts, T grid", "independent starts (10 draws)",
                  "ceiling, independent starts (10 draws)", "independent starts (10 draws)"],
     })  # fmt: skip
-    kept = pt._without_independent_cost(cost, pr.GYM)
+    kept = ps._without_independent_cost(cost, pr.GYM)
     assert kept.values.tolist() == [
         [pr.GYM, "shared starts, T grid"], [pr.PYMUNK, "independent starts (10 draws)"]
     ]  # fmt: skip
-    assert pt._without_independent_cost(pd.DataFrame(), pr.GYM).empty
+    assert ps._without_independent_cost(pd.DataFrame(), pr.GYM).empty

@@ -209,7 +209,7 @@ def check_claims(
 
 
 #: The protocol verdict columns of the claims table (``verdict <protocol>``), the printed one
-#: first; from ``protocol_claims.csv`` (notebook 14, :mod:`rgsc.reporting.protocol_tables`).
+#: first; from ``protocol_claims.csv`` (notebook 14, :mod:`rgsc.reporting.protocol_claims`).
 PROTOCOL_COLUMNS = ("printed", "feasible_T", "independent_starts")
 
 
