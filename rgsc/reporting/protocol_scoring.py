@@ -37,7 +37,6 @@ from rgsc.rollout import StackedPolicy, rollout
 
 #: The tables re-scored: Table 1 (gym grid), Table 6 (pymunk grid), Table 3 (gym methods).
 TABLES = ("table1", "table6", "table3")
-GRID_TABLES = ("table1", "table6")
 METHOD_TABLE = "table3"
 SCORES_STEM, COST_STEM = "protocol_scores", "protocol_cost"
 SCORE_COLUMNS = [
