@@ -19,7 +19,14 @@ import pytest
 from rgsc.cli import main
 from rgsc.experiments import EXPERIMENTS, all_specs, budget_specs, experiment_specs
 from rgsc.paths import NOTEBOOKS, ROOT
-from rgsc.reporting import ReportContext, labels, pipeline
+from rgsc.reporting import (
+    ReportContext,
+    index_page,
+    labels,
+    notebook_html,
+    pipeline,
+    report_files,
+)
 from tests.browser import browser, check_page, save_screenshots
 from tests.synthetic_store import fabricate_store
 
@@ -147,8 +154,8 @@ def test_manifest_covers_every_table_and_figure_in_order():
             assert order.index(MANIFEST["artifacts"][exp.grid]) < order.index(nb), art
         if exp is not None and exp.kind == "curricula":
             assert order.index(MANIFEST["artifacts"][exp.source]) < order.index(nb), art
-    dirs = pipeline.resolve_dirs("smoke")
-    outs = pipeline.expected_outputs(MANIFEST, dirs)
+    dirs = report_files.resolve_dirs("smoke")
+    outs = report_files.expected_outputs(MANIFEST, dirs)
     for nb in MANIFEST["notebooks"]:
         assert dirs.reports / f"{nb['name']}.html" in outs[nb["name"]]
     flat = [p.name for ps in outs.values() for p in ps]
@@ -159,7 +166,7 @@ def test_manifest_covers_every_table_and_figure_in_order():
 
 
 def test_default_dirs_are_per_profile():
-    d = pipeline.resolve_dirs("quick")
+    d = report_files.resolve_dirs("quick")
     assert d.results == ROOT / "data" / "results" / "quick"
     assert d.figures == ROOT / "figures" / "quick"
     assert d.reports == ROOT / "reports" / "quick"
@@ -169,7 +176,7 @@ def test_default_dirs_are_per_profile():
 def test_smoke_outputs_are_build_outputs():
     """``make reproduce PROFILE=smoke`` writes nothing git would see: all of it under build/
     (and reports/), both ignored."""
-    d = pipeline.resolve_dirs("smoke")
+    d = report_files.resolve_dirs("smoke")
     assert d.results == ROOT / "build" / "smoke" / "results"
     assert d.figures == ROOT / "build" / "smoke" / "figures"
     ctx = ReportContext.create("smoke", runs_dir=str(ROOT / "data" / "runs" / "quick"))
@@ -310,7 +317,7 @@ def test_one_notebook_on_a_fabricated_store(tmp_path):
     )
     steps, dirs = pipeline.run_pipeline(cfg, log=lambda m: None)
     assert [s.status for s in steps][:3] == ["not run", "ok", "not run"]
-    for p in pipeline.expected_outputs(MANIFEST, dirs)["01_table1_gym_pendulum"]:
+    for p in report_files.expected_outputs(MANIFEST, dirs)["01_table1_gym_pendulum"]:
         assert p.exists() and p.stat().st_size > 0, p
     t1 = pd.read_csv(dirs.results / "table1.csv", index_col=0)
     assert list(t1.index[:5]) == [f"mass={m}" for m in (2, 4, 6, 8, 10)]
@@ -339,7 +346,7 @@ def test_the_ablation_notebook_shows_run_counts_until_its_runs_are_in(tmp_path):
     )  # fmt: skip
     steps, dirs = pipeline.run_pipeline(cfg, log=lambda m: None)
     assert [s.status for s in steps if s.name == "12_ablation_k"] == ["ok"]
-    for p in pipeline.expected_outputs(MANIFEST, dirs)["12_ablation_k"]:
+    for p in report_files.expected_outputs(MANIFEST, dirs)["12_ablation_k"]:
         assert p.exists() and p.stat().st_size > 0, p
     table = pd.read_csv(dirs.results / "ablation_k.csv", index_col=0)
     assert list(table.columns[:3]) == ["oracle", "K = 1", "K = 2"] and table.isna().all().all()
@@ -358,7 +365,7 @@ METHOD_COLS = {
 
 
 @pytest.fixture(scope="module")
-def smoke_pipeline(tmp_path_factory) -> pipeline.Dirs:
+def smoke_pipeline(tmp_path_factory) -> report_files.Dirs:
     """The whole smoke pipeline, trained from an empty store, once for the slow tests."""
     tmp_path = tmp_path_factory.mktemp("smoke")
     env = dict(os.environ, RGSC_RUNS=str(tmp_path / "store"))
@@ -381,7 +388,7 @@ def smoke_pipeline(tmp_path_factory) -> pipeline.Dirs:
     n = len(MANIFEST["notebooks"])
     assert f"[{n}/{n}] {MANIFEST['notebooks'][-1]['name']}" in r.stderr
     assert {p: p.read_text() for p in SOURCES} == sources  # the notebook sources untouched
-    return pipeline.resolve_dirs(
+    return report_files.resolve_dirs(
         "smoke", results=tmp_path / "res", figures=tmp_path / "fig",
         reports=tmp_path / "rep", executed=tmp_path / "exe",
     )  # fmt: skip
@@ -390,7 +397,7 @@ def smoke_pipeline(tmp_path_factory) -> pipeline.Dirs:
 @pytest.mark.slow
 def test_the_whole_smoke_pipeline(smoke_pipeline):
     dirs = smoke_pipeline
-    for nb, paths in pipeline.expected_outputs(MANIFEST, dirs).items():
+    for nb, paths in report_files.expected_outputs(MANIFEST, dirs).items():
         for p in paths:
             assert p.exists() and p.stat().st_size > 0, (nb, p)
     for name, (rows, cols) in GRID_SHAPES.items():
@@ -535,7 +542,7 @@ def test_a_finished_kernel_is_shut_down_without_an_interrupt(monkeypatch):
 def test_the_index_is_a_landing_page(tmp_path):
     """reports/<profile>/index.html opens on RESULTS.md (its links re-pointed from the
     results folder), then the notebooks' reports."""
-    dirs = pipeline.resolve_dirs(
+    dirs = report_files.resolve_dirs(
         "smoke", results=tmp_path / "res", figures=tmp_path / "fig",
         reports=tmp_path / "rep", executed=tmp_path / "exe",
     )  # fmt: skip
@@ -548,8 +555,8 @@ def test_the_index_is_a_landing_page(tmp_path):
         "# Results: the `smoke` profile\n\n![claims](../fig/claims_summary.png)\n\n"
         + (dirs.results / "RESULTS.md").read_text().split("\n\n", 1)[1]
     )
-    steps = [pipeline.Step("09_summary", "Summary", ["claims"], status="ok")]
-    page = pipeline.write_index(steps, dirs, pipeline.Config("smoke"), 1.0).read_text()
+    steps = [report_files.Step("09_summary", "Summary", ["claims"], status="ok")]
+    page = index_page.write_index(steps, dirs, "smoke", 1.0).read_text()
     assert page.index("Results: the") < page.index('id="notebooks"')
     # in the page's order: the claims summary first, then the tables, then the notebooks
     assert page.index("claims_summary.png") < page.index("<table") < page.index('id="notebooks"')
@@ -603,7 +610,7 @@ def test_a_report_page_says_what_ran_and_gives_images_alt_text():
     png = base64.b64encode(b"\x89PNG not really").decode()
     fig.outputs = [nbformat.v4.new_output("display_data", data={"image/png": png})]
     nb.cells = [params, injected, fig]
-    shown = pipeline._for_reading(nb, "Table 1")
+    shown = notebook_html.for_reading(nb, "Table 1")
     assert len(shown.cells) == 2  # the injected cell folded into the parameters cell
     assert shown.cells[0].source.splitlines()[1:] == [
         "profile = 'paper'", "runs_dir = 'data/runs/paper'", "train = False"

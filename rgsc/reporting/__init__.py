@@ -19,7 +19,9 @@
 * :mod:`rgsc.reporting.learner_check` — the learner check (not in the paper): rgsc's
   cart-pole DDPG against Stable-Baselines3's and against Gaussian noise, with dead runs.
 * :mod:`rgsc.reporting.pipeline` — runs the notebooks in ``notebooks/`` (papermill) and
-  turns them into HTML reports (``rgsc report --profile P``).
+  turns them into HTML reports (``rgsc report --profile P``; the pages:
+  :mod:`~rgsc.reporting.notebook_html`; their folders: :mod:`~rgsc.reporting.report_files`),
+  then writes their landing page (:mod:`~rgsc.reporting.index_page`).
 
 The notebooks start from :class:`ReportContext` (profile, run store, output folders, and the
 profile + machine label every output carries).

@@ -13,23 +13,19 @@ anything runs, :func:`validate` checks that the two have the same cells. For eac
    ``figures_dir`` and ``train`` on the kernel ``rgsc``; the executed copy goes to
    ``build/notebooks/<profile>/`` (the sources are never written);
 2. every output the manifest declares for it must exist afterwards;
-3. nbconvert writes ``reports/<profile>/<name>.html``.
+3. nbconvert writes ``reports/<profile>/<name>.html`` (:mod:`.notebook_html`).
 
-Finally ``reports/<profile>/index.html`` links every report and output. :func:`validate`
-rejects a bad configuration (an unknown profile or notebook, a missing kernel) with a
-one-line ``ValueError`` before anything runs (``rgsc report``: exit code 2). A failing
-notebook stops the pipeline with :class:`NotebookFailed`, naming the notebook, the cell and
-the error (exit code 1); its executed copy and HTML are still written.
+Finally ``reports/<profile>/index.html`` links every report and output (:mod:`.index_page`).
+:func:`validate` rejects a bad configuration (an unknown profile or notebook, a missing
+kernel) with a one-line ``ValueError`` before anything runs (``rgsc report``: exit code 2).
+A failing notebook stops the pipeline with :class:`NotebookFailed`, naming the notebook, the
+cell and the error (exit code 1); its executed copy and HTML are still written.
 """
 
 from __future__ import annotations
 
-import datetime as _dt
-import html
 import json
 import os
-import re
-import shutil
 import signal
 import sys
 import time
@@ -37,7 +33,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from rgsc.paths import NOTEBOOKS, ROOT, output_dirs, report_store
+from rgsc.paths import NOTEBOOKS, ROOT, report_store
+from rgsc.reporting.index_page import write_index
+from rgsc.reporting.notebook_html import to_html
+from rgsc.reporting.report_files import Dirs, Step, expected_outputs, resolve_dirs
 
 MANIFEST = NOTEBOOKS / "manifest.json"
 #: The parameters every notebook takes, with their types (checked against each notebook).
@@ -56,70 +55,6 @@ class NotebookFailed(RuntimeError):
 
 def load_manifest(path: str | Path = MANIFEST) -> dict[str, Any]:
     return json.loads(Path(path).read_text())
-
-
-@dataclass
-class Dirs:
-    results: Path
-    figures: Path
-    reports: Path
-    executed: Path
-
-    def fmt(self, template: str) -> Path:
-        return Path(
-            template.format(
-                results=self.results,
-                figures=self.figures,
-                reports=self.reports,
-                executed=self.executed,
-            )
-        )
-
-
-def resolve_dirs(
-    profile: str,
-    *,
-    results: str | Path | None = None,
-    figures: str | Path | None = None,
-    reports: str | Path | None = None,
-    executed: str | Path | None = None,
-) -> Dirs:
-    """The output folders: the given ones, else the profile's (:func:`rgsc.paths.output_dirs`)."""
-    d = output_dirs(profile)
-
-    def pick(given, key):
-        return (Path(given).expanduser() if given else d[key]).resolve()
-
-    return Dirs(
-        pick(results, "results"),
-        pick(figures, "figures"),
-        pick(reports, "reports"),
-        pick(executed, "executed"),
-    )
-
-
-def expected_outputs(
-    manifest: dict[str, Any], dirs: Dirs, *, optional: bool = False
-) -> dict[str, list[Path]]:
-    """Per notebook, the files it declares (its optional ones too when ``optional``)."""
-    out = {}
-    for nb in manifest["notebooks"]:
-        items = list(nb["outputs"]) + (list(nb.get("optional_outputs", [])) if optional else [])
-        out[nb["name"]] = [dirs.fmt(t) for t in items]
-    return out
-
-
-@dataclass
-class Step:
-    name: str
-    title: str
-    makes: list[str]
-    status: str = "not run"
-    seconds: float = float("nan")
-    error: str = ""
-    html: Path | None = None
-    executed: Path | None = None
-    outputs: list[Path] = field(default_factory=list)
 
 
 @dataclass
@@ -261,61 +196,6 @@ def _selected(cfg: Config, manifest: dict[str, Any]) -> list[dict[str, Any]]:
     return [nb for nb in nbs if any(nb["name"] == o or nb["name"].startswith(o) for o in cfg.only)]
 
 
-def _shown_value(name: str, value: Any) -> str:
-    """A parameter as the report shows it: paths inside the repository relative to it."""
-    if isinstance(value, str) and value.startswith(str(ROOT)):
-        value = os.path.relpath(value, ROOT)
-    return f"{name} = {value!r}"
-
-
-def _for_reading(nb: Any, title: str) -> Any:
-    """The executed notebook as a report shows it: papermill's injected cell folded into the
-    parameters cell (which then says what this report ran with, not the defaults), and
-    every image given alternative text."""
-    injected = [c for c in nb.cells if "injected-parameters" in c.metadata.get("tags", [])]
-    params = [c for c in nb.cells if "parameters" in c.metadata.get("tags", [])]
-    if injected and params:
-        ran = {}
-        for line in injected[0].source.splitlines():
-            name, sep, value = line.partition(" = ")
-            if sep and name.isidentifier():
-                try:
-                    ran[name] = json.loads(value.replace("True", "true").replace("False", "false"))
-                except ValueError:
-                    ran[name] = value
-        lines = [_shown_value(k, v) for k, v in ran.items()]
-        params[0].source = "# the parameters this report ran with\n" + "\n".join(lines)
-        nb.cells = [c for c in nb.cells if c is not injected[0]]
-    n = 0
-    for cell in nb.cells:
-        for out in cell.get("outputs", []):
-            data = out.get("data", {})
-            if "image/png" in data and "text/html" not in data:
-                # nbconvert's lab template writes no alt text for a PNG output; as HTML
-                # (which it prefers to the PNG) the image carries one.
-                n += 1
-                png = "".join(data["image/png"]).replace("\n", "")
-                alt = html.escape(f"{title}: figure {n}", quote=True)
-                data["text/html"] = (
-                    f'<img src="data:image/png;base64,{png}" alt="{alt}" style="max-width:100%">'
-                )
-    return nb
-
-
-def _to_html(executed: Path, target: Path, title: str = "") -> Path:
-    import nbformat
-    from nbconvert import HTMLExporter
-
-    nb = _for_reading(nbformat.read(executed, as_version=4), title or executed.stem)
-    body, _ = HTMLExporter().from_notebook_node(nb)
-    # Every report links back to the landing page beside it.
-    back = '<p style="margin:1em 2em"><a href="index.html">← all reports and RESULTS</a></p>'
-    body = re.sub(r"(<body[^>]*>)", lambda m: m.group(1) + back, body, count=1)
-    target.parent.mkdir(parents=True, exist_ok=True)
-    target.write_text(body, encoding="utf-8")
-    return target
-
-
 def _describe_failure(name: str, e: BaseException) -> str:
     from papermill.exceptions import PapermillExecutionError
 
@@ -399,7 +279,7 @@ def run_pipeline(
             step.seconds = time.perf_counter() - t0
             if step.executed.exists():
                 try:
-                    _to_html(step.executed, step.html, nb["title"])
+                    to_html(step.executed, step.html, nb["title"])
                 except Exception as e:  # noqa: BLE001
                     error = error or e
             if error is None:
@@ -419,11 +299,11 @@ def run_pipeline(
             step.status = "ok"
             log(f"    ok in {step.seconds:.1f} s -> {step.html}")
             # After every notebook: an interrupted or killed rebuild leaves a usable index.
-            write_index(steps, dirs, cfg, time.perf_counter() - started)
+            write_index(steps, dirs, cfg.profile, time.perf_counter() - started)
     finally:
         if previous is not None:
             signal.signal(signal.SIGTERM, previous)
-        index = write_index(steps, dirs, cfg, time.perf_counter() - started)
+        index = write_index(steps, dirs, cfg.profile, time.perf_counter() - started)
         log(f"pipeline: index {index} ({time.perf_counter() - started:.1f} s in all)")
     return steps, dirs
 
@@ -440,113 +320,3 @@ def _interrupt_on_sigterm():
         return signal.signal(signal.SIGTERM, stop)
     except ValueError:
         return None
-
-
-def _shown(path: Path) -> str:
-    """A folder as the index names it: relative to the repository where it is inside it."""
-    path = Path(path)
-    return _rel(path, ROOT) if path.is_relative_to(ROOT) else str(path)
-
-
-def _rel(path: Path, start: Path) -> str:
-    return Path(os.path.relpath(path, start)).as_posix()
-
-
-def _publish(path: Path, dirs: Dirs) -> Path:
-    """A copy of an output inside the reports folder (``files/<its folder>/<name>``), so that
-    ``reports/<profile>/`` can be moved or served on its own; returns the copy."""
-    path = Path(path).resolve()
-    if path.is_relative_to(dirs.reports):  # a report beside the index: linked as it is
-        return path
-    for kind, root in (("results", dirs.results), ("figures", dirs.figures)):
-        if path.is_relative_to(root):
-            copy = dirs.reports / "files" / kind / path.relative_to(root)
-            break
-    else:
-        copy = dirs.reports / "files" / "other" / path.name
-    if path.is_file():
-        copy.parent.mkdir(parents=True, exist_ok=True)
-        if not copy.exists() or copy.stat().st_mtime < path.stat().st_mtime:
-            shutil.copy2(path, copy)
-    return copy
-
-
-def _published_page(html_text: str, dirs: Dirs) -> str:
-    """The landing page's links and images re-pointed to copies inside the reports folder."""
-
-    def repoint(m: re.Match) -> str:
-        target = m.group(2)
-        if re.match(r"[a-z]+:|#|/", target) or not target.startswith(".."):
-            return m.group(0)
-        source = (dirs.reports / html.unescape(target)).resolve()
-        if not source.is_file():
-            return m.group(0)
-        return f'{m.group(1)}"{html.escape(_rel(_publish(source, dirs), dirs.reports))}"'
-
-    return re.sub(r'((?:src|href)=)"([^"]+)"', repoint, html_text)
-
-
-def write_index(steps: list[Step], dirs: Dirs, cfg: Config, seconds: float) -> Path:
-    """``reports/<profile>/index.html``: a landing page. First the profile's RESULTS.md, in
-    its order (the claims summary figure, what reproduces, the claims, the tables beside the
-    paper's, the physics check, …, provenance), where the summary notebook wrote one; then
-    every notebook's report, status, time and outputs."""
-    from rgsc.machine import machine_label
-    from rgsc.reporting.results_page import as_html, page_path
-
-    now = _dt.datetime.now().astimezone().isoformat(timespec="seconds")
-    rows = []
-    for i, s in enumerate(steps, 1):
-        link = (
-            f"<a href='{html.escape(_rel(s.html, dirs.reports))}'>{html.escape(s.name)}</a>"
-            if s.html and s.html.exists()
-            else html.escape(s.name)
-        )
-        colour = {"ok": "#d8f0d8", "failed": "#f6d5d5"}.get(s.status, "#eee")
-        outs = " ".join(
-            f"<a href='{html.escape(_rel(_publish(p, dirs), dirs.reports))}'>"
-            f"{html.escape(p.name)}</a>"
-            for p in s.outputs
-        )
-        secs = f"{s.seconds:.1f}" if s.seconds == s.seconds else ""
-        rows.append(
-            f"<tr><td>{i}</td><td>{link}</td><td>{html.escape(s.title)}</td>"
-            f"<td>{html.escape(', '.join(s.makes))}</td>"
-            f"<td style='background:{colour}'>{html.escape(s.status)}</td><td>{secs}</td>"
-            f"<td style='font-size:80%'>{outs}</td></tr>"
-            + (
-                f"<tr><td></td><td colspan='6' style='color:#a00'>{html.escape(s.error)}</td></tr>"
-                if s.error
-                else ""
-            )
-        )
-    results = page_path(cfg.profile, dirs.results)
-    landing = (
-        _published_page(as_html(results, dirs.reports), dirs)
-        if results.is_file()
-        else ("<p>No RESULTS.md yet: the summary notebook (09) writes it.</p>")
-    )
-    page = f"""<!DOCTYPE html>
-<html><head><meta charset="utf-8"><title>rgsc reports — profile {html.escape(cfg.profile)}</title>
-<style>body{{font-family:sans-serif;margin:2em;max-width:80em}} table{{border-collapse:collapse;
-display:block;overflow-x:auto;max-width:100%}}
-td,th{{padding:.3em .6em;border-bottom:1px solid #ddd;vertical-align:top;text-align:left}}
-img{{max-width:100%}} .results h1{{font-size:1.6em}}
-</style></head><body>
-<p><a href="#notebooks">the notebooks' reports</a> · profile <b>{html.escape(cfg.profile)}</b></p>
-<div class="results">{landing}</div>
-<h1 id="notebooks">The notebooks' reports</h1>
-<p>profile <b>{html.escape(cfg.profile)}</b> · rebuilt on {html.escape(machine_label())} · {now} ·
-{seconds:.1f} s</p>
-<p>results: {html.escape(_shown(dirs.results))}<br>figures: {html.escape(_shown(dirs.figures))}<br>
-executed notebooks: {html.escape(_shown(dirs.executed))} (copies of the outputs shown here are
-in <code>files/</code> beside this page)</p>
-<table><tr><th>#</th><th>report</th><th>what</th><th>makes</th><th>status</th><th>seconds</th>
-<th>outputs</th></tr>
-{"".join(rows)}
-</table></body></html>
-"""
-    path = dirs.reports / "index.html"
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(page, encoding="utf-8")
-    return path
