@@ -23,8 +23,9 @@ from rgsc.reporting import (
     curriculum_figures,
     figures,
     random_ceiling,
+    results_claims,
     results_page,
-    results_sections,
+    results_tables,
     tables,
 )
 from rgsc.reporting.claims.statistics import _spearman
@@ -421,7 +422,7 @@ def test_differences_give_each_contradicted_claim_the_reasons_its_records_show()
          "twice_checked": [True, False]},
         index=["rgsc/Pendulum-v0", "rgsc/PymunkPendulum-v0"],
     )  # fmt: skip
-    missed = {c["id"]: c for c in results_sections.contradicted(verdicts, ceiling, rule)}
+    missed = {c["id"]: c for c in results_claims.contradicted(verdicts, ceiling, rule)}
     assert list(missed) == ["5a", "5a′", "1b"]  # 1a is supported
     five = "\n".join(missed["5a"]["reasons"])
     assert "the paper reports 2 cells of table3 better" in five
@@ -429,17 +430,17 @@ def test_differences_give_each_contradicted_claim_the_reasons_its_records_show()
     both = pd.Series({"id": "7x", "source": "table1+table3", "verdict": "contradicted"})
     assert (
         "3 cells (1 in table1, 2 in table3) better"
-        in results_sections.reasons(both, verdicts, ceiling, rule)[0]
+        in results_claims.reasons(both, verdicts, ceiling, rule)[0]
     )
     assert "with η = 1 (claim 5a′) the verdict is contradicted, so η is not the reason" in five
     assert "claim 8: inconclusive" in five and "budget" not in five and "stand-in" not in five
     pymunk = "\n".join(missed["1b"]["reasons"])
     assert "did not reach twice rgsc/PymunkPendulum-v0's budget" in pymunk
     assert "stand-in" in pymunk and "ceiling" not in pymunk and "η" not in pymunk
-    assert results_sections.budget_caveat("rgsc/Pendulum-v0", rule) is None  # checked plateau
-    assert results_sections.budget_caveat("rgsc/BallPush-v0", rule) is None  # not in the study
+    assert results_tables.budget_caveat("rgsc/Pendulum-v0", rule) is None  # checked plateau
+    assert results_tables.budget_caveat("rgsc/BallPush-v0", rule) is None  # not in the study
     kept = verdicts[verdicts["verdict"] != "contradicted"]
-    assert results_sections.contradicted(kept, ceiling, rule) == []
+    assert results_claims.contradicted(kept, ceiling, rule) == []
 
 
 def test_checkpoint_legend_follows_the_experiments_order(tmp_path):
@@ -508,7 +509,7 @@ def test_results_page_shows_unfinished_tables_as_run_counts(tmp_path):
         {"settles_within_cap": [False], "plateau_step": [np.nan], "twice_checked": [True]},
         index=["rgsc/Pendulum-v0"],
     )
-    notes = results_sections.table_block(tables.report("table1", c), ceiling, unsettled)["notes"]
+    notes = results_tables.table_block(tables.report("table1", c), ceiling, unsettled)["notes"]
     assert "budget: rgsc/Pendulum-v0's curves do not settle within the budget" in notes[-1]
     assert "## Claims" in text and "| 4a′ |" in text
     assert "The same statistics on the paper's own Tables 1–7" in text
@@ -792,8 +793,8 @@ def test_k_ablation_with_a_run_missing_shows_run_counts_only(tmp_path):
 def test_results_page_counts_runs_per_machine_and_unrecorded_budget_runs_apart():
     """The first line says how many runs each machine made, and counts the runs that predate
     recording their machine where they belong: the experiments' and the budget study's."""
-    from rgsc.reporting.results_sections import runs_sentence as _runs_sentence
-    from rgsc.reporting.results_sections import unrecorded as _unrecorded
+    from rgsc.reporting.results_provenance import runs_sentence as _runs_sentence
+    from rgsc.reporting.results_provenance import unrecorded as _unrecorded
 
     prov = {"per_machine": {"vm": 1}, "unrecorded": 0, "unrecorded_budget": 16}
     assert (

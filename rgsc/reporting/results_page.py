@@ -3,10 +3,10 @@
 Written by the summary notebook (``notebooks/09_summary.ipynb``) from the run store, never by
 hand. For the ``paper`` profile with the default output folders it is ``RESULTS.md`` at the
 repository root; otherwise ``<results>/RESULTS.md``. This module loads the page's data
-(:func:`page_data`, with the parts :mod:`.results_sections` works out) and renders the Jinja2
-template ``templates/RESULTS.md.j2``, where the prose is. :func:`write_results` also draws the
-page's own figures (:mod:`.claims_figure`): the claims summary that heads it, and the physics
-check.
+(:func:`page_data`, with the parts :mod:`.results_claims`, :mod:`.results_tables` and
+:mod:`.results_provenance` work out) and renders the Jinja2 template
+``templates/RESULTS.md.j2``, where the prose is. :func:`write_results` also draws the page's
+own figures (:mod:`.claims_figure`): the claims summary that heads it, and the physics check.
 
 The order: the title with the run counts, the claims summary figure, what reproduces, the
 claims, the tables beside the paper's (with the ceiling), the physics check, why claims do not
@@ -19,23 +19,41 @@ the same bytes. A table whose runs are not all finished shows "n of N runs", nev
 
 from __future__ import annotations
 
+import os
 import re
 from functools import cache
 from pathlib import Path
 
 import pandas as pd
 
-from rgsc.experiments.profiles import all_specs, budget_specs, column_of, experiment_specs
+from rgsc.experiments.profiles import budget_specs, column_of, experiment_specs
 from rgsc.experiments.results import status_table
 from rgsc.files import atomic_write_text
 from rgsc.paths import ROOT, output_dirs
-from rgsc.reporting import results_sections as rs
 from rgsc.reporting.ablation import ablation_report
 from rgsc.reporting.claims import paper_self_test, withhold_unfinished
 from rgsc.reporting.context import ReportContext
 from rgsc.reporting.curriculum_figures import MEAN_SOURCES
 from rgsc.reporting.paper import PAPER_TABLE_NAMES
-from rgsc.reporting.results_sections import markdown_table
+from rgsc.reporting.results_claims import (
+    claims_table,
+    contradicted,
+    family_lines,
+    protocol_columns,
+    protocol_reasons,
+    tally,
+)
+from rgsc.reporting.results_provenance import provenance, runs_sentence
+from rgsc.reporting.results_tables import (
+    budget_rule,
+    budget_table,
+    dead_run_parts,
+    learner_check_parts,
+    markdown_table,
+    physics_counts,
+    protocol_tables,
+    table_block,
+)
 from rgsc.reporting.tables import TableReport, report
 
 __all__ = ["as_html", "markdown_table", "page_data", "page_path", "results_markdown",
@@ -72,6 +90,11 @@ def page_path(profile: str, results_dir: Path) -> Path:
     return Path(results_dir) / "RESULTS.md"
 
 
+def _rel(path: Path, page: Path) -> str:
+    """``path`` relative to the page's folder, with forward slashes."""
+    return os.path.relpath(path, page.parent).replace(os.sep, "/")
+
+
 def as_html(page: Path, at: Path) -> str:
     """The page rendered as HTML for a file in the folder ``at``, its relative links and
     images re-pointed from the page's folder to that one (the reports' landing page)."""
@@ -81,7 +104,7 @@ def as_html(page: Path, at: Path) -> str:
         target = m.group(2)
         if re.match(r"[a-z]+:|#|/", target):
             return m.group(0)
-        return f"{m.group(1)}({rs.rel(page.parent / target, at / 'x')})"
+        return f"{m.group(1)}({_rel(page.parent / target, at / 'x')})"
 
     text = re.sub(r"(!?\[[^\]]*\])\(([^)\s]+)\)", move, page.read_text(encoding="utf-8"))
     return mistune.html(text)
@@ -112,7 +135,7 @@ def render(data: dict) -> str:
 # -- the page's data ------------------------------------------------------------------------------
 def _always(path: Path, page: Path) -> dict[str, str]:
     """A link for the template: the file's name and its path from the page."""
-    return {"name": path.name, "link": rs.rel(path, page)}
+    return {"name": path.name, "link": _rel(path, page)}
 
 
 def _link(path: Path, page: Path) -> dict[str, str] | None:
@@ -122,26 +145,7 @@ def _link(path: Path, page: Path) -> dict[str, str] | None:
 
 def _figure(ctx: ReportContext, stem: str, page: Path) -> str | None:
     fig = ctx.figures_dir / f"{stem}.png"
-    return rs.rel(fig, page) if fig.exists() else None
-
-
-def provenance(ctx: ReportContext) -> dict[str, object]:
-    """The experiments' runs done, the budget study's, and the machines and dates of both
-    (the records' own)."""
-    done = ctx.store.done_hashes()
-    specs = all_specs(ctx.profile)
-    n_done = sum(s.hash in done for s in specs)
-    return {
-        "done": n_done,
-        "total": len(specs),
-        "budget_done": ctx.runs.get("done", n_done) - n_done,
-        "budget_total": ctx.runs.get("total", len(specs)) - len(specs),
-        "first": ctx.runs.get("first"),
-        "last": ctx.runs.get("last"),
-        "per_machine": ctx.runs.get("per_machine", {}),
-        "unrecorded": ctx.runs.get("unrecorded", 0) - ctx.runs.get("unrecorded_budget", 0),
-        "unrecorded_budget": ctx.runs.get("unrecorded_budget", 0),
-    }
+    return _rel(fig, page) if fig.exists() else None
 
 
 def _selftest(ctx: ReportContext, page: Path) -> dict:
@@ -162,7 +166,7 @@ def _table_links(rep: TableReport, page: Path) -> list[dict]:
              ctx.figures_dir / f"{rep.name}_checkpoints.png"]  # fmt: skip
     names = ("every cell", "csv", "checkpoints")
     pairs = zip(names, paths, strict=True)
-    return [{"name": n, "link": rs.rel(p, page)} for n, p in pairs if p.exists()]
+    return [{"name": n, "link": _rel(p, page)} for n, p in pairs if p.exists()]
 
 
 def _groups(ctx, reports, ceiling, rule, page) -> list[dict]:
@@ -171,15 +175,15 @@ def _groups(ctx, reports, ceiling, rule, page) -> list[dict]:
         tables = []
         for name in names:
             if name in reports:
-                block = rs.table_block(reports[name], ceiling, rule)
+                block = table_block(reports[name], ceiling, rule)
                 tables.append({**block, "links": _table_links(reports[name], page)})
         learner, dead = [], {}
         path = ctx.result_path("learner_check.csv")
         if "table7" in names and path.is_file():
-            learner = rs.learner_check_parts(pd.read_csv(path))
+            learner = learner_check_parts(pd.read_csv(path))
         counts, t4 = ctx.result_path("dead_runs.csv"), ctx.result_path("dead_runs_table4.csv")
         if "table7" in names and counts.is_file() and t4.is_file():
-            dead = rs.dead_run_parts(pd.read_csv(counts), pd.read_csv(t4))
+            dead = dead_run_parts(pd.read_csv(counts), pd.read_csv(t4))
         out.append({"title": title, "tables": tables, "learner": learner, "dead": dead})
     return out
 
@@ -225,7 +229,7 @@ def _budgets(ctx: ReportContext, page: Path, rule: pd.DataFrame) -> dict | None:
     if not study:
         return None
     done = len({s.hash for s in study} & ctx.store.done_hashes())
-    return {"done": done, "total": len(study), "table": rs.budget_table(ctx, rule),
+    return {"done": done, "total": len(study), "table": budget_table(ctx, rule),
             "figure": _figure(ctx, "budgets", page)}  # fmt: skip
 
 
@@ -244,7 +248,7 @@ def page_data(
     verdicts = withhold_unfinished(verdicts, ctx)
     reports = reports if reports is not None else table_reports(ctx)
     prov = provenance(ctx)
-    rule = rs.budget_rule(ctx)
+    rule = budget_rule(ctx)
     status = status_table(ctx.profile, ctx.store)
     status = status[["experiment", "done", "total", "hours", "hours_left"]]
     # the total and the experiments with runs missing; every experiment is in status.csv
@@ -256,24 +260,24 @@ def page_data(
     return {
         "profile": ctx.profile,
         "prov": prov,
-        "runs_sentence": rs.runs_sentence(prov, ctx.profile),
+        "runs_sentence": runs_sentence(prov, ctx.profile),
         "summary_figure": _figure(ctx, "claims_summary", page),
-        "families": rs.family_lines(verdicts),
-        "protocol_reasons": rs.protocol_reasons(verdicts),
-        "protocols": rs.protocol_columns(verdicts),
+        "families": family_lines(verdicts),
+        "protocol_reasons": protocol_reasons(verdicts),
+        "protocols": protocol_columns(verdicts),
         "n_claims": len(verdicts),
-        "tally": rs.tally(verdicts["verdict"]),
-        "claims_table": rs.claims_table(verdicts),
+        "tally": tally(verdicts["verdict"]),
+        "claims_table": claims_table(verdicts),
         "claims_csv": _always(ctx.result_path("claims.csv"), page),
         "selftest": _selftest(ctx, page),
         "groups": _groups(ctx, reports, ceiling, rule, page),
-        "protocol_tables": rs.protocol_tables(ctx),
+        "protocol_tables": protocol_tables(ctx),
         "protocol_T": _figure(ctx, "protocol_T", page),
         "physics_figure": _figure(ctx, "physics_check", page),
-        "physics": rs.physics_counts(ceiling),
+        "physics": physics_counts(ceiling),
         "physics_csv": _always(ctx.result_path("ceiling_check.csv"), page),
         "random_csv": _link(ctx.result_path("random_start_ceiling.csv"), page),
-        "contradicted": rs.contradicted(verdicts, ceiling, rule),
+        "contradicted": contradicted(verdicts, ceiling, rule),
         "heatmaps": heatmaps,
         "means": means,
         "ablation": _ablation(ctx, page),

@@ -1,0 +1,230 @@
+"""The tables of RESULTS.md (``templates/RESULTS.md.j2``): each paper table's averages beside
+the paper's, Tables 1 and 3 under each protocol, the physics check, the learner check and dead
+runs, and the budgets; with the Markdown table every section of the page is written in.
+:mod:`.results_page` calls them and renders the page.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+
+from rgsc.experiments.profiles import EXPERIMENTS, budget_specs, get_profile
+from rgsc.experiments.results import HIGHER_IS_BETTER
+from rgsc.reporting.context import ReportContext
+from rgsc.reporting.labels import AVG, CEILING_ROWS, METHOD_NAMES, pretty_label
+from rgsc.reporting.tables import TableReport
+
+#: Where the physics check's rows are not a check (no reference controller for that table).
+NO_CEILING = "ceiling not available"
+
+
+# -- Markdown helpers ----------------------------------------------------------------------------
+def _int(v: object, missing: str) -> str:
+    return missing if pd.isna(v) else f"{int(v):,}"
+
+
+def _cell(v: object, digits: int) -> str:
+    if isinstance(v, float | np.floating):
+        return "–" if not np.isfinite(v) else f"{v:.{digits}f}"
+    return str(v).replace("|", "\\|").replace("\n", " ")
+
+
+def markdown_table(frame: pd.DataFrame, *, digits: int = 2, index: bool = True) -> str:
+    """A pipe table of ``frame`` (floats to ``digits`` places, NaN as –)."""
+    df = frame.reset_index() if index else frame
+    head = "| " + " | ".join(_cell(c, digits) for c in df.columns) + " |"
+    rule = "|" + "|".join("---" for _ in df.columns) + "|"
+    rows = ["| " + " | ".join(_cell(v, digits) for v in r) + " |" for r in df.itertuples(False)]
+    return "\n".join([head, rule, *rows])
+
+
+def interval(lo: float, hi: float, missing: str = "–") -> str:
+    """``[lo, hi]`` to 2 places, or ``missing`` where either end is not finite."""
+    return missing if not (np.isfinite(lo) and np.isfinite(hi)) else f"[{lo:.2f}, {hi:.2f}]"
+
+
+# -- tables ----------------------------------------------------------------------------------------
+def table_block(rep: TableReport, ceiling: pd.DataFrame, rule: pd.DataFrame) -> dict:
+    """One paper table for the template: its averages beside the paper's (``table``, a
+    Markdown table; None until every run is finished), its notes and its figures' stems."""
+    exp = rep.exp
+    better = "higher" if HIGHER_IS_BETTER[exp.metric] else "lower"
+    block = {"name": rep.name, "title": exp.title, "metric": exp.metric, "better": better,
+             "done": rep.runs_done, "total": rep.runs_total, "table": None,
+             "notes": []}  # fmt: skip
+    if rep.runs_done < rep.runs_total:
+        return block
+    block["table"] = markdown_table(averages(rep), index=False)
+    if rep.oracle and exp.kind == "methods":
+        block["notes"].append(f"oracle: our grid's best row by average, {rep.oracle}")
+    hits = ceiling[(ceiling["table"] == rep.name) & ~no_ceiling(ceiling)]
+    if len(hits):
+        block["notes"].append(
+            f"the paper reports {len(hits)} cells better than our reference controller can do "
+            "(physics check)"
+        )
+    if caveat := budget_caveat(exp.env_id, rule):
+        block["notes"].append(f"budget: {caveat}")
+    return block
+
+
+def averages(rep: TableReport) -> pd.DataFrame:
+    """Each row's (grid) or method's average over the test settings: ours, its 95% interval
+    over trials, the paper's; then the ceiling rows (the reference controllers)."""
+    env = rep.exp.env_id
+    grid = rep.exp.kind == "grid"
+    ours = rep.ours[AVG] if grid else rep.ours.loc[AVG]
+    paper = None if rep.paper is None else (rep.paper[AVG] if grid else rep.paper.loc[AVG])
+    iv = rep.intervals.copy()
+    iv.index = [str(i).split(" (")[0] for i in iv.index]
+    label = "train" if grid else "method"
+    rows = []
+    for key in [k for k in ours.index if k not in CEILING_ROWS]:
+        has = key in iv.index
+        name = pretty_label(key, env) if grid else METHOD_NAMES.get(key, key)
+        ci = interval(iv.loc[key, "ci_low"], iv.loc[key, "ci_high"]) if has else "–"
+        rows.append({
+            label: name,
+            "ours": ours[key],
+            "95% interval": ci,
+            "n": int(iv.loc[key, "n_trials"]) if has else "–",
+            "paper": paper.get(key, np.nan) if paper is not None else np.nan,
+        })  # fmt: skip
+    names = {CEILING_ROWS[0]: "ceiling", CEILING_ROWS[1]: "ceiling, random starts: met",
+             CEILING_ROWS[2]: "ceiling, random starts: not excluded"}  # fmt: skip
+    for key in [k for k in CEILING_ROWS if k in ours.index]:
+        rows.append({label: names[key], "ours": ours[key], "95% interval": "", "n": "",
+                     "paper": np.nan})  # fmt: skip
+    return pd.DataFrame(rows)
+
+
+def no_ceiling(ceiling: pd.DataFrame) -> pd.Series:
+    """The physics check's rows that check nothing (:data:`NO_CEILING`)."""
+    return ceiling["status"].astype(str).str.startswith(NO_CEILING)
+
+
+def physics_counts(ceiling: pd.DataFrame) -> dict:
+    """The physics check in numbers: cells above the ceiling per table, and the tables
+    without a reference controller."""
+    hits = ceiling[~no_ceiling(ceiling)]
+    per = hits.groupby("table").size()
+    return {
+        "n": len(hits),
+        "per_table": ", ".join(f"{t}: {n}" for t, n in per.items()) or "none",
+        "missing": [f"{r.table}: {r.status}" for r in ceiling[no_ceiling(ceiling)].itertuples()],
+    }
+
+
+def learner_check_parts(frame: pd.DataFrame) -> list[str]:
+    """Per arm and training setting of ``learner_check.csv``: runs, dead runs, success."""
+    parts = []
+    for r in frame.itertuples(index=False):
+        done, _, total = str(r.runs).partition(" of ")
+        count = f"{done} of {total} runs" if total and done != total else f"{done} runs"
+        dead = "–" if pd.isna(r.dead) else f"{int(r.dead)} dead"
+        succ = (
+            "success –"
+            if pd.isna(r.success)
+            else f"success {r.success:.2f} [{r.ci_low:.2f}, {r.ci_high:.2f}]"
+        )
+        parts.append(f"{r.arm} on {r.train}: {count}, {dead}, {succ}")
+    return parts
+
+
+def dead_run_parts(counts: pd.DataFrame, table4: pd.DataFrame) -> dict[str, list[str]]:
+    """``dead_runs.csv`` (dead runs per table and method) and ``dead_runs_table4.csv`` (Table
+    4's averages with every run and without the dead ones), as phrases."""
+    name = {"table7": "the grid (Table 7)"}
+    dead = [
+        f"{name.get(r.table, r.method)} {int(r.dead)} of {int(r.runs)}"
+        for r in counts.itertuples(index=False)
+    ]
+    avg = table4[table4["test"] == "Avg"].set_index("runs")
+    methods = [c for c in avg.columns if c not in ("test", "runs")]
+    moved = []
+    if {"all", "without dead"} <= set(avg.index):
+        moved = [f"{m} {avg.at['all', m]:.2f} → {avg.at['without dead', m]:.2f}" for m in methods]
+    return {"dead": dead, "table4": moved}
+
+
+def protocol_tables(ctx: ReportContext) -> list[str]:
+    """Table 1's row averages and Table 3's method averages under each protocol
+    (``protocol_table1.csv``, ``protocol_table3.csv``, notebook 14) as Markdown tables."""
+    out = []
+    for stem, head in (("protocol_table1", "train"), ("protocol_table3", "method")):
+        path = ctx.result_path(f"{stem}.csv")
+        if not path.is_file():
+            continue
+        frame = pd.read_csv(path)
+        if "protocol" not in frame.columns or not len(frame):
+            continue
+        frame = frame.set_index(list(frame.columns[:2]))
+        if stem == "protocol_table1":
+            wide = frame["Avg"].unstack("protocol")
+            wide = wide.reindex(list(dict.fromkeys(frame.index.get_level_values(1))))
+            order = ("printed", "feasible_T", "independent_starts", "per_episode")
+            wide = wide[[c for c in order if c in wide]]
+        else:
+            wide = frame.xs("Avg", level="test").T
+        wide.index.name = head
+        out.append(markdown_table(wide))
+    return out
+
+
+# -- budgets ---------------------------------------------------------------------------------------
+def budget_caveat(env: str, rule: pd.DataFrame) -> str | None:
+    """Why ``env``'s budget is not a confirmed plateau, from the budget rule's row (None
+    where it is, or where the profile has no budget study)."""
+    if env not in rule.index:
+        return None
+    r = rule.loc[env]
+    if not r["settles_within_cap"] or pd.isna(r["plateau_step"]):
+        return f"{env}'s curves do not settle within the budget this profile affords (Budgets)"
+    if not r["twice_checked"]:
+        return (
+            f"the budget study did not reach twice {env}'s budget, so its plateau is not "
+            "confirmed (Budgets)"
+        )
+    return None
+
+
+def budget_rule(ctx: ReportContext) -> pd.DataFrame:
+    """The budget study's rule per env (``budgets.suggested_budgets``), indexed by env id;
+    empty without a finished study."""
+    from rgsc.reporting import budgets
+
+    frame = budgets.budget_frame(ctx) if budget_specs(ctx.profile) else pd.DataFrame()
+    if not len(frame):
+        return pd.DataFrame()
+    return budgets.suggested_budgets(budgets.plateau_table(frame), ctx).set_index("env_id")
+
+
+def budget_table(ctx: ReportContext, rule: pd.DataFrame) -> str:
+    """Each env's budget and what the budget study says of it, as a Markdown table."""
+    prof = get_profile(ctx.profile)
+    rows = []
+    for env_id in dict.fromkeys(e.env_id for e in EXPERIMENTS.values()):
+        if env_id in prof.budget_steps:
+            budget = f"{prof.budget_steps[env_id]:,} env steps"
+        else:
+            budget = f"{prof.budget_episodes[env_id]} episodes"
+        row = {"env": env_id, "budget": budget}
+        if env_id in rule.index:
+            r = rule.loc[env_id]
+            learns = r["learning_settings"] > 0
+            none = "none within the study" if learns else "–"
+            row["latest plateau (env steps)"] = _int(r["plateau_step"], none)
+            probed = next(len(pr.settings) for pr in prof.budget_study if pr.env_id == env_id)
+            row["probed settings that learn"] = f"{int(r['learning_settings'])} of {probed}"
+            row["study reaches twice the budget"] = "yes" if r["twice_checked"] else "no"
+            row["the rule's budget"] = _int(
+                r["suggested"], "more than the study" if learns else "–"
+            )
+            row["settles within the affordable cap"] = (
+                "no cap" if pd.isna(r["cap"])
+                else f"yes (cap {int(r['cap']):,})" if r["settles_within_cap"]
+                else f"**no**: the budget stays at the cap, {int(r['cap']):,}"
+            )  # fmt: skip
+        rows.append(row)
+    return markdown_table(pd.DataFrame(rows), index=False)
