@@ -27,14 +27,8 @@ FAMILIES = (
     ("7", "compute: RGSC against the oracle's grid, curriculum overhead (7a–7f)"),
     ("8", "curricula (8, 8b)"),
 )
-#: Why a pendulum verdict can differ under a variant (docs/decisions.md).
-PROTOCOL_REASONS = {
-    "feasible_T": "longer test episodes (600 steps on gym, 800 on pymunk) make every test "
-    "mass reachable by the reference controller, so the heavy masses test the learner "
-    "instead of scoring 0 for every policy",
-    "independent_starts": "each trial meets its own 6 starts instead of 6 shared ones (gym "
-    "only: the first 10 of the 200 declared draws were run)",
-}
+#: The re-scored protocols a verdict can differ under (docs/decisions.md).
+REASONED = ("feasible_T", "independent_starts")
 VERDICT_ORDER = (SUPPORTED, CONTRADICTED, "inconclusive", "insufficient data", "waiting")
 
 
@@ -47,9 +41,35 @@ def tally(values: pd.Series) -> str:
     return ", ".join(parts)
 
 
+def protocol_reason(name: str) -> str:
+    """Why a pendulum verdict can differ under protocol ``name``, with what was run of it."""
+    from rgsc import protocols as pr
+    from rgsc.reporting.protocol_scoring import independent
+    from rgsc.reporting.protocol_tables import RUN_DRAWS
+
+    engines = {pr.GYM: "gym", pr.PYMUNK: "pymunk"}
+    if name == "feasible_T":
+        return (
+            f"longer test episodes ({pr.FEASIBLE_T[pr.GYM]} steps on gym, "
+            f"{pr.FEASIBLE_T[pr.PYMUNK]} on pymunk) make every test mass reachable by the "
+            "reference controller, so the heavy masses test the learner instead of scoring 0 "
+            "for every policy"
+        )
+    runs = []
+    for env, engine in engines.items():
+        declared, run = independent(env).n_draws, RUN_DRAWS.get(env)
+        n = 0 if run == 0 else independent(env, run).n_draws
+        runs.append(
+            f"{engine}: not run" if n == 0
+            else f"{engine}: the first {n} of the {declared} declared draws" if n < declared
+            else f"{engine}: {n} draws"
+        )  # fmt: skip
+    return f"each trial meets its own 6 starts instead of 6 shared ones ({'; '.join(runs)})"
+
+
 def protocol_reasons(verdicts: pd.DataFrame) -> list[str]:
     """Why a verdict can differ under each re-scored protocol of ``verdicts``."""
-    return [f"*{p}*: {PROTOCOL_REASONS[p]}" for p in protocol_columns(verdicts)]
+    return [f"*{p}*: {protocol_reason(p)}" for p in protocol_columns(verdicts)]
 
 
 def protocol_columns(verdicts: pd.DataFrame) -> list[str]:
@@ -59,7 +79,7 @@ def protocol_columns(verdicts: pd.DataFrame) -> list[str]:
         c.split(" ", 1)[1]
         for c in verdicts.columns
         if c.startswith("verdict ")
-        and c.split(" ", 1)[1] in PROTOCOL_REASONS
+        and c.split(" ", 1)[1] in REASONED
         and (verdicts[c] != "not re-scored").any()
     ]
 
@@ -124,7 +144,8 @@ def evidence(claim: pd.Series) -> str:
 
 def claims_table(verdicts: pd.DataFrame) -> str:
     """The claims as one Markdown table: verdicts per protocol, ours with its interval, the
-    paper's value, the threshold and a short evidence phrase."""
+    paper's value and a short evidence phrase (each threshold is in the summary figure and
+    ``claims.csv``)."""
     rows = []
     protocols = protocol_columns(verdicts)
     for cid, c in verdicts.iterrows():
@@ -135,7 +156,6 @@ def claims_table(verdicts: pd.DataFrame) -> str:
         iv = interval(c["ci_low"], c["ci_high"], "")
         row["ours [95%]"] = "–" if pd.isna(c["ours"]) else f"{c['ours']:.3f} {iv}".strip()
         row["paper"] = c["paper"]
-        row["threshold"] = str(c.get("threshold", "")).split(" (")[0]
         row["evidence"] = evidence(c)
         rows.append(row)
     return markdown_table(pd.DataFrame(rows), digits=3, index=False)
