@@ -128,7 +128,7 @@ def test_an_unknown_format_is_bad_input(name, tmp_path, capsys):
 
 
 def test_mp4_without_ffmpeg_is_bad_input(tmp_path, capsys, monkeypatch):
-    monkeypatch.setattr(play.shutil, "which", lambda name: None)
+    monkeypatch.setattr("shutil.which", lambda name: None)
     assert main(["play", RUN, "--out", str(tmp_path / "x.mp4")]) == 2
     err = capsys.readouterr().err
     assert "ffmpeg" in err and "x.mp4" in err and list(tmp_path.iterdir()) == []

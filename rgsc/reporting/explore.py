@@ -30,7 +30,7 @@ import pandas as pd
 
 from rgsc import play
 from rgsc.agents.policy import has_policy
-from rgsc.envs import ENVS
+from rgsc.envs import ENVS, physics_keys
 from rgsc.evaluation import N_EPISODES, PENDULUM_ENVS, THRESHOLD_DEG, WINDOW, eval_seeds
 from rgsc.reporting.context import ReportContext
 from rgsc.reporting.figures import save_figure
@@ -278,7 +278,7 @@ def controls(ctx: ReportContext, table: str = "table1", **defaults: Any):
     specs = play.table_specs(table, ctx.profile)
     methods = sorted({play.method_of(s, table) for s in specs})
     fixed = sorted({play.train_setting(s) for s in specs if play.method_of(s, table) == "fixed"})
-    keys = play.physics_keys(specs[0].env_id)
+    keys = physics_keys(specs[0].env_id)
     tests = sorted({",".join(f"{k}={v:g}" for k, v in t.items()) for t in specs[0].test_settings})
     seeds = sorted({s.seed for s in specs})
     method = w.Dropdown(
