@@ -27,6 +27,7 @@ from rgsc.reporting import (
     pipeline,
     report_files,
 )
+from rgsc.reporting import kernels as kernels_module
 from tests.browser import browser, check_page, save_screenshots
 from tests.synthetic_store import fabricate_store
 
@@ -45,13 +46,18 @@ def test_notebooks_are_numbered():
     assert numbers == sorted(set(numbers))  # one notebook a number
     paths = [n["path"] for n in MANIFEST["notebooks"]]
     assert sorted(paths) == [f"notebooks/{p.name}" for p in SOURCES]
-    # The manifest's order is the run order: by number, but for the learner check and the
-    # protocol tables, which the summary (09, RESULTS.md) reads, so they run before it.
+    # Listed by number, but for the learner check and the protocol tables, which the
+    # summary (09, RESULTS.md) reads: it comes after them, as after every table.
     early = ("notebooks/13_", "notebooks/14_")
     later = [p for p in paths if not p.startswith(early)]
     assert later == sorted(later)
     summary = paths.index("notebooks/09_summary.ipynb")
     assert all(paths.index(p) < summary for p in paths if p.startswith(early))
+    after = {n["name"]: n["after"] for n in MANIFEST["notebooks"]}
+    assert {"13_learner_check", "14_protocols", "12_ablation_k"} <= set(after["09_summary"])
+    tables = {n for art, n in MANIFEST["artifacts"].items() if art.startswith("table")}
+    assert tables <= set(after["09_summary"])
+    assert [n for n, a in after.items() if a] == ["09_summary"]  # the others read no output
 
 
 @pytest.mark.parametrize("path", SOURCES, ids=lambda p: p.stem)
@@ -192,6 +198,10 @@ def test_smoke_outputs_are_build_outputs():
         ([], "--profile"),
         (["--profile", "smoke", "--only", "42_nothing"], "42_nothing"),
         (["--profile", "smoke", "--kernel", "no-such-kernel-xyz"], "no-such-kernel-xyz"),
+        (["--profile", "smoke", "--jobs", "0"], "--jobs"),
+        (["--profile", "smoke", "--jobs", "-1"], "--jobs"),
+        (["--profile", "smoke", "--jobs", "two"], "--jobs"),
+        (["--profile", "smoke", "--jobs", "1.5"], "--jobs"),
     ],
 )
 def test_bad_arguments_are_one_line_and_exit_2(argv, needle, capsys):
@@ -224,7 +234,8 @@ def test_an_output_folder_that_is_a_file_is_bad_input(tmp_path, capsys):
     assert code == 2 and "--figures-dir" in capsys.readouterr().err
 
 
-def test_a_failing_notebook_is_named_with_its_cell(tmp_path):
+def _synthetic_notebook(path: Path, *cells: str) -> dict:
+    """A notebook of the pipeline's parameters and ``cells`` at ``path``; its manifest entry."""
     nb = nbformat.v4.new_notebook()
     nb.metadata["kernelspec"] = {
         "name": "rgsc",
@@ -236,47 +247,88 @@ def test_a_failing_notebook_is_named_with_its_cell(tmp_path):
         'figures_dir: str = ""\ntrain: bool = True'
     )
     params.metadata["tags"] = ["parameters"]
-    nb.cells = [
-        params,
-        nbformat.v4.new_code_cell("x = 1"),
-        nbformat.v4.new_code_cell("raise ValueError('planted failure')"),
-    ]
-    src = tmp_path / "99_broken.ipynb"
-    nbformat.write(nb, src)
-    fabricate_store(tmp_path / "store", "smoke")  # without training, the store must have runs
-    manifest = dict(
-        MANIFEST,
-        notebooks=[
-            {
-                "name": "99_broken",
-                "path": str(src),
-                "title": "t",
-                "makes": [],
-                "experiments": [],
-                "outputs": [],
-                "optional_outputs": [],
-            }
-        ],
-    )
-    cfg = pipeline.Config(
+    nb.cells = [params, *(nbformat.v4.new_code_cell(c) for c in cells)]
+    nbformat.write(nb, path)
+    return {"name": path.stem, "path": str(path), "title": f"t {path.stem}", "makes": [],
+            "experiments": [], "outputs": [], "optional_outputs": []}  # fmt: skip
+
+
+def _synthetic_config(tmp_path: Path, reports: str = "rep", **kw) -> pipeline.Config:
+    """A rebuild on a fabricated store (made once), its outputs under ``tmp_path``."""
+    if not (tmp_path / "store").exists():
+        fabricate_store(tmp_path / "store", "smoke")  # without training, it must have runs
+    return pipeline.Config(
         "smoke",
         train=False,
         runs_dir=str(tmp_path / "store"),
         results_dir=str(tmp_path / "res"),
         figures_dir=str(tmp_path / "fig"),
-        reports_dir=str(tmp_path / "rep"),
-        executed_dir=str(tmp_path / "exe"),
+        reports_dir=str(tmp_path / reports),
+        executed_dir=str(tmp_path / f"exe_{reports}"),
+        **kw,
     )
+
+
+def test_a_failing_notebook_is_named_with_its_cell(tmp_path):
+    src = tmp_path / "99_broken.ipynb"
+    entry = _synthetic_notebook(src, "x = 1", "raise ValueError('planted failure')")
+    manifest = dict(MANIFEST, notebooks=[entry])
+    cfg = _synthetic_config(tmp_path)
     with pytest.raises(pipeline.NotebookFailed) as e:
         pipeline.run_pipeline(cfg, manifest=manifest, log=lambda m: None)
     msg = str(e.value)
     assert "99_broken" in msg and "ValueError" in msg and "planted failure" in msg
     assert "cell 3" in msg or "cell 2" in msg  # papermill counts the injected cell
-    assert (tmp_path / "exe" / "99_broken.ipynb").exists()
+    assert (tmp_path / "exe_rep" / "99_broken.ipynb").exists()
     assert (tmp_path / "rep" / "99_broken.html").exists()
     index = (tmp_path / "rep" / "index.html").read_text()
     assert "failed" in index and "planted failure" in index
     assert _nb(src).cells[2].outputs == []  # the source is never written
+
+
+#: Each notebook says it has started, then, when told to, waits for the other to start: a
+#: rebuild that ran them one after the other fails. Each writes where its kernel's connection
+#: file is, and prints the same line whether it waited or not.
+RENDEZVOUS = """
+import os, pathlib, time
+from ipykernel import get_connection_file
+here, me, other = pathlib.Path(results_dir), "{me}", "{other}"
+(here / f"{{me}}.kernel").write_text(get_connection_file())
+(here / f"{{me}}.started").touch()
+deadline = time.monotonic() + 120
+while os.environ.get("RGSC_TEST_RENDEZVOUS") and not (here / f"{{other}}.started").exists():
+    assert time.monotonic() < deadline, f"{{other}} did not start beside {{me}}"
+    time.sleep(0.05)
+print(me, "ran", 6 * 7)
+"""
+
+
+def test_two_notebooks_run_at_once_and_report_as_one_after_the_other(tmp_path, monkeypatch):
+    """Two kernels at once, each with its own connection file: the same HTML as ``jobs=1``."""
+    names = ("98_first", "99_second")
+    entries = [
+        _synthetic_notebook(tmp_path / f"{me}.ipynb", RENDEZVOUS.format(me=me, other=other))
+        for me, other in (names, names[::-1])
+    ]
+    manifest = dict(MANIFEST, notebooks=entries)
+    monkeypatch.setenv("RGSC_TEST_RENDEZVOUS", "1")
+    steps, dirs = pipeline.run_pipeline(
+        _synthetic_config(tmp_path, "at_once", jobs=2), manifest=manifest, log=lambda m: None
+    )
+    assert [s.status for s in steps] == ["ok", "ok"]
+    kernels = [Path((dirs.results / f"{n}.kernel").read_text()) for n in names]
+    assert kernels[0] != kernels[1] and kernels[0].parent == kernels[1].parent
+    assert not kernels[0].parent.exists()  # the kernels' folder is removed afterwards
+    for n in names:
+        (dirs.results / f"{n}.started").unlink()
+    monkeypatch.delenv("RGSC_TEST_RENDEZVOUS")
+    _, alone = pipeline.run_pipeline(
+        _synthetic_config(tmp_path, "alone", jobs=1), manifest=manifest, log=lambda m: None
+    )
+    for n in names:
+        html = (dirs.reports / f"{n}.html").read_bytes()
+        assert html == (alone.reports / f"{n}.html").read_bytes(), n
+        assert f"{n} ran 42".encode() in html
 
 
 def test_relative_store_path_is_resolved_for_the_kernels(tmp_path, monkeypatch):
@@ -386,7 +438,8 @@ def smoke_pipeline(tmp_path_factory) -> report_files.Dirs:
     )  # fmt: skip
     assert r.returncode == 0, r.stderr[-4000:]
     n = len(MANIFEST["notebooks"])
-    assert f"[{n}/{n}] {MANIFEST['notebooks'][-1]['name']}" in r.stderr
+    assert f"[{n}/{n}] " in r.stderr
+    assert all(f"    {nb['name']} ok in " in r.stderr for nb in MANIFEST["notebooks"])
     assert {p: p.read_text() for p in SOURCES} == sources  # the notebook sources untouched
     return report_files.resolve_dirs(
         "smoke", results=tmp_path / "res", figures=tmp_path / "fig",
@@ -534,9 +587,33 @@ def test_a_finished_kernel_is_shut_down_without_an_interrupt(monkeypatch):
             await km.shutdown_kernel()
 
     monkeypatch.setattr(AsyncKernelManager, "_async_signal_kernel", spy)
-    km = pipeline._local_kernel_manager()(kernel_name="rgsc")
+    kernels = kernels_module.Kernels()
+    km = kernels.manager("01_x")(kernel_name="rgsc")
+    assert km.connection_file == str(kernels.folder / "01_x.json")
+    assert km.ip == str(kernels.folder / "01_x-ipc")  # its sockets: 01_x-ipc-<n>
     asyncio.run(run(km))
     assert signal.SIGINT not in sent[1:] and not km.has_kernel
+    assert list(kernels.folder.iterdir()) == []  # its connection file and sockets removed
+    kernels.close()
+    assert not kernels.folder.exists()
+
+
+def test_an_interrupted_rebuild_kills_its_kernels_and_starts_no_more():
+    """Closing the kernels of a rebuild kills those still running; one about to launch (its
+    connection file written) does not launch: it would find no file, and start over TCP."""
+    import asyncio
+
+    kernels = kernels_module.Kernels()
+    km = kernels.manager("01_x")(kernel_name="rgsc")
+    late = kernels.manager("02_y")(kernel_name="rgsc")
+    asyncio.run(km.start_kernel())
+    cmd, kw = asyncio.run(late._async_pre_start_kernel())
+    process = km.provisioner.process
+    kernels.close()
+    assert process.wait(timeout=30) < 0 and not kernels.folder.exists()  # killed
+    with pytest.raises(RuntimeError, match="no kernel starts"):
+        asyncio.run(late._async_launch_kernel(cmd, **kw))
+    assert not kernels.folder.exists() and not late.has_kernel
 
 
 def test_the_index_is_a_landing_page(tmp_path):
@@ -584,7 +661,7 @@ def test_an_interrupted_rebuild_leaves_an_index_of_what_finished(tmp_path, monke
     cfg = pipeline.Config(
         "smoke", runs_dir=str(tmp_path / "store"), results_dir=str(tmp_path / "res"),
         figures_dir=str(tmp_path / "fig"), reports_dir=str(tmp_path / "rep"),
-        executed_dir=str(tmp_path / "exe"), only=["10", "11"],
+        executed_dir=str(tmp_path / "exe"), only=["10", "11"], jobs=1,
     )  # fmt: skip
     manifest = json.loads(json.dumps(MANIFEST))
     for nb in manifest["notebooks"]:

@@ -3,11 +3,15 @@ most ``jobs`` at once, nothing new after a failure (with a fake executor: no ker
 
 from __future__ import annotations
 
+import json
 import threading
 
 import pytest
 
+from rgsc.reporting import pipeline
 from rgsc.reporting.schedule import check_order, run_scheduled
+
+MANIFEST = pipeline.load_manifest()
 
 
 class Recorder:
@@ -62,6 +66,18 @@ def test_a_notebook_waits_for_those_it_comes_after_and_at_most_jobs_run():
         rec = _run(["a", "b", "c", "d", "e", "f"], after, jobs)
         assert sorted(rec.starts()) == ["a", "b", "c", "d", "e", "f"]
         assert _respects(rec, after) and rec.most <= jobs
+
+
+def test_the_real_manifest_runs_the_summary_after_what_it_reads():
+    notebooks = MANIFEST["notebooks"]
+    names = [nb["name"] for nb in notebooks]
+    after = {nb["name"]: nb["after"] for nb in notebooks}
+    for jobs in (1, 2, 4):
+        rec = _run(names, after, jobs)
+        assert sorted(rec.starts()) == sorted(names) and _respects(rec, after)
+    # one at a time: the manifest's order, but for the summary, which waits for the ablation
+    order = _run(names, after, 1).starts()
+    assert order == [n for n in names if n != "09_summary"][:-1] + ["09_summary", names[-1]]
 
 
 def test_notebooks_run_at_once():
@@ -123,11 +139,32 @@ def test_an_unknown_name_or_a_cycle_is_refused_in_one_line(after, needle):
     assert str(e.value).endswith(needle) and "\n" not in str(e.value)
 
 
-def test_check_order_takes_entries_without_after():
+def test_the_pipeline_refuses_a_bad_after_before_anything_runs():
+    manifest = json.loads(json.dumps(MANIFEST))
+    first, second = manifest["notebooks"][:2]
+    first["after"] = ["42_nothing"]
+    with pytest.raises(ValueError, match="comes after '42_nothing'"):
+        pipeline.validate(pipeline.Config("smoke", train=True), manifest)
+    first["after"], second["after"] = [second["name"]], [first["name"]]
+    with pytest.raises(ValueError, match=f"wait for each other: {first['name']} -> "):
+        pipeline.validate(pipeline.Config("smoke", train=True), manifest)
+
+
+def test_check_order_takes_the_real_manifest_and_entries_without_after():
+    check_order(MANIFEST["notebooks"])
     check_order([{"name": "a"}, {"name": "b", "after": ["a"]}])
 
 
 @pytest.mark.parametrize("jobs", [0, -1, 1.5, True, "2"])
 def test_jobs_is_a_whole_number_of_at_least_one(jobs):
     with pytest.raises(ValueError, match=r"^jobs must be an integer >= 1, got"):
+        pipeline.validate(pipeline.Config("smoke", train=True, jobs=jobs), MANIFEST)
+    with pytest.raises(ValueError, match=r"^jobs must be an integer >= 1, got"):
         run_scheduled(["a"], {}, lambda n: None, lambda n, e: True, jobs=jobs)
+
+
+def test_the_default_jobs_are_the_cores_available_at_most_four():
+    import os
+
+    assert pipeline.default_jobs() == min(4, len(os.sched_getaffinity(0)))
+    assert pipeline.Config("smoke").jobs == pipeline.default_jobs()

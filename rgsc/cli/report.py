@@ -6,7 +6,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from rgsc.cli.usage import check_folder, input_check
+from rgsc.cli.usage import check_folder, input_check, positive_int
 
 
 def add_parsers(sub: argparse._SubParsersAction) -> None:
@@ -37,6 +37,14 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
         metavar="NOTEBOOK",
         help="run only these notebooks (names or prefixes such as 01 05)",
     )
+    p.add_argument(
+        "--jobs",
+        type=positive_int,
+        default=None,
+        metavar="N",
+        help="notebooks run at once (default: the CPU cores available, at most 4; "
+        "1: one after another)",
+    )
     p.add_argument("--log-output", action="store_true", help="stream the notebooks' output")
     p.set_defaults(handler=cmd_report)
 
@@ -55,6 +63,7 @@ def cmd_report(args: argparse.Namespace) -> int:
         kernel=args.kernel,
         only=list(args.only),
         log_output=args.log_output,
+        jobs=args.jobs or pipeline.default_jobs(),
     )
     manifest = pipeline.load_manifest()
     with input_check():

@@ -18,7 +18,8 @@
   profile's K on the pendulum, at the same training budget.
 * :mod:`rgsc.reporting.learner_check` — the learner check (not in the paper): rgsc's
   cart-pole DDPG against Stable-Baselines3's and against Gaussian noise, with dead runs.
-* :mod:`rgsc.reporting.pipeline` — runs the notebooks in ``notebooks/`` (papermill) and
+* :mod:`rgsc.reporting.pipeline` — runs the notebooks in ``notebooks/`` (papermill), several
+  at once, each after those whose outputs it reads (:mod:`~rgsc.reporting.schedule`), and
   turns them into HTML reports (``rgsc report --profile P``; the pages:
   :mod:`~rgsc.reporting.notebook_html`; their folders: :mod:`~rgsc.reporting.report_files`),
   then writes their landing page (:mod:`~rgsc.reporting.index_page`).

@@ -1,42 +1,52 @@
-"""Run every report notebook in order (papermill), then turn each into HTML (nbconvert).
+"""Run the report notebooks (papermill), then turn each into HTML (nbconvert).
 
     rgsc report --profile paper              # report from the run store
+    rgsc report --profile paper --jobs 1     # one notebook after another
 
 Reports never train: ``rgsc run`` does (``make reproduce`` calls it first). Every notebook
 gets ``train=False``; one whose runs are missing says so, and which command trains them.
 
-Order and outputs come from ``notebooks/manifest.json``. Each notebook in ``notebooks/`` is a
-jupytext pair, ``<name>.ipynb`` and ``<name>.py`` (percent format, the one reviewed); before
-anything runs, :func:`validate` checks that the two have the same cells. For each notebook:
+The notebooks and their outputs come from ``notebooks/manifest.json``. Each notebook in
+``notebooks/`` is a jupytext pair, ``<name>.ipynb`` and ``<name>.py`` (percent format, the one
+reviewed); before anything runs, :func:`validate` checks that the two have the same cells.
+Up to ``jobs`` notebooks run at once, each on a kernel of its own (:mod:`.kernels`); one
+starts once the notebooks in its ``after`` list, whose outputs it reads, have finished
+(:mod:`.schedule`). For each notebook:
 
 1. papermill executes it with the parameters ``profile``, ``runs_dir``, ``results_dir``,
-   ``figures_dir`` and ``train`` on the kernel ``rgsc``; the executed copy goes to
-   ``build/notebooks/<profile>/`` (the sources are never written);
-2. every output the manifest declares for it must exist afterwards;
-3. nbconvert writes ``reports/<profile>/<name>.html`` (:mod:`.notebook_html`).
+   ``figures_dir`` and ``train`` on the kernel ``rgsc`` in ``notebooks/``; the executed copy
+   goes to ``build/notebooks/<profile>/`` (the sources are never written);
+2. nbconvert writes ``reports/<profile>/<name>.html`` (:mod:`.notebook_html`);
+3. every output the manifest declares for it must exist.
 
-Finally ``reports/<profile>/index.html`` links every report and output (:mod:`.index_page`).
-:func:`validate` rejects a bad configuration (an unknown profile or notebook, a missing
-kernel) with a one-line ``ValueError`` before anything runs (``rgsc report``: exit code 2).
-A failing notebook stops the pipeline with :class:`NotebookFailed`, naming the notebook, the
-cell and the error (exit code 1); its executed copy and HTML are still written.
+Finally ``reports/<profile>/index.html`` links every report and output, in the manifest's
+order (:mod:`.index_page`). :func:`validate` rejects a bad configuration (an unknown profile
+or notebook, a missing kernel, a bad ``jobs`` or ``after``) with a one-line ``ValueError``
+before anything runs (``rgsc report``: exit code 2). A failing notebook stops the pipeline
+with :class:`NotebookFailed`, naming the notebook, the cell and the error (exit code 1): no
+other notebook starts, those running finish, and its executed copy and HTML are written.
 """
 
 from __future__ import annotations
 
+import itertools
 import json
 import os
 import signal
 import sys
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from rgsc.checks import check_int
 from rgsc.paths import NOTEBOOKS, ROOT, report_store
 from rgsc.reporting.index_page import write_index
+from rgsc.reporting.kernels import Kernels
 from rgsc.reporting.notebook_html import to_html
 from rgsc.reporting.report_files import Dirs, Step, expected_outputs, resolve_dirs
+from rgsc.reporting.schedule import check_order, run_scheduled
 
 MANIFEST = NOTEBOOKS / "manifest.json"
 #: The parameters every notebook takes, with their types (checked against each notebook).
@@ -57,6 +67,14 @@ def load_manifest(path: str | Path = MANIFEST) -> dict[str, Any]:
     return json.loads(Path(path).read_text())
 
 
+def default_jobs() -> int:
+    """How many notebooks run at once unless told: the CPU cores this process may use, at
+    most 4 (a notebook is mostly its kernel, one single-threaded process; each kernel holds
+    its own copy of the libraries and the records it reads, so more would mostly cost
+    memory)."""
+    return min(4, len(os.sched_getaffinity(0)))
+
+
 @dataclass
 class Config:
     profile: str
@@ -70,6 +88,9 @@ class Config:
     kernel: str = ""
     only: list[str] = field(default_factory=list)
     log_output: bool = False
+    jobs: int = field(default_factory=default_jobs)
+    """Notebooks run at once (:func:`default_jobs`); 1: one after another. With ``train``,
+    one at a time: a notebook reads runs that another one trains."""
 
 
 def validate(cfg: Config, manifest: dict[str, Any]) -> None:
@@ -77,6 +98,8 @@ def validate(cfg: Config, manifest: dict[str, Any]) -> None:
     from rgsc.experiments.profiles import get_profile
 
     get_profile(cfg.profile)
+    check_int("jobs", cfg.jobs, at_least=1)
+    check_order(manifest["notebooks"])
     names = [nb["name"] for nb in manifest["notebooks"]]
     for o in cfg.only:
         if o not in names and not any(n.startswith(o) for n in names):
@@ -164,31 +187,6 @@ def _check_store_has_runs(profile: str, runs_dir: str) -> None:
         )
 
 
-def _local_kernel_manager() -> type:
-    """A kernel manager that talks to its kernel over Unix sockets (IPC) instead of TCP on
-    localhost: the kernel is on this machine anyway, and over TCP without CurveZMQ keys every
-    kernel prints "running over TCP without encryption". It also shuts a finished kernel
-    down without interrupting it first (see below)."""
-    from jupyter_client.manager import AsyncKernelManager
-
-    class LocalKernelManager(AsyncKernelManager):
-        def __init__(self, **kwargs: Any) -> None:
-            kwargs.setdefault("transport", "ipc")
-            super().__init__(**kwargs)
-
-        async def _async_interrupt_kernel(self) -> None:
-            # jupyter_client's shutdown sends SIGINT before its shutdown request. Papermill
-            # shuts a kernel down only after its last cell, so the interrupt has nothing to
-            # stop, and a kernel it catches between two iterations logs "KeyboardInterrupt
-            # caught in kernel" although the notebook succeeded. A cell that runs too long is
-            # interrupted by nbclient's own timeout, not through here.
-            if self.shutting_down:
-                return
-            await super()._async_interrupt_kernel()
-
-    return LocalKernelManager
-
-
 def _selected(cfg: Config, manifest: dict[str, Any]) -> list[dict[str, Any]]:
     nbs = manifest["notebooks"]
     if not cfg.only:
@@ -221,11 +219,10 @@ class _QuietParameterParse:
 def run_pipeline(
     cfg: Config, *, manifest: dict[str, Any] | None = None, log=None
 ) -> tuple[list[Step], Dirs]:
-    """Execute and convert every selected notebook; raise :class:`NotebookFailed` at the first
-    failure (after writing its executed copy, its HTML and the index)."""
+    """Execute and convert every selected notebook, up to ``cfg.jobs`` at once; after a
+    failure start no other, let those running finish, then raise :class:`NotebookFailed`
+    (the failed notebook's executed copy and HTML, and the index, are written)."""
     import logging
-
-    import papermill as pm
 
     logging.getLogger("papermill.translators").addFilter(_QuietParameterParse())
     log = log or (lambda msg: print(msg, file=sys.stderr, flush=True))
@@ -240,72 +237,124 @@ def run_pipeline(
     )
     for p in (dirs.results, dirs.figures, dirs.reports, dirs.executed):
         p.mkdir(parents=True, exist_ok=True)
-    params = notebook_parameters(cfg, dirs)
-    kernel = cfg.kernel or manifest.get("kernel", "rgsc")
-    declared = expected_outputs(manifest, dirs)
-    optional = expected_outputs(manifest, dirs, optional=True)
-    selected = _selected(cfg, manifest)
-    steps = [Step(nb["name"], nb["title"], nb["makes"]) for nb in manifest["notebooks"]]
-    by_name = {s.name: s for s in steps}
-    started = time.perf_counter()
+    kernels = Kernels()
+    rebuild = _Rebuild(cfg, manifest, dirs, kernels, log)
     log(
-        f"pipeline: profile {cfg.profile}, {len(selected)} notebook(s)"
-        f"{', training what is missing' if cfg.train else ''}; "
-        f"store {params['runs_dir'] or report_store(cfg.profile)}"
+        f"pipeline: profile {cfg.profile}, {len(rebuild.names)} notebook(s), "
+        f"{rebuild.jobs} at a time{', training what is missing' if cfg.train else ''}; "
+        f"store {rebuild.params['runs_dir'] or report_store(cfg.profile)}"
     )
     previous = _interrupt_on_sigterm()
     try:
-        for i, nb in enumerate(selected, 1):
-            step = by_name[nb["name"]]
-            src = ROOT / nb["path"]
-            step.executed = dirs.executed / f"{nb['name']}.ipynb"
-            step.html = dirs.reports / f"{nb['name']}.html"
-            log(f"[{i}/{len(selected)}] {nb['name']} ...")
-            t0 = time.perf_counter()
-            error: BaseException | None = None
-            try:
-                pm.execute_notebook(
-                    str(src),
-                    str(step.executed),
-                    parameters=params,
-                    kernel_name=kernel,
-                    cwd=str(NOTEBOOKS),
-                    progress_bar=False,
-                    log_output=cfg.log_output,
-                    kernel_manager_class=_local_kernel_manager(),
-                )
-            except Exception as e:  # noqa: BLE001 - reported below, with the cell
-                error = e
-            step.seconds = time.perf_counter() - t0
-            if step.executed.exists():
-                try:
-                    to_html(step.executed, step.html, nb["title"])
-                except Exception as e:  # noqa: BLE001
-                    error = error or e
-            if error is None:
-                missing = [p for p in declared[nb["name"]] if not p.exists()]
-                if missing:
-                    shown = ", ".join(str(p) for p in missing[:5])
-                    error = NotebookFailed(
-                        f"did not write {len(missing)} declared output(s): {shown}"
-                    )
-            step.outputs = [p for p in optional[nb["name"]] if p.exists()]
-            if error is not None:
-                step.status = "failed"
-                step.error = _describe_failure(nb["name"], error)
-                log(f"    FAILED after {step.seconds:.1f} s: {step.error}")
-                log(f"    executed copy: {step.executed}; report: {step.html}")
-                raise NotebookFailed(step.error)
-            step.status = "ok"
-            log(f"    ok in {step.seconds:.1f} s -> {step.html}")
-            # After every notebook: an interrupted or killed rebuild leaves a usable index.
-            write_index(steps, dirs, cfg.profile, time.perf_counter() - started)
+        run_scheduled(
+            rebuild.names,
+            rebuild.after,
+            rebuild.execute,
+            rebuild.finish,
+            jobs=rebuild.jobs,
+            started=rebuild.start,
+        )
+        if rebuild.failed:
+            left = [s for s in rebuild.steps if s.name in rebuild.names and s.status == "not run"]
+            if left:
+                log(f"pipeline: {len(left)} notebook(s) not started after the failure")
+            raise NotebookFailed(rebuild.failed[0].error)
     finally:
         if previous is not None:
             signal.signal(signal.SIGTERM, previous)
-        index = write_index(steps, dirs, cfg.profile, time.perf_counter() - started)
-        log(f"pipeline: index {index} ({time.perf_counter() - started:.1f} s in all)")
-    return steps, dirs
+        kernels.close()  # an interrupted rebuild's kernels, still running
+        index = rebuild.write_index()
+        log(f"pipeline: index {index} ({rebuild.seconds():.1f} s in all)")
+    return rebuild.steps, dirs
+
+
+class _Rebuild:
+    """One rebuild: every notebook's :class:`Step` (in the manifest's order, as the index
+    lists them), and what happens to a selected one as it starts (:meth:`start`), runs
+    (:meth:`execute`, papermill, in a thread of its own) and ends (:meth:`finish`)."""
+
+    def __init__(
+        self,
+        cfg: Config,
+        manifest: dict[str, Any],
+        dirs: Dirs,
+        kernels: Kernels,
+        log: Callable[[str], None],
+    ) -> None:
+        self.cfg, self.dirs, self.kernels, self.log = cfg, dirs, kernels, log
+        self.began = time.perf_counter()
+        self.notebooks = {nb["name"]: nb for nb in manifest["notebooks"]}
+        self.steps = [Step(nb["name"], nb["title"], nb["makes"]) for nb in manifest["notebooks"]]
+        self.names = [nb["name"] for nb in _selected(cfg, manifest)]
+        self.after = {n: self.notebooks[n].get("after", []) for n in self.names}
+        # Notebooks that train read the runs that others train: one at a time.
+        self.jobs = 1 if cfg.train else cfg.jobs
+        self.params = notebook_parameters(cfg, dirs)
+        self.kernel = cfg.kernel or manifest.get("kernel", "rgsc")
+        self.declared = expected_outputs(manifest, dirs)
+        self.optional = expected_outputs(manifest, dirs, optional=True)
+        self.failed: list[Step] = []
+        self._step = {s.name: s for s in self.steps}
+        self._count = itertools.count(1)
+
+    def seconds(self) -> float:
+        return time.perf_counter() - self.began
+
+    def write_index(self) -> Path:
+        return write_index(self.steps, self.dirs, self.cfg.profile, self.seconds())
+
+    def start(self, name: str) -> None:
+        step = self._step[name]
+        step.executed = self.dirs.executed / f"{name}.ipynb"
+        step.html = self.dirs.reports / f"{name}.html"
+        self.log(f"[{next(self._count)}/{len(self.names)}] {name} ...")
+
+    def execute(self, name: str) -> None:
+        import papermill as pm
+
+        step = self._step[name]
+        t0 = time.perf_counter()
+        try:
+            pm.execute_notebook(
+                str(ROOT / self.notebooks[name]["path"]),
+                str(step.executed),
+                parameters=self.params,
+                kernel_name=self.kernel,
+                # The kernel runs in notebooks/, as nbclient's resources say: papermill's own
+                # cwd would change the folder of this whole process, under the other threads.
+                resources={"metadata": {"path": str(NOTEBOOKS)}},
+                progress_bar=False,
+                log_output=self.cfg.log_output,
+                kernel_manager_class=self.kernels.manager(name),
+            )
+        finally:
+            step.seconds = time.perf_counter() - t0
+
+    def finish(self, name: str, error: BaseException | None) -> bool:
+        step = self._step[name]
+        if step.executed.exists():
+            try:
+                to_html(step.executed, step.html, step.title)
+            except Exception as e:  # noqa: BLE001 - reported below
+                error = error or e
+        if error is None:
+            missing = [p for p in self.declared[name] if not p.exists()]
+            if missing:
+                shown = ", ".join(str(p) for p in missing[:5])
+                error = NotebookFailed(f"did not write {len(missing)} declared output(s): {shown}")
+        step.outputs = [p for p in self.optional[name] if p.exists()]
+        if error is None:
+            step.status = "ok"
+            self.log(f"    {name} ok in {step.seconds:.1f} s -> {step.html}")
+        else:
+            step.status = "failed"
+            step.error = _describe_failure(name, error)
+            self.failed.append(step)
+            self.log(f"    {name} FAILED after {step.seconds:.1f} s: {step.error}")
+            self.log(f"    executed copy: {step.executed}; report: {step.html}")
+        # After every notebook: an interrupted or killed rebuild leaves a usable index.
+        self.write_index()
+        return error is None
 
 
 def _interrupt_on_sigterm():
