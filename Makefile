@@ -18,6 +18,9 @@ else
 RGSC_RUNS ?= runs/$(PROFILE)
 endif
 export RGSC_RUNS
+# How many notebooks `rgsc report` runs at once; empty: its default (the cores, at most 4).
+JOBS ?=
+REPORT := $(strip $(PY) -m rgsc report $(if $(JOBS),--jobs $(JOBS)))
 
 .PHONY: help install browser test test-slow lint format reproduce figures figures-committed check-fresh lab sync-notebooks bench bench-quick check-records clean
 
@@ -25,7 +28,8 @@ help: ## Show this help
 	@grep -hE '^[a-zA-Z_-]+:.*?## ' $(MAKEFILE_LIST) | \
 		awk 'BEGIN {FS = ":.*?## "}; {printf "  \033[36m%-12s\033[0m %s\n", $$1, $$2}'
 	@echo "  Variables: PROFILE=smoke|quick|paper (default paper); FRESH=1 retrains from scratch"
-	@echo "  into runs/<profile> instead of reusing data/runs/<profile>; RGSC_RUNS=<run store>"
+	@echo "  into runs/<profile> instead of reusing data/runs/<profile>; RGSC_RUNS=<run store>;"
+	@echo "  JOBS=N notebooks at once (default: the cores, at most 4; 1: one after another)"
 
 # The venv is rebuilt whenever pyproject.toml is newer than the stamp.
 $(STAMP): pyproject.toml
@@ -80,15 +84,15 @@ reproduce: $(STAMP) ## Train what PROFILE's store lacks (budget study, experimen
 	$(PY) -m rgsc run all --profile $(PROFILE)
 	$(if $(STUDIES),$(PY) -m rgsc run sb3 --profile $(PROFILE),@echo "sb3 [$(PROFILE)]: not trained by make reproduce (hours): rgsc run sb3 --profile $(PROFILE)")
 	$(if $(STUDIES),$(PY) -m rgsc run learner_check --profile $(PROFILE),@echo "learner_check [$(PROFILE)]: not trained by make reproduce (hours): rgsc run learner_check --profile $(PROFILE)")
-	$(PY) -m rgsc report --profile $(PROFILE)
+	$(REPORT) --profile $(PROFILE)
 
 figures: $(STAMP) ## Re-run the notebooks from the run store, without training (tables, figures, HTML, RESULTS.md)
-	$(PY) -m rgsc report --profile $(PROFILE)
+	$(REPORT) --profile $(PROFILE)
 
 figures-committed: $(STAMP) ## Like figures, from the records committed at HEAD only (while a sweep writes more)
 	rm -rf build/committed && mkdir -p build/committed
 	git archive HEAD data/runs/$(PROFILE) | tar -x -C build/committed
-	RGSC_RUNS=build/committed/data/runs/$(PROFILE) $(PY) -m rgsc report --profile $(PROFILE)
+	RGSC_RUNS=build/committed/data/runs/$(PROFILE) $(REPORT) --profile $(PROFILE)
 
 check-fresh: ## Clone HEAD into a temporary folder, run `make figures` there, and compare its outputs with HEAD's byte for byte
 	scripts/check_fresh_clone.sh $(PROFILE)
