@@ -59,7 +59,7 @@ ctx
 # ## Re-score (or reuse the kept scores) and write every output
 
 # %%
-draws = protocol_tables.draws_for(ctx)
+draws = protocol_tables.draws_for(ctx.profile)
 out = protocol_tables.build(ctx, independent_draws=draws)
 out['cost']
 

@@ -291,17 +291,18 @@ def method_comparisons(
 
 
 # ------------------------------------------------------------------------------ build
-#: What is run of ``independent_starts`` per engine (:func:`rescore`'s ``independent_draws``):
-#: on the CPU-capped machine that re-scored the paper's actors, the first 10 draws of the 109
-#: gym actors took 681 s of wall-clock time, so the declared 200 would take about 3.8 hours;
-#: gym runs the first 10 of each trial's 200 draws, on the declared seeds, and pymunk's draws
-#: are not run. Both are reported as such beside the results (docs/decisions.md).
-RUN_DRAWS: dict[str, int | None] = {pr.GYM: 10, pr.PYMUNK: 0}
+#: What is run of ``independent_starts`` per profile and engine (:func:`rescore`'s
+#: ``independent_draws``; None: every draw the protocol declares, 200 on gym and the first 10
+#: on pymunk). The paper profile runs every declared draw. Other profiles' saved actors (smoke:
+#: a test of the pipeline, retrained each time) run :data:`TEST_DRAWS`, the first draws on the
+#: same seeds, so the pipeline's test stays short; their reports say what was run.
+RUN_DRAWS: dict[str, dict[str, int | None]] = {"paper": {pr.GYM: None, pr.PYMUNK: None}}
+TEST_DRAWS: dict[str, int | None] = {pr.GYM: 10, pr.PYMUNK: 0}
 
 
-def draws_for(ctx: ReportContext) -> dict[str, int | None]:
-    """The ``independent_draws`` the notebook runs (:data:`RUN_DRAWS`, every profile)."""
-    return dict(RUN_DRAWS)
+def draws_for(profile: str) -> dict[str, int | None]:
+    """The ``independent_draws`` the notebook runs for ``profile`` (:data:`RUN_DRAWS`)."""
+    return dict(RUN_DRAWS.get(profile, TEST_DRAWS))
 
 
 def build(

@@ -41,11 +41,12 @@ def tally(values: pd.Series) -> str:
     return ", ".join(parts)
 
 
-def protocol_reason(name: str) -> str:
-    """Why a pendulum verdict can differ under protocol ``name``, with what was run of it."""
+def protocol_reason(name: str, profile: str) -> str:
+    """Why a pendulum verdict can differ under protocol ``name``, with what ``profile`` ran
+    of it."""
     from rgsc import protocols as pr
     from rgsc.reporting.protocol_scoring import independent
-    from rgsc.reporting.protocol_tables import RUN_DRAWS
+    from rgsc.reporting.protocol_tables import draws_for
 
     engines = {pr.GYM: "gym", pr.PYMUNK: "pymunk"}
     if name == "feasible_T":
@@ -57,7 +58,7 @@ def protocol_reason(name: str) -> str:
         )
     runs = []
     for env, engine in engines.items():
-        declared, run = independent(env).n_draws, RUN_DRAWS.get(env)
+        declared, run = independent(env).n_draws, draws_for(profile).get(env)
         n = 0 if run == 0 else independent(env, run).n_draws
         runs.append(
             f"{engine}: not run" if n == 0
@@ -67,9 +68,9 @@ def protocol_reason(name: str) -> str:
     return f"each trial meets its own 6 starts instead of 6 shared ones ({'; '.join(runs)})"
 
 
-def protocol_reasons(verdicts: pd.DataFrame) -> list[str]:
+def protocol_reasons(verdicts: pd.DataFrame, profile: str) -> list[str]:
     """Why a verdict can differ under each re-scored protocol of ``verdicts``."""
-    return [f"*{p}*: {protocol_reason(p)}" for p in protocol_columns(verdicts)]
+    return [f"*{p}*: {protocol_reason(p, profile)}" for p in protocol_columns(verdicts)]
 
 
 def protocol_columns(verdicts: pd.DataFrame) -> list[str]:

@@ -263,7 +263,7 @@ def page_data(
         "runs_sentence": runs_sentence(prov, ctx.profile),
         "summary_figure": _figure(ctx, "claims_summary", page),
         "families": family_lines(verdicts),
-        "protocol_reasons": protocol_reasons(verdicts),
+        "protocol_reasons": protocol_reasons(verdicts, ctx.profile),
         "protocols": protocol_columns(verdicts),
         "n_claims": len(verdicts),
         "tally": tally(verdicts["verdict"]),
