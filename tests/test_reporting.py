@@ -509,7 +509,7 @@ def test_results_page_shows_unfinished_tables_as_run_counts(tmp_path):
         {"settles_within_cap": [False], "plateau_step": [np.nan], "twice_checked": [True]},
         index=["rgsc/Pendulum-v0"],
     )
-    notes = results_tables.table_block(tables.report("table1", c), ceiling, unsettled)["notes"]
+    notes = results_tables.table_block(tables.report("table1", c), unsettled)["notes"]
     assert "budget: rgsc/Pendulum-v0's curves do not settle within the budget" in notes[-1]
     assert "## Claims" in text and "| 4a′ |" in text
     assert "The same statistics on the paper's own Tables 1–7" in text

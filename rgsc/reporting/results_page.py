@@ -169,13 +169,13 @@ def _table_links(rep: TableReport, page: Path) -> list[dict]:
     return [{"name": n, "link": _rel(p, page)} for n, p in pairs if p.exists()]
 
 
-def _groups(ctx, reports, ceiling, rule, page) -> list[dict]:
+def _groups(ctx, reports, rule, page) -> list[dict]:
     out = []
     for title, names in GROUPS:
         tables = []
         for name in names:
             if name in reports:
-                block = table_block(reports[name], ceiling, rule)
+                block = table_block(reports[name], rule)
                 tables.append({**block, "links": _table_links(reports[name], page)})
         learner, dead = [], {}
         path = ctx.result_path("learner_check.csv")
@@ -270,7 +270,7 @@ def page_data(
         "claims_table": claims_table(verdicts),
         "claims_csv": _always(ctx.result_path("claims.csv"), page),
         "selftest": _selftest(ctx, page),
-        "groups": _groups(ctx, reports, ceiling, rule, page),
+        "groups": _groups(ctx, reports, rule, page),
         "protocol_tables": protocol_tables(ctx),
         "protocol_T": _figure(ctx, "protocol_T", page),
         "physics_figure": _figure(ctx, "physics_check", page),

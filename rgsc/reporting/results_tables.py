@@ -45,7 +45,7 @@ def interval(lo: float, hi: float, missing: str = "–") -> str:
 
 
 # -- tables ----------------------------------------------------------------------------------------
-def table_block(rep: TableReport, ceiling: pd.DataFrame, rule: pd.DataFrame) -> dict:
+def table_block(rep: TableReport, rule: pd.DataFrame) -> dict:
     """One paper table for the template: its averages beside the paper's (``table``, a
     Markdown table; None until every run is finished), its notes and its figures' stems."""
     exp = rep.exp
@@ -58,12 +58,6 @@ def table_block(rep: TableReport, ceiling: pd.DataFrame, rule: pd.DataFrame) -> 
     block["table"] = markdown_table(averages(rep), index=False)
     if rep.oracle and exp.kind == "methods":
         block["notes"].append(f"oracle: our grid's best row by average, {rep.oracle}")
-    hits = ceiling[(ceiling["table"] == rep.name) & ~no_ceiling(ceiling)]
-    if len(hits):
-        block["notes"].append(
-            f"the paper reports {len(hits)} cells better than our reference controller can do "
-            "(physics check)"
-        )
     if caveat := budget_caveat(exp.env_id, rule):
         block["notes"].append(f"budget: {caveat}")
     return block
