@@ -492,3 +492,16 @@ def test_large_record_files_are_stored_compressed_and_read_back(tmp_path, monkey
     first.write_bytes(packed[:-4])  # a truncated archive is a corrupted run, redone
     with pytest.warns(UserWarning, match="curve.csv.gz does not match"):
         assert not store.is_done(spec)
+
+
+def test_a_specs_hash_is_computed_once_and_a_changed_copy_has_its_own(monkeypatch):
+    from rgsc.experiments import experiment_specs
+    from rgsc.experiments.spec import RunSpec
+
+    s = experiment_specs("table1", "smoke")[0]
+    first = s.hash
+    monkeypatch.setattr(RunSpec, "canonical_json", lambda self: "changed")
+    assert s.hash == first  # the cached value: canonical_json is not called again
+    monkeypatch.undo()
+    other = dataclasses.replace(s, seed=s.seed + 1)
+    assert other.hash != first and other.hash == RunSpec.from_json_dict(other.to_json_dict()).hash

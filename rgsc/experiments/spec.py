@@ -18,6 +18,7 @@ import hashlib
 import json
 import math
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import Any
 
 from rgsc.checks import check_choice
@@ -245,8 +246,10 @@ class RunSpec:
     def canonical_json(self) -> str:
         return json.dumps(self.to_json_dict(), sort_keys=True, separators=(",", ":"))
 
-    @property
+    @cached_property
     def hash(self) -> str:
+        """The run's content hash (its store folder). Computed once per spec: a spec is frozen,
+        and reports look hashes up for every row of a run's records."""
         return hashlib.sha256(self.canonical_json().encode()).hexdigest()[:16]
 
     @classmethod
