@@ -44,7 +44,9 @@ def curriculum_frame(names: list[str] | str, ctx: ReportContext) -> pd.DataFrame
                 continue
             hist = ctx.store.load_json(spec, "curriculum.json").get("history", [])
             settings = settings_of(spec)
+            labels = [setting_label(x) for x in settings]  # once per run, not per row
             var_names = [k for k, _ in spec.variables]
+            var_labels = {k: [setting_label({k: v}) for v in vs] for k, vs in spec.variables}
             ends = ctx.store.load_curve(spec).groupby("bandit_step")["env_step"].max()
             for h in hist:
                 probs = h["probabilities"]
@@ -61,7 +63,7 @@ def curriculum_frame(names: list[str] | str, ctx: ReportContext) -> pd.DataFrame
                         "trial": spec.seed, "step": int(h["step"]),
                         "env_step": int(ends[int(h["step"])])}  # fmt: skip
                 for i, p in enumerate(probs):
-                    label, hit = setting_label(settings[i]), i == int(h["index"])
+                    label, hit = labels[i], i == int(h["index"])
                     rows.append(
                         dict(step, variable="joint", setting=label, probability=float(p), drawn=hit)
                     )
@@ -69,8 +71,8 @@ def curriculum_frame(names: list[str] | str, ctx: ReportContext) -> pd.DataFrame
                 if len(var_names) > 1:
                     for k, m in zip(var_names, marg, strict=False):
                         values = dict(spec.variables)[k]
-                        for v, p in zip(values, m, strict=True):
-                            label, hit = setting_label({k: v}), drawn[k] == v
+                        for v, label, p in zip(values, var_labels[k], m, strict=True):
+                            hit = drawn[k] == v
                             rows.append(
                                 dict(
                                     step, variable=k, setting=label, probability=float(p), drawn=hit
