@@ -16,9 +16,10 @@ protocol stays the default everywhere. Its names are read from the package
   policy, batched through :func:`rgsc.rollout.rollout`) and :func:`ceiling` (on the
   reference controllers).
 * :mod:`~rgsc.protocols.feasible`: the feasibility rule: :data:`T_GRID`,
-  :func:`feasibility_table`, :func:`shortest_feasible`, :func:`feasible_T`, and
-  :data:`FEASIBLE_T`, the declared result (its evidence is committed in
-  :data:`FEASIBILITY_CSV`; ``python -m rgsc.protocols`` rewrites it).
+  :func:`feasibility_table`, :func:`shortest_feasible` and :func:`feasible_T`, whose
+  declared result is :data:`FEASIBLE_T` (in :mod:`~rgsc.protocols.variants`, which builds
+  ``feasible_T`` from it; the evidence is committed in :data:`FEASIBILITY_CSV`, and
+  ``python -m rgsc.protocols`` rewrites it).
 * :mod:`~rgsc.protocols.dead_runs`: the dead-run rule for cart-pole (:func:`dead_run`, from
   the training curve and the actor, never from test success).
 * :mod:`~rgsc.protocols.comparisons`: the equivalence margin :data:`DELTA` and
