@@ -88,6 +88,20 @@ print(f"{check.done} of {check.total} runs finished")
 check.summary()
 
 # %% [markdown]
+# ## The declared reading
+#
+# Fixed in `docs/decisions.md` ("Learner check"): per training setting, once both arms have
+# all six seeds, one-sided Fisher exact tests on the dead counts at α = 0.05
+# (`p_base_more`: rgsc_ou dies more often than the other arm). Against the peer, "only rgsc's
+# DDPG dies" needs rgsc_ou to die more often on some setting and the peer on none; "DDPG
+# dies on this task" needs the peer to die at least as often on every setting. Gaussian
+# noise "removes the dead runs" when none of its runs is dead.
+
+# %%
+print(learner_check.verdicts(check.reading()))
+check.reading()
+
+# %% [markdown]
 # ## Per run
 
 # %%

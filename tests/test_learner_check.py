@@ -152,3 +152,46 @@ def test_runs_kept_without_their_actor_are_reported_without_the_actors_numbers(t
     assert s["runs"] == "1 of 1" and s["dead"] != s["dead"]  # NaN: not known, not 0
     check.figure()
     check.save()
+
+
+def _runs(dead: dict[tuple[str, str], list[bool | None]]):
+    """A learner-check run frame: per (arm, train), one row per seed; None is unfinished."""
+    import pandas as pd
+
+    rows = [{"arm": arm, "train": train, "seed": k, "done": d is not None, "dead": d}
+            for (arm, train), flags in dead.items() for k, d in enumerate(flags)]  # fmt: skip
+    frame = pd.DataFrame(rows)
+    frame["dead"] = frame["dead"].astype(object)
+    return frame
+
+
+def test_the_declared_reading_of_dead_counts():
+    from rgsc.reporting.learner_check import fisher_more_dead, reading, verdicts
+
+    # 4 of 6 against 0 of 6: p = C(6,4)/C(12,4) = 15/495
+    assert fisher_more_dead(4, 6, 0, 6) == pytest.approx(15 / 495)
+    hard, easy = "hard", "easy"
+    runs = _runs({
+        ("rgsc_ou", hard): [True] * 4 + [False] * 2, ("rgsc_ou", easy): [False] * 6,
+        ("sb3_ou", hard): [False] * 6, ("sb3_ou", easy): [False] * 6,
+        ("rgsc_gaussian", hard): [True] + [False] * 5, ("rgsc_gaussian", easy): [False] * 6,
+    })  # fmt: skip
+    read = reading(runs).set_index(["train", "other"])
+    assert read.loc[(hard, "sb3_ou"), "outcome"] == "base dies more"
+    assert read.loc[(hard, "rgsc_gaussian"), "outcome"] == "fewer, not significant"
+    assert read.loc[(easy, "sb3_ou"), "outcome"] == "as often"
+    assert verdicts(reading(runs)) == {
+        "sb3_ou": "only rgsc's DDPG dies",
+        "rgsc_gaussian": "does not remove the dead runs",
+    }
+    # an unfinished run keeps its comparison open, on that setting and overall
+    runs.loc[(runs["arm"] == "sb3_ou") & (runs["seed"] == 5), ["done", "dead"]] = [False, None]
+    assert verdicts(reading(runs))["sb3_ou"] == "not yet"
+    # the peer dying as often on every setting reads as DDPG on the task
+    runs.loc[runs["arm"] == "sb3_ou", ["done", "dead"]] = [True, False]
+    runs.loc[(runs["arm"] == "sb3_ou") & (runs["seed"] < 4) & (runs["train"] == hard), "dead"] = (
+        True
+    )
+    assert verdicts(reading(runs))["sb3_ou"] == "DDPG dies on this task"
+    runs.loc[runs["arm"] == "rgsc_gaussian", "dead"] = False
+    assert verdicts(reading(runs))["rgsc_gaussian"] == "removes the dead runs"

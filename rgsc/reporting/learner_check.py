@@ -45,6 +45,60 @@ from rgsc.reporting.context import ReportContext
 NAME = "learner_check"
 ARM_TITLES = {a.name: a.title for a in LEARNER_ARMS}
 
+# The reading of the dead-run counts, declared in docs/decisions.md ("Learner check"): per
+# training setting, once both arms have all their seeds, one-sided Fisher exact tests on the
+# dead counts at this level.
+ALPHA = 0.05
+COMPARISONS = (("rgsc_ou", "sb3_ou"), ("rgsc_ou", "rgsc_gaussian"))
+"""(base, other) pairs read per training setting: rgsc's DDPG against the peer, and against
+Gaussian exploration noise."""
+
+
+def fisher_more_dead(dead_a: int, runs_a: int, dead_b: int, runs_b: int) -> float:
+    """One-sided Fisher exact p-value that arm a's runs die more often than arm b's."""
+    from scipy.stats import fisher_exact
+
+    table = [[dead_a, runs_a - dead_a], [dead_b, runs_b - dead_b]]
+    return float(fisher_exact(table, alternative="greater").pvalue)
+
+
+def reading(runs: pd.DataFrame) -> pd.DataFrame:
+    """Per training setting and comparison (:data:`COMPARISONS`): the dead counts of both
+    arms over their finished runs, the one-sided p-values both ways, and the outcome:
+
+    * ``"base dies more"``: the base arm (rgsc_ou) dies more often, p < :data:`ALPHA`;
+    * ``"other dies more"``: the other arm dies more often, p < :data:`ALPHA`;
+    * ``"as often"``: neither, and the other arm has at least as many dead runs;
+    * ``"fewer, not significant"``: neither, and the other arm has fewer dead runs;
+    * ``"not yet"``: an arm has unfinished runs (or runs kept without their actor).
+    """
+    rows = []
+    for train in dict.fromkeys(runs["train"]):
+        for base, other in COMPARISONS:
+            row: dict[str, Any] = {"train": train, "base": base, "other": other}
+            counts = {}
+            for side, arm in (("base", base), ("other", other)):
+                g = runs[(runs["arm"] == arm) & (runs["train"] == train)]
+                known = g[g["done"]]["dead"].dropna()
+                counts[side] = (int(known.astype(bool).sum()), len(known), len(g))
+                row[f"{side}_dead"], row[f"{side}_runs"] = counts[side][:2]
+            (db, nb, tb), (do, no, to) = counts["base"], counts["other"]
+            if nb < tb or no < to or not (nb and no):
+                row.update(p_base_more=np.nan, p_other_more=np.nan, outcome="not yet")
+            else:
+                p_base, p_other = fisher_more_dead(db, nb, do, no), fisher_more_dead(do, no, db, nb)
+                if p_base < ALPHA:
+                    outcome = "base dies more"
+                elif p_other < ALPHA:
+                    outcome = "other dies more"
+                else:
+                    outcome = "as often" if do / no >= db / nb else "fewer, not significant"
+                row.update(p_base_more=p_base, p_other_more=p_other, outcome=outcome)
+            rows.append(row)
+    cols = ["train", "base", "other", "base_dead", "base_runs", "other_dead", "other_runs",
+            "p_base_more", "p_other_more", "outcome"]  # fmt: skip
+    return pd.DataFrame(rows, columns=cols)
+
 
 def episode_ends(policy: Any, test_settings: list[dict[str, float]]) -> dict[str, float]:
     """How the protocol's test episodes end: fractions ``survived``, ``ends_track`` (the cart
@@ -137,11 +191,18 @@ class LearnerCheck:
             })  # fmt: skip
         return pd.DataFrame(rows, columns=cols)
 
+    def reading(self) -> pd.DataFrame:
+        """The declared reading of the dead-run counts (:func:`reading`)."""
+        return reading(self.runs)
+
     def save(self) -> list[Path]:
         runs = self.runs.copy()
         return [
             self.ctx.save_table(self.summary(), NAME, index=False, float_format="%.4f"),
             self.ctx.save_table(runs, f"{NAME}_runs", index=False, float_format="%.4f"),
+            self.ctx.save_table(
+                self.reading(), f"{NAME}_reading", index=False, float_format="%.4f"
+            ),  # fmt: skip
         ]
 
     def figure(self):
@@ -183,6 +244,39 @@ class LearnerCheck:
         return fig
 
 
+def verdicts(read: pd.DataFrame) -> dict[str, str]:
+    """What the reading says, by the rule declared in ``docs/decisions.md``, per comparison:
+
+    * ``sb3_ou``: ``"only rgsc's DDPG dies"`` when rgsc_ou dies more often on some setting and
+      the peer more often on none; ``"DDPG dies on this task"`` when on every setting the peer
+      dies as often or more; else ``"inconclusive"``;
+    * ``rgsc_gaussian``: ``"removes the dead runs"`` when no Gaussian run is dead;
+      ``"fewer dead runs"`` when rgsc_ou dies more often on some setting; else ``"does not
+      remove the dead runs"``;
+
+    ``"not yet"`` while a setting of the comparison is unfinished.
+    """
+    out = {}
+    for other, g in read.groupby("other", sort=False):
+        outcomes = set(g["outcome"])
+        if "not yet" in outcomes:
+            out[other] = "not yet"
+        elif other == "sb3_ou":
+            if "base dies more" in outcomes and "other dies more" not in outcomes:
+                out[other] = "only rgsc's DDPG dies"
+            elif outcomes <= {"as often", "other dies more"}:
+                out[other] = "DDPG dies on this task"
+            else:
+                out[other] = "inconclusive"
+        elif (g["other_dead"] == 0).all():
+            out[other] = "removes the dead runs"
+        elif "base dies more" in outcomes:
+            out[other] = "fewer dead runs"
+        else:
+            out[other] = "does not remove the dead runs"
+    return out
+
+
 def learner_check(ctx: ReportContext) -> LearnerCheck:
     """The profile's learner-check runs from its store (finished ones scored, others listed)."""
     rows = []
@@ -203,4 +297,14 @@ def learner_check(ctx: ReportContext) -> LearnerCheck:
     return LearnerCheck(ctx, frame)
 
 
-__all__ = ["LEARNER_CHECK_SETTINGS", "LearnerCheck", "episode_ends", "learner_check", "run_row"]
+__all__ = [
+    "ALPHA",
+    "LEARNER_CHECK_SETTINGS",
+    "LearnerCheck",
+    "episode_ends",
+    "fisher_more_dead",
+    "learner_check",
+    "reading",
+    "run_row",
+    "verdicts",
+]

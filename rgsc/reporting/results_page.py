@@ -49,6 +49,7 @@ from rgsc.reporting.results_tables import (
     budget_table,
     dead_run_parts,
     learner_check_parts,
+    learner_reading_parts,
     markdown_table,
     physics_counts,
     protocol_tables,
@@ -177,10 +178,15 @@ def _groups(ctx, reports, rule, page) -> list[dict]:
             if name in reports:
                 block = table_block(reports[name], rule)
                 tables.append({**block, "links": _table_links(reports[name], page)})
-        learner, dead = [], {}
-        path = ctx.result_path("learner_check.csv")
+        learner, dead = {"arms": [], "reading": []}, {}
+        path, read = (
+            ctx.result_path("learner_check.csv"),
+            ctx.result_path("learner_check_reading.csv"),
+        )
         if "table7" in names and path.is_file():
-            learner = learner_check_parts(pd.read_csv(path))
+            learner["arms"] = learner_check_parts(pd.read_csv(path))
+        if "table7" in names and read.is_file():
+            learner["reading"] = learner_reading_parts(pd.read_csv(read))
         counts, t4 = ctx.result_path("dead_runs.csv"), ctx.result_path("dead_runs_table4.csv")
         if "table7" in names and counts.is_file() and t4.is_file():
             dead = dead_run_parts(pd.read_csv(counts), pd.read_csv(t4))

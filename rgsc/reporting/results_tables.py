@@ -126,6 +126,23 @@ def learner_check_parts(frame: pd.DataFrame) -> list[str]:
     return parts
 
 
+def learner_reading_parts(read: pd.DataFrame) -> list[str]:
+    """``learner_check_reading.csv`` as one phrase per comparison: the declared verdict, then
+    the dead counts and one-sided p-value per training setting."""
+    from rgsc.reporting.learner_check import verdicts
+
+    said = verdicts(read)
+    parts = []
+    for other, g in read.groupby("other", sort=False):
+        cells = []
+        for r in g.itertuples(index=False):
+            p = "" if pd.isna(r.p_base_more) else f", p = {r.p_base_more:.3f}"
+            cells.append(f"{r.train} {r.base_dead} of {r.base_runs} dead against "
+                         f"{r.other_dead} of {r.other_runs}{p}")  # fmt: skip
+        parts.append(f"{other} against {g['base'].iloc[0]}: **{said[other]}** ({'; '.join(cells)})")
+    return parts
+
+
 def dead_run_parts(counts: pd.DataFrame, table4: pd.DataFrame) -> dict[str, list[str]]:
     """``dead_runs.csv`` (dead runs per table and method) and ``dead_runs_table4.csv`` (Table
     4's averages with every run and without the dead ones), as phrases."""
