@@ -195,3 +195,27 @@ def test_the_declared_reading_of_dead_counts():
     assert verdicts(reading(runs))["sb3_ou"] == "DDPG dies on this task"
     runs.loc[runs["arm"] == "rgsc_gaussian", "dead"] = False
     assert verdicts(reading(runs))["rgsc_gaussian"] == "removes the dead runs"
+
+
+def test_results_page_shows_the_check_as_a_table_and_its_reading():
+    import pandas as pd
+
+    from rgsc.reporting.learner_check import reading
+    from rgsc.reporting.results_tables import learner_check_table, learner_reading_parts
+
+    hard = "cart_mass=5,pole_mass=0.1"
+    summary = pd.DataFrame([
+        {"arm": "rgsc_ou", "train": hard, "runs": "6 of 6", "dead": 4.0, "success": 0.0,
+         "ci_low": 0.0, "ci_high": 0.0},
+        {"arm": "sb3_ou", "train": hard, "runs": "0 of 6", "dead": None, "success": None,
+         "ci_low": None, "ci_high": None},
+    ])  # fmt: skip
+    table = learner_check_table(summary)
+    assert "| arm | (pole, cart) | runs | dead | success | 95% interval |" in table
+    assert "| rgsc_ou | (0.1,5) | 6 | 4 | 0.00 | [0.00, 0.00] |" in table
+    assert "| sb3_ou | (0.1,5) | 0 of 6 | – | – |  |" in table
+    runs = _runs({("rgsc_ou", hard): [True] * 4 + [False] * 2, ("sb3_ou", hard): [False] * 6})
+    (line,) = learner_reading_parts(reading(runs)[lambda r: r["other"] == "sb3_ou"])
+    assert line == (
+        "sb3_ou: **only rgsc's DDPG dies**. (0.1,5): rgsc_ou 4 of 6 dead, sb3_ou 0 of 6, p = 0.030"
+    )

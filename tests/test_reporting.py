@@ -510,7 +510,7 @@ def test_results_page_shows_unfinished_tables_as_run_counts(tmp_path):
         index=["rgsc/Pendulum-v0"],
     )
     notes = results_tables.table_block(tables.report("table1", c), unsettled)["notes"]
-    assert "budget: rgsc/Pendulum-v0's curves do not settle within the budget" in notes[-1]
+    assert "budget: rgsc/Pendulum-v0's curves do not settle within this profile's" in notes[-1]
     assert "## Claims" in text and "| 4a′ |" in text
     assert "The same statistics on the paper's own Tables 1–7" in text
     assert "[claims.csv](claims.csv)" in text and "[claims_selftest.csv](" in text
@@ -822,9 +822,8 @@ def test_results_page_counts_runs_per_machine_and_unrecorded_budget_runs_apart()
     }
     assert _runs_sentence(prov, "paper").endswith(
         "4 on vm (AMD EPYC, 2 cores), 2 on vm (AMD EPYC, family 25 model 17, 2 cores); 1 run "
-        "of the budget study predates recording their machine and date. A label without the "
-        "CPU's generation (`family F model M`) predates its recording, and its model name "
-        "alone can cover more than one generation."
+        "of the budget study predates recording their machine and date. A label without "
+        "`family F model M` predates its recording and may cover more than one CPU generation."
     )
     prov.update(per_machine={}, budget_total=0)
     assert _runs_sentence(prov, "paper") == (

@@ -140,7 +140,7 @@ def evidence(claim: pd.Series) -> str:
     ]
     stat = claim.get("statistic")
     text = "; ".join(kept[:2]) if kept else (stat if isinstance(stat, str) else "")
-    return textwrap.shorten(text.removeprefix("effect: "), 48, placeholder=" …")
+    return textwrap.shorten(text.removeprefix("effect: "), 40, placeholder=" …")
 
 
 def claims_table(verdicts: pd.DataFrame) -> str:

@@ -48,7 +48,7 @@ from rgsc.reporting.results_tables import (
     budget_rule,
     budget_table,
     dead_run_parts,
-    learner_check_parts,
+    learner_check_table,
     learner_reading_parts,
     markdown_table,
     physics_counts,
@@ -178,13 +178,13 @@ def _groups(ctx, reports, rule, page) -> list[dict]:
             if name in reports:
                 block = table_block(reports[name], rule)
                 tables.append({**block, "links": _table_links(reports[name], page)})
-        learner, dead = {"arms": [], "reading": []}, {}
+        learner, dead = {"table": "", "reading": []}, {}
         path, read = (
             ctx.result_path("learner_check.csv"),
             ctx.result_path("learner_check_reading.csv"),
         )
         if "table7" in names and path.is_file():
-            learner["arms"] = learner_check_parts(pd.read_csv(path))
+            learner["table"] = learner_check_table(pd.read_csv(path))
         if "table7" in names and read.is_file():
             learner["reading"] = learner_reading_parts(pd.read_csv(read))
         counts, t4 = ctx.result_path("dead_runs.csv"), ctx.result_path("dead_runs_table4.csv")

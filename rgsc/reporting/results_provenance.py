@@ -54,8 +54,8 @@ def machines_sentence(prov: dict) -> str:
     generations = [names_generation(m) for m in per]
     if any(generations) and not all(generations):
         out += (
-            " A label without the CPU's generation (`family F model M`) predates its "
-            "recording, and its model name alone can cover more than one generation."
+            " A label without `family F model M` predates its recording and may cover more"
+            " than one CPU generation."
         )
     return out
 

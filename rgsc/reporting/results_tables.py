@@ -9,10 +9,17 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from rgsc.experiments.profiles import EXPERIMENTS, budget_specs, get_profile
+from rgsc.experiments.profiles import EXPERIMENTS, LEARNER_CHECK_ENV, budget_specs, get_profile
 from rgsc.experiments.results import HIGHER_IS_BETTER
 from rgsc.reporting.context import ReportContext
-from rgsc.reporting.labels import AVG, CEILING_ROWS, METHOD_NAMES, pretty_label
+from rgsc.reporting.labels import (
+    AVG,
+    CEILING_ROWS,
+    METHOD_NAMES,
+    key_heading,
+    parse_label,
+    pretty_label,
+)
 from rgsc.reporting.tables import TableReport
 
 #: Where the physics check's rows are not a check (no reference controller for that table).
@@ -110,20 +117,22 @@ def physics_counts(ceiling: pd.DataFrame) -> dict:
     }
 
 
-def learner_check_parts(frame: pd.DataFrame) -> list[str]:
-    """Per arm and training setting of ``learner_check.csv``: runs, dead runs, success."""
-    parts = []
+def learner_check_table(frame: pd.DataFrame) -> str:
+    """``learner_check.csv`` as a Markdown table: per arm and training setting, runs finished,
+    dead runs and success with its interval."""
+    rows, env = [], LEARNER_CHECK_ENV
     for r in frame.itertuples(index=False):
         done, _, total = str(r.runs).partition(" of ")
-        count = f"{done} of {total} runs" if total and done != total else f"{done} runs"
-        dead = "–" if pd.isna(r.dead) else f"{int(r.dead)} dead"
-        succ = (
-            "success –"
-            if pd.isna(r.success)
-            else f"success {r.success:.2f} [{r.ci_low:.2f}, {r.ci_high:.2f}]"
-        )
-        parts.append(f"{r.arm} on {r.train}: {count}, {dead}, {succ}")
-    return parts
+        ok = not pd.isna(r.success)
+        rows.append({
+            "arm": r.arm,
+            key_heading(env, list(parse_label(r.train))): pretty_label(r.train, env),
+            "runs": f"{done} of {total}" if total and done != total else done,
+            "dead": "–" if pd.isna(r.dead) else int(r.dead),
+            "success": f"{r.success:.2f}" if ok else "–",
+            "95% interval": interval(r.ci_low, r.ci_high, missing=""),
+        })  # fmt: skip
+    return markdown_table(pd.DataFrame(rows), index=False)
 
 
 def learner_reading_parts(read: pd.DataFrame) -> list[str]:
@@ -137,9 +146,10 @@ def learner_reading_parts(read: pd.DataFrame) -> list[str]:
         cells = []
         for r in g.itertuples(index=False):
             p = "" if pd.isna(r.p_base_more) else f", p = {r.p_base_more:.3f}"
-            cells.append(f"{r.train} {r.base_dead} of {r.base_runs} dead against "
-                         f"{r.other_dead} of {r.other_runs}{p}")  # fmt: skip
-        parts.append(f"{other} against {g['base'].iloc[0]}: **{said[other]}** ({'; '.join(cells)})")
+            train = pretty_label(r.train, LEARNER_CHECK_ENV)
+            cells.append(f"{train}: {r.base} {r.base_dead} of {r.base_runs} dead, "
+                         f"{other} {r.other_dead} of {r.other_runs}{p}")  # fmt: skip
+        parts.append(f"{other}: **{said[other]}**. {'; '.join(cells)}")
     return parts
 
 
@@ -191,12 +201,9 @@ def budget_caveat(env: str, rule: pd.DataFrame) -> str | None:
         return None
     r = rule.loc[env]
     if not r["settles_within_cap"] or pd.isna(r["plateau_step"]):
-        return f"{env}'s curves do not settle within the budget this profile affords (Budgets)"
+        return f"{env}'s curves do not settle within this profile's budget (Budgets)"
     if not r["twice_checked"]:
-        return (
-            f"the budget study did not reach twice {env}'s budget, so its plateau is not "
-            "confirmed (Budgets)"
-        )
+        return f"the budget study did not reach twice {env}'s budget: its plateau is unconfirmed"
     return None
 
 
@@ -225,17 +232,15 @@ def budget_table(ctx: ReportContext, rule: pd.DataFrame) -> str:
             r = rule.loc[env_id]
             learns = r["learning_settings"] > 0
             none = "none within the study" if learns else "–"
-            row["latest plateau (env steps)"] = _int(r["plateau_step"], none)
+            row["plateau (env steps)"] = _int(r["plateau_step"], none)
             probed = next(len(pr.settings) for pr in prof.budget_study if pr.env_id == env_id)
-            row["probed settings that learn"] = f"{int(r['learning_settings'])} of {probed}"
-            row["study reaches twice the budget"] = "yes" if r["twice_checked"] else "no"
-            row["the rule's budget"] = _int(
-                r["suggested"], "more than the study" if learns else "–"
-            )
-            row["settles within the affordable cap"] = (
+            row["settings that learn"] = f"{int(r['learning_settings'])} of {probed}"
+            row["study reaches 2× budget"] = "yes" if r["twice_checked"] else "no"
+            row["rule's budget"] = _int(r["suggested"], "more than the study" if learns else "–")
+            row["settles within the cap"] = (
                 "no cap" if pd.isna(r["cap"])
                 else f"yes (cap {int(r['cap']):,})" if r["settles_within_cap"]
-                else f"**no**: the budget stays at the cap, {int(r['cap']):,}"
+                else f"**no**: budget stays at the cap, {int(r['cap']):,}"
             )  # fmt: skip
         rows.append(row)
     return markdown_table(pd.DataFrame(rows), index=False)
