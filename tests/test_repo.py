@@ -9,6 +9,8 @@ import subprocess
 import sys
 import tomllib
 
+import pytest
+
 from rgsc.paths import ROOT
 
 
@@ -88,3 +90,21 @@ def test_the_import_layers_catch_a_lazy_back_arrow(tmp_path):
         f.write("\n\ndef _back_arrow():\n    from rgsc.cli import main\n\n    return main\n")
     r = _lint_imports(tmp_path)
     assert r.returncode == 1 and "rgsc.envs.base -> rgsc.cli" in r.stdout, r.stdout + r.stderr
+
+
+def test_run_specs_and_the_table_reports_import_no_torch():
+    """torch costs about 1.5 s per process: a run spec (which validates its DDPG config) and
+    the table notebooks' modules do without it; the agents' names still import on use."""
+    code = (
+        "import sys; from rgsc.experiments.profiles import all_specs; all_specs('paper'); "
+        "from rgsc.reporting import ReportContext, claims, figures, tables; "
+        "print('torch' in sys.modules); from rgsc.agents import DDPG, load_policy; "
+        "print('torch' in sys.modules, DDPG.__module__, load_policy.__module__)"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.split() == ["False", "True", "rgsc.agents.ddpg", "rgsc.agents.policy"]
+    import rgsc.agents
+
+    assert "DDPG" in dir(rgsc.agents)
+    with pytest.raises(AttributeError, match="no attribute 'DPG'"):
+        rgsc.agents.DPG  # noqa: B018

@@ -9,7 +9,7 @@ import threading
 import pytest
 
 from rgsc.reporting import pipeline
-from rgsc.reporting.schedule import check_order, run_scheduled
+from rgsc.reporting.schedule import check_order, critical_order, run_scheduled
 
 MANIFEST = pipeline.load_manifest()
 
@@ -78,6 +78,38 @@ def test_the_real_manifest_runs_the_summary_after_what_it_reads():
     # one at a time: the manifest's order, but for the summary, which waits for the ablation
     order = _run(names, after, 1).starts()
     assert order == [n for n in names if n != "09_summary"][:-1] + ["09_summary", names[-1]]
+
+
+def test_the_longest_chain_of_work_starts_first():
+    names, after = ["a", "b", "c", "s"], {"s": ["c"]}
+    # nothing measured: what another waits for first, then the given order
+    assert critical_order(names, after, {}) == ["c", "a", "b", "s"]
+    # measured: the longest chain (c then s: 3 + 20) before the longest notebook alone (b: 9)
+    assert critical_order(names, after, {"a": 1, "b": 9, "c": 3, "s": 20}) == ["c", "s", "b", "a"]
+    assert critical_order(names, after, {"b": 30, "c": 3, "s": 20}) == ["b", "c", "s", "a"]
+    # bad entries count as unknown; an unselected predecessor is ignored
+    assert critical_order(["s", "a"], after, {"s": "x", "a": -1}) == ["s", "a"]
+    # with two jobs, the real manifest's summary no longer waits for a notebook started last
+    notebooks = MANIFEST["notebooks"]
+    order = critical_order([nb["name"] for nb in notebooks],
+                           {nb["name"]: nb["after"] for nb in notebooks}, {})  # fmt: skip
+    waited = set(next(nb["after"] for nb in notebooks if nb["name"] == "09_summary"))
+    assert set(order[: len(waited)]) == waited
+
+
+def test_the_pipeline_remembers_each_notebooks_seconds(tmp_path):
+    from rgsc.reporting.report_files import Dirs, Step
+
+    rebuild = object.__new__(pipeline._Rebuild)
+    rebuild.dirs = Dirs(tmp_path, tmp_path, tmp_path, tmp_path)
+    assert rebuild.last_seconds() == {}  # a fresh clone
+    rebuild.steps = [Step("a", "A", [], status="ok", seconds=12.34), Step("b", "B", [])]
+    rebuild.save_seconds()
+    rebuild.steps = [Step("b", "B", [], status="ok", seconds=2.0)]
+    rebuild.save_seconds()
+    assert rebuild.last_seconds() == {"a": 12.3, "b": 2.0}
+    (tmp_path / "seconds.json").write_text("not json")
+    assert rebuild.last_seconds() == {}
 
 
 def test_notebooks_run_at_once():

@@ -10,12 +10,14 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import torch
 
 from rgsc.checks import check_choice, check_fraction, check_int, check_nonnegative, check_positive
+
+if TYPE_CHECKING:
+    import torch
 
 NOISE_KINDS = ("ou", "gaussian", "none")
 GRAD_KINDS = ("manual", "autograd")
@@ -118,6 +120,8 @@ class DDPGConfig:
         if not isinstance(self.device, str):
             raise _bad("device", self.device, "must be a string")
         if self.device != "auto":
+            import torch  # only here: a run spec with the default device never imports torch
+
             try:
                 torch.device(self.device)
             except (RuntimeError, TypeError, ValueError):
@@ -143,6 +147,8 @@ class DDPGConfig:
 
 def resolve_device(device: str) -> torch.device:
     """``"auto"`` → CUDA when available, else CPU; anything else as given."""
+    import torch
+
     if device == "auto":
         return torch.device("cuda" if torch.cuda.is_available() else "cpu")
     return torch.device(device)

@@ -46,9 +46,10 @@ def learning_curves(name: str, ctx: ReportContext, n_bins: int = 25) -> plt.Figu
     if curves.empty:
         return _empty(ctx, stem, exp.title, "no finished runs in the store")
     keys = sorted(exp.train_settings[0])
-    curves = curves.assign(
-        drawn=[setting_label({k: r[k] for k in keys}) for _, r in curves[keys].iterrows()]
-    )
+    # one label per setting drawn, not per row (a cart-pole table has 400,000 rows)
+    first = curves.drop_duplicates(keys)[keys]
+    label = {tuple(r): setting_label(dict(zip(keys, r, strict=True))) for _, r in first.iterrows()}
+    curves = curves.assign(drawn=[label[t] for t in zip(*(curves[k] for k in keys), strict=True)])
     kw = {"errorbar": ("ci", 95), "n_boot": 500, "seed": 0, "marker": "o", "markersize": 3}
     if exp.kind == "grid":
         data = _binned(curves, ["train"], n_bins)

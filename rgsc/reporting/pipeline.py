@@ -41,12 +41,13 @@ from pathlib import Path
 from typing import Any
 
 from rgsc.checks import check_int
+from rgsc.files import atomic_write_text
 from rgsc.paths import NOTEBOOKS, ROOT, report_store
 from rgsc.reporting.index_page import write_index
 from rgsc.reporting.kernels import Kernels
 from rgsc.reporting.notebook_html import to_html
 from rgsc.reporting.report_files import Dirs, Step, expected_outputs, resolve_dirs
-from rgsc.reporting.schedule import check_order, run_scheduled
+from rgsc.reporting.schedule import check_order, critical_order, run_scheduled
 
 MANIFEST = NOTEBOOKS / "manifest.json"
 #: The parameters every notebook takes, with their types (checked against each notebook).
@@ -247,7 +248,7 @@ def run_pipeline(
     previous = _interrupt_on_sigterm()
     try:
         run_scheduled(
-            rebuild.names,
+            critical_order(rebuild.names, rebuild.after, rebuild.last_seconds()),
             rebuild.after,
             rebuild.execute,
             rebuild.finish,
@@ -263,6 +264,7 @@ def run_pipeline(
         if previous is not None:
             signal.signal(signal.SIGTERM, previous)
         kernels.close()  # an interrupted rebuild's kernels, still running
+        rebuild.save_seconds()
         index = rebuild.write_index()
         log(f"pipeline: index {index} ({rebuild.seconds():.1f} s in all)")
     return rebuild.steps, dirs
@@ -299,6 +301,25 @@ class _Rebuild:
 
     def seconds(self) -> float:
         return time.perf_counter() - self.began
+
+    @property
+    def _seconds_file(self) -> Path:
+        return self.dirs.executed / "seconds.json"
+
+    def last_seconds(self) -> dict[str, float]:
+        """Each notebook's seconds in the last rebuild that ran it ok (none on a fresh clone),
+        from which :func:`critical_order` starts the longest chains first."""
+        try:
+            seen = json.loads(self._seconds_file.read_text())
+        except (OSError, ValueError):
+            return {}
+        return seen if isinstance(seen, dict) else {}
+
+    def save_seconds(self) -> None:
+        """Record the seconds of the notebooks that ran ok, beside the executed notebooks."""
+        seen = self.last_seconds()
+        seen.update({s.name: round(s.seconds, 1) for s in self.steps if s.status == "ok"})
+        atomic_write_text(self._seconds_file, json.dumps(seen, indent=1, sort_keys=True) + "\n")
 
     def write_index(self) -> Path:
         return write_index(self.steps, self.dirs, self.cfg.profile, self.seconds())

@@ -4,10 +4,12 @@ A notebook of ``notebooks/manifest.json`` lists in ``after`` the notebooks whose
 reads (the summary reads nearly every table's); it starts only once they have finished.
 :func:`check_order` rejects an ``after`` list that names an unknown notebook or closes a
 cycle; :func:`run_scheduled` runs notebooks, at most ``jobs`` at a time, each as soon as the
-ones it comes after are done, the first in the manifest first among those ready.
+ones it comes after are done, the first in the given order first among those ready;
+:func:`critical_order` puts the longest chain of work first, from the seconds each notebook
+took last time.
 
     check_order(manifest["notebooks"])
-    run_scheduled(names, after, execute, finish, jobs=2)
+    run_scheduled(critical_order(names, after, seconds), after, execute, finish, jobs=2)
 """
 
 from __future__ import annotations
@@ -46,6 +48,33 @@ def check_order(notebooks: Sequence[Mapping[str, Any]]) -> None:
 
     for name in after:
         visit(name, [])
+
+
+def critical_order(
+    names: Sequence[str], after: Mapping[str, Collection[str]], seconds: Mapping[str, float]
+) -> list[str]:
+    """``names`` with the longest chain of work first: each name ranks by its own ``seconds``
+    (1 where none is known) plus the largest rank of those that come after it, and ties keep
+    the order of ``names``. Started in this order, a notebook that others wait for, and the
+    longest, go first, so the last minutes are not one notebook on one core (list scheduling
+    by critical path). With no seconds known, the ones others wait for go first."""
+    chosen = set(names)
+    later: dict[str, list[str]] = {n: [] for n in names}
+    for n in names:
+        for b in after.get(n, ()):
+            if b in chosen:
+                later[b].append(n)
+    rank: dict[str, float] = {}
+
+    def of(n: str) -> float:
+        if n not in rank:
+            cost = seconds.get(n)
+            own = float(cost) if isinstance(cost, (int, float)) and cost > 0 else 1.0
+            rank[n] = own + max((of(m) for m in later[n]), default=0.0)
+        return rank[n]
+
+    position = {n: i for i, n in enumerate(names)}
+    return sorted(names, key=lambda n: (-of(n), position[n]))
 
 
 def run_scheduled(
