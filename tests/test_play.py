@@ -156,3 +156,26 @@ def test_gif_bytes_reads_back():
     frames = [np.full((8, 10, 3), i * 40, dtype=np.uint8) for i in range(4)]
     im = Image.open(io.BytesIO(play.gif_bytes(frames, fps=20)))
     assert im.n_frames == 4 and im.size == (10, 8) and im.info["duration"] == 50
+
+
+def test_the_explorer_does_not_depend_on_the_callers_torch_threads(tmp_path):
+    """The explorer evaluates on one torch thread, as the re-scoring does: the same choice
+    gives the same trajectory whatever thread count the process runs with."""
+    import torch
+
+    from rgsc.reporting import ReportContext, explore
+
+    ctx = ReportContext.create("paper", results_dir=str(tmp_path), figures_dir=str(tmp_path))
+    before = torch.get_num_threads()
+    seen = []
+    try:
+        for n in (1, 2):
+            torch.set_num_threads(n)
+            ex = explore.explore(ctx, "table1", "mass=10", steps=20)
+            assert torch.get_num_threads() == n  # restored
+            seen.append(ex)
+    finally:
+        torch.set_num_threads(before)
+    assert seen[0].run == RUN_DIR.resolve()
+    assert seen[0].values.shape == (6, max(seen[0].Ts) + 1)
+    assert np.array_equal(seen[0].values, seen[1].values, equal_nan=True)

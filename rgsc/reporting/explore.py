@@ -29,7 +29,7 @@ import numpy as np
 import pandas as pd
 
 from rgsc import play
-from rgsc.agents.policy import has_policy
+from rgsc.agents.policy import has_policy, torch_threads
 from rgsc.envs import ENVS, physics_keys
 from rgsc.evaluation import N_EPISODES, PENDULUM_ENVS, THRESHOLD_DEG, WINDOW, eval_seeds
 from rgsc.reporting.context import ReportContext
@@ -240,9 +240,11 @@ def explore(
         raise ValueError(f"episode must be in 0..{N_EPISODES - 1}, got {episode!r}")
     Ts = tuple(sorted({ENVS[env_id][1], long_T(env_id)}))
     steps = int(steps) or Ts[-1]
-    rec = play.record(policy, env_id, physics, steps, eval_seeds(episode + 1)[episode],
-                      every=every, width=width)  # fmt: skip
-    ro = rollout(policy, env_id, [physics] * N_EPISODES, eval_seeds(N_EPISODES), time_limit=Ts[-1])
+    with torch_threads(1):  # small actors: one thread is fastest, and a busy core no trap
+        rec = play.record(policy, env_id, physics, steps, eval_seeds(episode + 1)[episode],
+                          every=every, width=width)  # fmt: skip
+        ro = rollout(policy, env_id, [physics] * N_EPISODES, eval_seeds(N_EPISODES),
+                     time_limit=Ts[-1])  # fmt: skip
     values = play.measure(env_id, ro.obs)
     ended = np.where(ro.terminated.any(axis=1), ro.terminated.argmax(axis=1) + 1, 0)
     what = f"{table}, " + (f"trained on {trained_on}" if method == "fixed" else method)
