@@ -17,7 +17,6 @@ The action is ``clip(−K x / force_mag, −1, 1)``, the agent's action space.
 from __future__ import annotations
 
 import numpy as np
-import scipy.linalg
 
 from rgsc.checks import check_positive
 from rgsc.envs.cartpole import FORCE_MAG, cartpole_step
@@ -39,6 +38,8 @@ class CartPoleLQR:
         self.A, self.B = self.linearise()
         Q = np.diag(np.asarray(q, dtype=np.float64))
         R = np.array([[float(r)]])
+        import scipy.linalg  # here: a report with its ceilings cached never builds one
+
         P = scipy.linalg.solve_discrete_are(self.A, self.B, Q, R)
         self.K = np.linalg.solve(self.B.T @ P @ self.B + R, self.B.T @ P @ self.A).ravel()
 

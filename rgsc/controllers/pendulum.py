@@ -49,7 +49,6 @@ within about 6 % on the rest, never faster (checked in the tests).
 from __future__ import annotations
 
 import numpy as np
-import scipy.linalg
 
 from rgsc.checks import check_choice, check_positive
 from rgsc.controllers.energy import A_GRAV, _e_shadow
@@ -147,6 +146,8 @@ class PendulumController:
             x[j] = eps
             A[:, j] = np.concatenate(self.model_step(z + x[0], z + x[1], z)) / eps
         B = np.concatenate(self.model_step(z, z, z + eps)).reshape(2, 1) / eps
+        import scipy.linalg  # here: a report with its ceilings cached never builds one
+
         P = scipy.linalg.solve_discrete_are(A, B, np.diag([q_th, q_thd]), np.array([[r]]))
         K = np.linalg.solve(B.T @ P @ B + r, B.T @ P @ A).ravel()
         # Inside {x' P x < c}, c = u_max² / (K P⁻¹ K'), the LQR torque stays unsaturated and the

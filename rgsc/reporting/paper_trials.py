@@ -32,7 +32,6 @@ from functools import cache
 
 import numpy as np
 import pandas as pd
-from scipy.stats import norm
 
 from rgsc.checks import check_choice
 from rgsc.experiments.profiles import VARIANTS, get_experiment, get_profile
@@ -77,6 +76,8 @@ def error_trials(means: pd.Series, n: int, cv: float = DEFAULT_ERROR_CV) -> pd.D
     """Trials × tests with each test's mean kept and a spread of ``cv`` (module docstring)."""
     if not (np.isfinite(cv) and cv >= 0):
         raise ValueError(f"cv must be finite and >= 0, got {cv!r}")
+    from scipy.stats import norm  # here: scipy.stats costs ~1 s to import
+
     z = norm.ppf((np.arange(n) + 0.5) / n)
     z = (z - z.mean()) / z.std() if n > 1 else np.zeros(1)
     m = means.to_numpy(dtype=float)

@@ -7,7 +7,6 @@ from collections.abc import Callable
 
 import numpy as np
 import pandas as pd
-from scipy.stats import rankdata
 
 from rgsc.reporting.claims.verdicts import LEVEL, N_BOOT
 
@@ -27,6 +26,8 @@ def _spearman(x: np.ndarray, y: np.ndarray) -> np.ndarray | float:
     out = np.full(y2.shape[0], np.nan)
     x = np.asarray(x, dtype=float)
     if x.size >= 3 and np.ptp(x) > 0:
+        from scipy.stats import rankdata  # here: scipy.stats costs ~1 s to import
+
         rx = rankdata(x)
         rx = rx - rx.mean()
         ry = rankdata(y2, axis=1)

@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import numpy as np
 import pandas as pd
-from scipy.stats import beta as beta_dist
 
 from rgsc.experiments.profiles import VARIANTS, get_experiment
 from rgsc.experiments.results import HIGHER_IS_BETTER
@@ -162,6 +161,8 @@ def stronger_effect_claim(cid: str, text: str, name: str, strong: str, weak: str
 
 def _binomial_bounds(k: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
     """One-sided 95% Clopper–Pearson lower and upper bounds of ``k`` successes of ``n``."""
+    from scipy.stats import beta as beta_dist  # here: scipy.stats costs ~1 s to import
+
     alpha = 1 - LEVEL
     lower = np.where(k > 0, beta_dist.ppf(alpha, np.maximum(k, 1), n - k + 1), 0.0)
     upper = np.where(k < n, beta_dist.ppf(1 - alpha, k + 1, np.maximum(n - k, 1)), 1.0)
