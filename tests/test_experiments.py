@@ -505,3 +505,17 @@ def test_a_specs_hash_is_computed_once_and_a_changed_copy_has_its_own(monkeypatc
     monkeypatch.undo()
     other = dataclasses.replace(s, seed=s.seed + 1)
     assert other.hash != first and other.hash == RunSpec.from_json_dict(other.to_json_dict()).hash
+
+
+def test_experiment_specs_are_made_once_per_profile_object_and_handed_out_fresh():
+    import dataclasses
+
+    from rgsc.experiments.profiles import PROFILES, experiment_specs
+
+    first = experiment_specs("table1", "smoke")
+    first.clear()  # a caller's list is its own
+    again = experiment_specs("table1", "smoke")
+    assert again and again == experiment_specs("table1", PROFILES["smoke"])
+    smoke = PROFILES["smoke"]
+    more = dataclasses.replace(smoke, trials={**smoke.trials, "table1": 2 * smoke.trials["table1"]})
+    assert len(experiment_specs("table1", more)) == 2 * len(again)  # another profile, its own

@@ -407,9 +407,21 @@ def method_specs(exp: Experiment, profile: Profile, column: str) -> list[RunSpec
     ]  # fmt: skip
 
 
+_SPECS: dict[tuple[str, int], tuple[Profile, tuple[RunSpec, ...]]] = {}
+
+
 def experiment_specs(name: str, profile: str | Profile) -> list[RunSpec]:
     """Every run an experiment needs, including the grid its oracle comes from."""
     prof = get_profile(profile) if isinstance(profile, str) else profile
+    # Reports ask for the same lists hundreds of times: made once per profile object (kept
+    # in the entry, so its id is never reused) and handed out as a new list each time.
+    key = (name, id(prof))
+    if key not in _SPECS or _SPECS[key][0] is not prof:
+        _SPECS[key] = (prof, tuple(_experiment_specs(name, prof)))
+    return list(_SPECS[key][1])
+
+
+def _experiment_specs(name: str, prof: Profile) -> list[RunSpec]:
     exp = get_experiment(name)
     if exp.kind == "grid":
         return grid_specs(exp, prof)
