@@ -21,18 +21,28 @@ Policy = Callable[[np.ndarray], np.ndarray]
 class StackedPolicy:
     """Several policies as one batch policy: each acts on its own consecutive rows of the batch
     (``rows[i]`` of them, in order), so every actor sees exactly the batch it would see alone
-    and gives the same numbers, while the envs step once for all of them."""
+    and gives the same numbers, while the envs step once for all of them. Each policy must be a
+    deterministic function of its batch (a saved actor): one asked about the same batch as at
+    the step before, as when all its episodes have ended, is not asked again."""
 
     def __init__(self, policies: Sequence[Policy], rows: Sequence[int]):
         if len(policies) != len(rows):
             raise ValueError(f"got {len(policies)} policies but {len(rows)} row counts")
         self.policies, self.bounds = list(policies), np.cumsum([0, *rows])
+        self._last: list[tuple[np.ndarray, np.ndarray] | None] = [None] * len(self.policies)
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
-        parts = [
-            np.asarray(p(obs[a:b]), dtype=np.float32).reshape(b - a, -1)
-            for p, a, b in zip(self.policies, self.bounds[:-1], self.bounds[1:], strict=True)
-        ]
+        parts = []
+        for i, (p, a, b) in enumerate(
+            zip(self.policies, self.bounds[:-1], self.bounds[1:], strict=True)
+        ):
+            x, last = obs[a:b], self._last[i]
+            # A policy whose episodes have all ended sees the same frozen batch at every later
+            # step: its last answer is what it would say again, to the bit.
+            if last is None or not np.array_equal(x, last[0]):
+                last = (x.copy(), np.asarray(p(x), dtype=np.float32).reshape(b - a, -1))
+                self._last[i] = last
+            parts.append(last[1])
         return np.concatenate(parts, axis=0)
 
 

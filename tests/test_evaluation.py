@@ -112,3 +112,29 @@ def test_evaluate_rows_are_tidy():
     assert len(rows) == 6 and all(isinstance(r["value"], float) for r in rows)
     with pytest.raises(ValueError, match="CartPole-v1"):
         evaluate("CartPole-v1", _zero, [{}])
+
+
+def test_stacked_policies_act_as_each_alone_and_are_not_asked_again_once_frozen():
+    """StackedPolicy: each policy sees its own rows and gives what it gives alone; a policy
+    whose rows did not change since the last step (all its episodes over) is not called."""
+    from rgsc.rollout import StackedPolicy, rollout
+
+    class Push:
+        def __init__(self, force: float):
+            self.force, self.calls = force, 0
+
+        def __call__(self, obs):
+            self.calls += 1
+            return np.full((len(obs), 1), self.force, dtype=np.float32)
+
+    env, physics, seeds = "rgsc/CartPoleContinuous-v0", [{}] * 2, [0, 1]
+    alone = [rollout(Push(f), env, physics, seeds) for f in (1.0, 0.0)]
+    pushes = [Push(1.0), Push(0.0)]
+    both = rollout(StackedPolicy(pushes, [2, 2]), env, physics * 2, seeds * 2)
+    for i, ro in enumerate(alone):
+        rows = slice(2 * i, 2 * i + 2)
+        assert np.array_equal(both.obs[rows], ro.obs)
+        assert np.array_equal(both.actions[rows][ro.alive], ro.actions[ro.alive])
+    # the constant push ends its episodes long before the unpushed pole falls
+    assert alone[0].alive.sum(axis=1).max() < alone[1].alive.sum(axis=1).max()
+    assert pushes[0].calls == alone[0].alive.sum(axis=1).max() + 1 < pushes[1].calls
