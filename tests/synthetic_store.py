@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from rgsc.experiments.profiles import all_specs
+from rgsc.experiments.plan import all_specs
 from rgsc.experiments.runner import settings_of
 from rgsc.experiments.spec import RunSpec
 from rgsc.experiments.store import RunStore

@@ -9,7 +9,8 @@ import pandas as pd
 import pytest
 
 from rgsc.experiments import run_sweep
-from rgsc.experiments.profiles import PROFILES, budget_specs, probe_specs
+from rgsc.experiments.plan import budget_specs, probe_specs
+from rgsc.experiments.profiles import PROFILES
 from rgsc.files import atomic_write_json
 from rgsc.reporting import ReportContext, budgets
 

@@ -239,7 +239,7 @@ def test_claims_on_an_unfinished_table_wait_in_every_output(tmp_path):
     """A run of Table 7 missing: its claims, and the compute claim reading it beside Table 4,
     are "waiting (n of N runs)" with no numbers, in ``check_claims`` (claims.csv) and in
     ``claims_for`` (the table's notebook); claims on finished tables keep their verdicts."""
-    from rgsc.experiments.profiles import experiment_specs
+    from rgsc.experiments.plan import experiment_specs
     from rgsc.reporting import ReportContext
     from tests.synthetic_store import fabricate_store
 

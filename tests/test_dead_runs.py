@@ -9,7 +9,7 @@ import pytest
 import torch
 
 from rgsc.agents import Actor, save_policy
-from rgsc.experiments.profiles import experiment_specs
+from rgsc.experiments.plan import experiment_specs
 from rgsc.experiments.store import RunStore
 from rgsc.files import atomic_write_json, atomic_write_text
 from rgsc.reporting import ReportContext

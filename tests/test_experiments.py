@@ -10,7 +10,8 @@ import pytest
 
 from rgsc.cli import main
 from rgsc.experiments import EXPERIMENTS, PROFILES, RunSpec, RunStore, experiment_specs
-from rgsc.experiments.profiles import all_specs, budget_specs, column_of
+from rgsc.experiments.plan import all_specs, budget_specs
+from rgsc.experiments.profiles import column_of
 from rgsc.experiments.spec import CurriculumSpec
 from rgsc.experiments.store import CachedRunStore
 from rgsc.files import atomic_write_text
@@ -442,7 +443,7 @@ def test_committed_records_keep_their_hashes(profile):
     these records: ``quick``'s 74 are exactly ``all_specs("quick")``, and each ``paper``
     record is a run of ``all_specs("paper")``, of the budget study or of the learner check.
     """
-    from rgsc.experiments.profiles import learner_check_specs
+    from rgsc.experiments.plan import learner_check_specs
     from rgsc.paths import committed_runs
 
     root = committed_runs(profile)
@@ -510,7 +511,8 @@ def test_a_specs_hash_is_computed_once_and_a_changed_copy_has_its_own(monkeypatc
 def test_experiment_specs_are_made_once_per_profile_object_and_handed_out_fresh():
     import dataclasses
 
-    from rgsc.experiments.profiles import PROFILES, experiment_specs
+    from rgsc.experiments.plan import experiment_specs
+    from rgsc.experiments.profiles import PROFILES
 
     first = experiment_specs("table1", "smoke")
     first.clear()  # a caller's list is its own

@@ -8,12 +8,8 @@ import pytest
 import torch
 
 from rgsc.agents import DDPGConfig, load_policy
-from rgsc.experiments.profiles import (
-    LEARNER_ARMS,
-    experiment_specs,
-    learner_arm_of,
-    learner_check_specs,
-)
+from rgsc.experiments.plan import experiment_specs, learner_check_specs
+from rgsc.experiments.profiles import LEARNER_ARMS, learner_arm_of
 from rgsc.experiments.runner import execute
 from rgsc.experiments.spec import RunSpec
 from rgsc.experiments.store import RunStore

@@ -13,7 +13,7 @@ import pytest
 
 import rgsc  # noqa: F401  (registers the envs)
 from rgsc import protocols as pr
-from rgsc.experiments.profiles import experiment_specs
+from rgsc.experiments.plan import experiment_specs
 from rgsc.reporting import protocol_scoring as ps
 from rgsc.reporting import protocol_tables as pt
 from rgsc.reporting.context import ReportContext

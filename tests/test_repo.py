@@ -96,7 +96,7 @@ def test_run_specs_and_the_table_reports_import_no_torch():
     """torch costs about 1.5 s per process: a run spec (which validates its DDPG config) and
     the table notebooks' modules do without it; the agents' names still import on use."""
     code = (
-        "import sys; from rgsc.experiments.profiles import all_specs; all_specs('paper'); "
+        "import sys; from rgsc.experiments.plan import all_specs; all_specs('paper'); "
         "from rgsc.reporting import ReportContext, claims, figures, tables; "
         "print('torch' in sys.modules); from rgsc.agents import DDPG, load_policy; "
         "print('torch' in sys.modules, DDPG.__module__, load_policy.__module__)"

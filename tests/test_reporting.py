@@ -14,7 +14,8 @@ import pytest
 
 from rgsc.envs import ENVS
 from rgsc.experiments import EXPERIMENTS, experiment_specs
-from rgsc.experiments.profiles import PROFILES, VARIANTS, budget_specs, column_of
+from rgsc.experiments.plan import budget_specs
+from rgsc.experiments.profiles import PROFILES, VARIANTS, column_of
 from rgsc.experiments.store import RunStore
 from rgsc.names import setting_label
 from rgsc.reporting import (
@@ -447,7 +448,7 @@ def test_checkpoint_legend_follows_the_experiments_order(tmp_path):
     """Train masses in the legend read 2, 4, …, 10 (not sorted as strings: 10, 2, 4, …)."""
     import pandas as pd
 
-    from rgsc.experiments.profiles import experiment_specs
+    from rgsc.experiments.plan import experiment_specs
     from rgsc.files import atomic_write_text
 
     store = fabricate_store(tmp_path / "store", "smoke")
@@ -468,7 +469,7 @@ def test_checkpoint_legend_follows_the_experiments_order(tmp_path):
 def test_results_page_shows_unfinished_tables_as_run_counts(tmp_path):
     """RESULTS.md: a finished table has numbers; one with a run missing shows "n of N runs"
     and no numbers; the page is a function of the store (the same bytes twice)."""
-    from rgsc.experiments.profiles import experiment_specs
+    from rgsc.experiments.plan import experiment_specs
     from rgsc.reporting import claims, results_page
 
     store = fabricate_store(tmp_path / "store", "smoke")

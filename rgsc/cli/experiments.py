@@ -99,7 +99,8 @@ def _cmd_run_sb3(args: argparse.Namespace) -> int:
 
 def cmd_run(args: argparse.Namespace) -> int:
     from rgsc.experiments.executors import EXECUTORS, run_sweep
-    from rgsc.experiments.profiles import all_specs, experiment_specs, get_profile
+    from rgsc.experiments.plan import all_specs, experiment_specs
+    from rgsc.experiments.profiles import get_profile
 
     with input_check():
         get_profile(args.profile)
@@ -119,11 +120,11 @@ def cmd_run(args: argparse.Namespace) -> int:
         if args.experiment == "all":
             specs = all_specs(args.profile)
         elif args.experiment == "learner_check":
-            from rgsc.experiments.profiles import learner_check_specs
+            from rgsc.experiments.plan import learner_check_specs
 
             specs = learner_check_specs(args.profile, args.arm)
         elif args.experiment == "budgets":
-            from rgsc.experiments.profiles import budget_specs
+            from rgsc.experiments.plan import budget_specs
 
             specs = budget_specs(args.profile)
         else:

@@ -6,16 +6,8 @@ run_sweep(specs)                         # local pool; RGSC_EXECUTOR=ray for a c
 """
 
 from rgsc.experiments.executors import SweepResult, run_sweep
-from rgsc.experiments.profiles import (
-    EXPERIMENTS,
-    PROFILES,
-    all_specs,
-    budget_specs,
-    experiment_specs,
-    get_experiment,
-    get_profile,
-    learner_check_specs,
-)
+from rgsc.experiments.plan import all_specs, budget_specs, experiment_specs, learner_check_specs
+from rgsc.experiments.profiles import EXPERIMENTS, PROFILES, get_experiment, get_profile
 from rgsc.experiments.spec import METHODS, CurriculumSpec, EvalSpec, RunSpec
 from rgsc.experiments.store import RunStore
 

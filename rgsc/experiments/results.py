@@ -12,15 +12,13 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from rgsc.experiments.plan import budget_specs, experiment_specs, learner_check_specs
 from rgsc.experiments.profiles import (
     EXPERIMENTS,
     Experiment,
-    budget_specs,
     column_of,
-    experiment_specs,
     get_experiment,
     get_profile,
-    learner_check_specs,
 )
 from rgsc.experiments.spec import RunSpec
 from rgsc.experiments.store import RunStore

@@ -48,16 +48,16 @@ def resolve_run(text: str) -> Path:
 
 def table_specs(table: str, profile: str) -> list:
     """The runs of ``table`` (an experiment, ``budgets`` or ``learner_check``) in ``profile``."""
-    from rgsc.experiments import profiles
+    from rgsc.experiments import plan, profiles
 
     if table == "budgets":
-        return profiles.budget_specs(profile)
+        return plan.budget_specs(profile)
     if table == "learner_check":
-        return profiles.learner_check_specs(profile)
+        return plan.learner_check_specs(profile)
     if table not in profiles.EXPERIMENTS:
         known = ", ".join([*profiles.EXPERIMENTS, *EXTRA_TABLES])
         raise ValueError(f"unknown table {table!r} (known: {known})")
-    return profiles.experiment_specs(table, profile)
+    return plan.experiment_specs(table, profile)
 
 
 def method_of(spec: Any, table: str) -> str:

@@ -19,7 +19,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from rgsc.experiments.profiles import get_experiment, get_profile, method_specs
+from rgsc.experiments.plan import method_specs
+from rgsc.experiments.profiles import get_experiment, get_profile
 from rgsc.experiments.results import HIGHER_IS_BETTER, bootstrap_ci, collect
 from rgsc.names import setting_label
 from rgsc.reporting.claims import StoreTrials, compare_claim, curriculum_costs

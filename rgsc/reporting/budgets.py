@@ -21,14 +21,8 @@ import pandas as pd
 import seaborn as sns
 
 from rgsc.envs import ENVS
-from rgsc.experiments.profiles import (
-    EXPERIMENTS,
-    Probe,
-    budget_specs,
-    experiment_specs,
-    get_profile,
-    probe_specs,
-)
+from rgsc.experiments.plan import budget_specs, experiment_specs, probe_specs
+from rgsc.experiments.profiles import EXPERIMENTS, Probe, get_profile
 from rgsc.experiments.results import HIGHER_IS_BETTER
 from rgsc.names import setting_label
 from rgsc.reporting.context import ReportContext

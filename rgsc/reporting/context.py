@@ -19,7 +19,8 @@ from typing import Any
 
 import pandas as pd
 
-from rgsc.experiments.profiles import all_specs, budget_specs, experiment_specs, get_profile
+from rgsc.experiments.plan import all_specs, budget_specs, experiment_specs
+from rgsc.experiments.profiles import get_profile
 from rgsc.experiments.store import CachedRunStore, RunStore
 from rgsc.files import atomic_write_bytes, atomic_write_text, gzip_bytes
 from rgsc.machine import machine_label

@@ -18,7 +18,8 @@ import numpy as np
 import pandas as pd
 import seaborn as sns
 
-from rgsc.experiments.profiles import column_of, experiment_specs, get_experiment
+from rgsc.experiments.plan import experiment_specs
+from rgsc.experiments.profiles import column_of, get_experiment
 from rgsc.experiments.runner import settings_of
 from rgsc.names import setting_label
 from rgsc.reporting.context import ReportContext

@@ -24,7 +24,8 @@ import pandas as pd
 from rgsc import protocols as pr
 from rgsc.agents.policy import has_policy, load_policy, torch_threads
 from rgsc.evaluation import CARTPOLE_STEPS, N_EPISODES, eval_seeds
-from rgsc.experiments.profiles import column_of, experiment_specs, get_experiment
+from rgsc.experiments.plan import experiment_specs
+from rgsc.experiments.profiles import column_of, get_experiment
 from rgsc.experiments.results import collect, grid_table, method_table
 from rgsc.experiments.spec import RunSpec
 from rgsc.names import setting_label

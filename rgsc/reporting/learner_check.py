@@ -30,12 +30,12 @@ import pandas as pd
 
 from rgsc.agents.policy import torch_threads
 from rgsc.evaluation import CARTPOLE_STEPS, N_EPISODES, eval_seeds
+from rgsc.experiments.plan import learner_check_specs
 from rgsc.experiments.profiles import (
     LEARNER_ARMS,
     LEARNER_CHECK_ENV,
     LEARNER_CHECK_SETTINGS,
     learner_arm_of,
-    learner_check_specs,
 )
 from rgsc.experiments.results import bootstrap_ci
 from rgsc.experiments.spec import RunSpec

@@ -176,7 +176,7 @@ def notebook_parameters(cfg: Config, dirs: Dirs | None = None) -> dict[str, Any]
 def _check_store_has_runs(profile: str, runs_dir: str) -> None:
     """Without training, a store with no finished run of ``profile`` would turn every table
     into empty cells and overwrite the saved ones: refuse, in one line, before any notebook."""
-    from rgsc.experiments.profiles import all_specs, budget_specs
+    from rgsc.experiments.plan import all_specs, budget_specs
     from rgsc.experiments.store import RunStore
 
     store = RunStore(runs_dir or report_store(profile))

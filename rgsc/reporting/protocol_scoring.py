@@ -30,7 +30,7 @@ import pandas as pd
 from rgsc import protocols as pr
 from rgsc.agents.policy import has_policy, torch_threads
 from rgsc.evaluation import max_deviation_deg, pendulum_angle
-from rgsc.experiments.profiles import experiment_specs
+from rgsc.experiments.plan import experiment_specs
 from rgsc.experiments.spec import RunSpec
 from rgsc.reporting.context import ReportContext
 from rgsc.rollout import StackedPolicy, rollout

@@ -117,7 +117,8 @@ def method_frame(
         ]
         out["oracle (cross-fitted)"] = cf.mean(axis=0)
     methods = [m for m in get_experiment(name).methods if m != "fixed"]
-    from rgsc.experiments.profiles import columns, get_profile
+    from rgsc.experiments.plan import columns
+    from rgsc.experiments.profiles import get_profile
 
     for m in [
         c

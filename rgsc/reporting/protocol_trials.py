@@ -12,7 +12,8 @@ from __future__ import annotations
 import pandas as pd
 
 from rgsc import protocols as pr
-from rgsc.experiments.profiles import column_of, experiment_specs, get_experiment
+from rgsc.experiments.plan import experiment_specs
+from rgsc.experiments.profiles import column_of, get_experiment
 from rgsc.reporting.context import ReportContext
 from rgsc.reporting.protocol_scoring import CEILING_RUN, METHOD_TABLE, table_specs
 

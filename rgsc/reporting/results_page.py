@@ -26,7 +26,8 @@ from pathlib import Path
 
 import pandas as pd
 
-from rgsc.experiments.profiles import budget_specs, column_of, experiment_specs
+from rgsc.experiments.plan import budget_specs, experiment_specs
+from rgsc.experiments.profiles import column_of
 from rgsc.experiments.results import status_table
 from rgsc.files import atomic_write_text
 from rgsc.paths import ROOT, output_dirs

@@ -4,7 +4,7 @@ and which machines made how many of them, when (the records' own dates).
 
 from __future__ import annotations
 
-from rgsc.experiments.profiles import all_specs
+from rgsc.experiments.plan import all_specs
 from rgsc.machine import names_generation
 from rgsc.reporting.context import ReportContext
 

@@ -9,7 +9,8 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from rgsc.experiments.profiles import EXPERIMENTS, LEARNER_CHECK_ENV, budget_specs, get_profile
+from rgsc.experiments.plan import budget_specs
+from rgsc.experiments.profiles import EXPERIMENTS, LEARNER_CHECK_ENV, get_profile
 from rgsc.experiments.results import HIGHER_IS_BETTER
 from rgsc.reporting.context import ReportContext
 from rgsc.reporting.labels import (

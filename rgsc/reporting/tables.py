@@ -21,13 +21,8 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from rgsc.experiments.profiles import (
-    Experiment,
-    columns,
-    experiment_specs,
-    get_experiment,
-    get_profile,
-)
+from rgsc.experiments.plan import columns, experiment_specs
+from rgsc.experiments.profiles import Experiment, get_experiment, get_profile
 from rgsc.experiments.results import (
     HIGHER_IS_BETTER,
     bootstrap_ci,

@@ -38,14 +38,8 @@ from functools import cache
 import numpy as np
 import pandas as pd
 
-from rgsc.experiments.profiles import (
-    EXPERIMENTS,
-    VARIANTS,
-    columns,
-    experiment_specs,
-    get_experiment,
-    get_profile,
-)
+from rgsc.experiments.plan import columns, experiment_specs
+from rgsc.experiments.profiles import EXPERIMENTS, VARIANTS, get_experiment, get_profile
 from rgsc.reporting.claims.ceiling import RANDOM_START_ENGINES, ceiling_check
 from rgsc.reporting.claims.compute import (
     COST_COLUMNS,

@@ -8,7 +8,8 @@ from typing import Protocol
 
 import pandas as pd
 
-from rgsc.experiments.profiles import experiment_specs, get_experiment
+from rgsc.experiments.plan import experiment_specs
+from rgsc.experiments.profiles import get_experiment
 from rgsc.experiments.results import collect
 from rgsc.names import setting_label
 from rgsc.reporting.context import ReportContext
