@@ -35,7 +35,7 @@
 # test episodes **end** (track or pole); and **late_pass**, the fraction of second-half
 # checkpoints that pass the run's own training setting.
 # `rgsc run learner_check --profile paper` trains the missing runs (about 20 min each for
-# rgsc, 50 for SB3, per worker).
+# rgsc, about an hour for SB3, per worker).
 #
 # **Parameters** (papermill; `rgsc report --profile P` runs every notebook in order):
 # `profile` (smoke, quick, paper), `runs_dir` (the run store), `results_dir`, `figures_dir`,
