@@ -74,3 +74,8 @@ def extensions_dir() -> Path:
         return Path(os.environ["RGSC_EXT_DIR"]).expanduser()
     cache = os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache"
     return Path(cache).expanduser() / "rgsc" / "extensions"
+
+
+def relative_link(path: Path, folder: Path) -> str:
+    """``path`` as a link from a page in ``folder``: relative, with forward slashes."""
+    return Path(os.path.relpath(path, folder)).as_posix()

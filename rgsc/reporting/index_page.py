@@ -9,23 +9,18 @@ from __future__ import annotations
 
 import datetime as _dt
 import html
-import os
 import re
 import shutil
 from pathlib import Path
 
-from rgsc.paths import ROOT
+from rgsc.paths import ROOT, relative_link
 from rgsc.reporting.report_files import Dirs, Step
 
 
 def _shown(path: Path) -> str:
     """A folder as the index names it: relative to the repository where it is inside it."""
     path = Path(path)
-    return _rel(path, ROOT) if path.is_relative_to(ROOT) else str(path)
-
-
-def _rel(path: Path, start: Path) -> str:
-    return Path(os.path.relpath(path, start)).as_posix()
+    return relative_link(path, ROOT) if path.is_relative_to(ROOT) else str(path)
 
 
 def _publish(path: Path, dirs: Dirs) -> Path:
@@ -57,7 +52,7 @@ def _published_page(html_text: str, dirs: Dirs) -> str:
         source = (dirs.reports / html.unescape(target)).resolve()
         if not source.is_file():
             return m.group(0)
-        return f'{m.group(1)}"{html.escape(_rel(_publish(source, dirs), dirs.reports))}"'
+        return f'{m.group(1)}"{html.escape(relative_link(_publish(source, dirs), dirs.reports))}"'
 
     return re.sub(r'((?:src|href)=)"([^"]+)"', repoint, html_text)
 
@@ -74,14 +69,15 @@ def write_index(steps: list[Step], dirs: Dirs, profile: str, seconds: float) -> 
     now = _dt.datetime.now().astimezone().isoformat(timespec="seconds")
     rows = []
     for i, s in enumerate(steps, 1):
+        href = html.escape(relative_link(s.html, dirs.reports)) if s.html else ""
         link = (
-            f"<a href='{html.escape(_rel(s.html, dirs.reports))}'>{html.escape(s.name)}</a>"
+            f"<a href='{href}'>{html.escape(s.name)}</a>"
             if s.html and s.html.exists()
             else html.escape(s.name)
         )
         colour = {"ok": "#d8f0d8", "failed": "#f6d5d5"}.get(s.status, "#eee")
         outs = " ".join(
-            f"<a href='{html.escape(_rel(_publish(p, dirs), dirs.reports))}'>"
+            f"<a href='{html.escape(relative_link(_publish(p, dirs), dirs.reports))}'>"
             f"{html.escape(p.name)}</a>"
             for p in s.outputs
         )

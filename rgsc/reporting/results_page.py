@@ -19,7 +19,6 @@ the same bytes. A table whose runs are not all finished shows "n of N runs", nev
 
 from __future__ import annotations
 
-import os
 import re
 from functools import cache
 from pathlib import Path
@@ -30,7 +29,7 @@ from rgsc.experiments.plan import budget_specs, experiment_specs
 from rgsc.experiments.profiles import column_of
 from rgsc.experiments.results import status_table
 from rgsc.files import atomic_write_text
-from rgsc.paths import ROOT, output_dirs
+from rgsc.paths import ROOT, output_dirs, relative_link
 from rgsc.reporting.ablation import ablation_report
 from rgsc.reporting.claims import paper_self_test, withhold_unfinished
 from rgsc.reporting.context import ReportContext
@@ -92,11 +91,6 @@ def page_path(profile: str, results_dir: Path) -> Path:
     return Path(results_dir) / "RESULTS.md"
 
 
-def _rel(path: Path, page: Path) -> str:
-    """``path`` relative to the page's folder, with forward slashes."""
-    return os.path.relpath(path, page.parent).replace(os.sep, "/")
-
-
 def as_html(page: Path, at: Path) -> str:
     """The page rendered as HTML for a file in the folder ``at``, its relative links and
     images re-pointed from the page's folder to that one (the reports' landing page)."""
@@ -106,7 +100,7 @@ def as_html(page: Path, at: Path) -> str:
         target = m.group(2)
         if re.match(r"[a-z]+:|#|/", target):
             return m.group(0)
-        return f"{m.group(1)}({_rel(page.parent / target, at / 'x')})"
+        return f"{m.group(1)}({relative_link(page.parent / target, at)})"
 
     text = re.sub(r"(!?\[[^\]]*\])\(([^)\s]+)\)", move, page.read_text(encoding="utf-8"))
     return mistune.html(text)
@@ -137,7 +131,7 @@ def render(data: dict) -> str:
 # -- the page's data ------------------------------------------------------------------------------
 def _always(path: Path, page: Path) -> dict[str, str]:
     """A link for the template: the file's name and its path from the page."""
-    return {"name": path.name, "link": _rel(path, page)}
+    return {"name": path.name, "link": relative_link(path, page.parent)}
 
 
 def _link(path: Path, page: Path) -> dict[str, str] | None:
@@ -147,7 +141,7 @@ def _link(path: Path, page: Path) -> dict[str, str] | None:
 
 def _figure(ctx: ReportContext, stem: str, page: Path) -> str | None:
     fig = ctx.figures_dir / f"{stem}.png"
-    return _rel(fig, page) if fig.exists() else None
+    return relative_link(fig, page.parent) if fig.exists() else None
 
 
 def _selftest(ctx: ReportContext, page: Path) -> dict:
@@ -168,7 +162,7 @@ def _table_links(rep: TableReport, page: Path) -> list[dict]:
              ctx.figures_dir / f"{rep.name}_checkpoints.png"]  # fmt: skip
     names = ("every cell", "csv", "checkpoints")
     pairs = zip(names, paths, strict=True)
-    return [{"name": n, "link": _rel(p, page)} for n, p in pairs if p.exists()]
+    return [{"name": n, "link": relative_link(p, page.parent)} for n, p in pairs if p.exists()]
 
 
 def _groups(ctx, reports, rule, page) -> list[dict]:
