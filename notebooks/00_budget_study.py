@@ -43,7 +43,7 @@ figures_dir: str = ""  # PNG and SVG outputs; empty: figures/<profile>/ (smoke's
 train: bool = False  # True: first train the runs this notebook needs (finished runs are reused)
 
 # %%
-from rgsc.reporting import ReportContext, budgets
+from rgsc.reporting import ReportContext, budget_figures, budgets
 from rgsc.experiments import budget_specs
 
 ctx = ReportContext.create(
@@ -103,11 +103,11 @@ if study:
 
 # %%
 if study:
-    budgets.budget_figure(ctx, frame)
+    budget_figures.budget_figure(ctx, frame)
 
 # %% [markdown]
 # ## Mean over test settings, each seed
 
 # %%
 if study:
-    budgets.budget_mean_figure(ctx, frame)
+    budget_figures.budget_mean_figure(ctx, frame)

@@ -12,7 +12,7 @@ from rgsc.experiments import run_sweep
 from rgsc.experiments.plan import budget_specs, probe_specs
 from rgsc.experiments.profiles import PROFILES
 from rgsc.files import atomic_write_json
-from rgsc.reporting import ReportContext, budgets
+from rgsc.reporting import ReportContext, budget_figures, budgets
 
 
 def _frame(env_id: str, train: str, metric: str, values: list[float], every: int = 100):
@@ -135,8 +135,8 @@ def test_the_study_runs_and_reads_back(tmp_path):
     cost = budgets.cost_table(ctx)
     assert (cost["worker_h"] > 0).all()
     assert cost["what"].iloc[-1] == "profile (each run once)"
-    budgets.budget_figure(ctx, frame)
-    budgets.budget_mean_figure(ctx, frame)
+    budget_figures.budget_figure(ctx, frame)
+    budget_figures.budget_mean_figure(ctx, frame)
     assert (tmp_path / "fig" / "budgets.png").stat().st_size > 0
 
 

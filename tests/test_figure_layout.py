@@ -13,7 +13,7 @@ import matplotlib.pyplot as plt
 import pandas as pd
 from PIL import Image
 
-from rgsc.reporting import budgets, figures, table_style
+from rgsc.reporting import budget_figures, figures, table_style
 
 LONG = "profile paper · runs made on " + "; ".join(
     f"vm (AMD EPYC, family 25 model {i}, 2 cores)" for i in range(6)
@@ -53,9 +53,9 @@ def test_two_places_never_prints_negative_zero():
 
 
 def test_a_budget_row_shares_one_scale():
-    success, ticks = budgets._row_scale(pd.Series([0.0, 0.5, 1.0]), better=True)
+    success, ticks = budget_figures._row_scale(pd.Series([0.0, 0.5, 1.0]), better=True)
     assert success == {"vmin": 0.0, "vmax": 1.0} and ticks is None
-    error, ticks = budgets._row_scale(pd.Series([0.17, 0.3, 5.7]), better=False)
+    error, ticks = budget_figures._row_scale(pd.Series([0.17, 0.3, 5.7]), better=False)
     assert (error["norm"].vmin, error["norm"].vmax) == (0.17, 5.7)
     assert ticks == [0.2, 0.5, 1, 2, 5]
 

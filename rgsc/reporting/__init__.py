@@ -12,7 +12,7 @@
 * :mod:`rgsc.reporting.env_figures` — Figures 2–5: the environments, from their renderers.
 * :mod:`rgsc.reporting.random_ceiling` — the pendulum ceiling under random start states.
 * :mod:`rgsc.reporting.budgets` — the budget study: test curves against env steps, plateaus,
-  and the measured cost of a profile.
+  and the measured cost of a profile; its figures in :mod:`rgsc.reporting.budget_figures`.
 * :mod:`rgsc.reporting.claims` — the paper's claims, each with a verdict and an interval.
 * :mod:`rgsc.reporting.ablation` — the K ablation (not in the paper): K = 1 against the
   profile's K on the pendulum, at the same training budget.
