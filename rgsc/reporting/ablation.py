@@ -26,8 +26,9 @@ from rgsc.names import setting_label
 from rgsc.reporting.claims import StoreTrials, compare_claim, curriculum_costs
 from rgsc.reporting.context import ReportContext
 from rgsc.reporting.labels import METHOD_NAMES, pretty_label
+from rgsc.reporting.table_report import TableReport
 from rgsc.reporting.table_style import side_by_side, style_intervals, style_table
-from rgsc.reporting.tables import TableReport, method_report
+from rgsc.reporting.tables import method_report
 
 NAME = "ablation_k"
 INTERVAL_COLUMNS = ["mean", "ci_low", "ci_high", "n_trials"]

@@ -28,7 +28,8 @@ import pandas as pd
 from rgsc.reporting.context import ReportContext
 from rgsc.reporting.figures import save_figure
 from rgsc.reporting.labels import AVG, CEILING, CEILING_MET, CEILING_OPEN, pretty_label
-from rgsc.reporting.tables import TableReport, report
+from rgsc.reporting.table_report import TableReport
+from rgsc.reporting.tables import report
 
 #: Verdict colours (the verdict's first word; "waiting (…)" and "not re-scored" are grey).
 COLOURS = {

@@ -55,7 +55,8 @@ from rgsc.reporting.results_tables import (
     protocol_tables,
     table_block,
 )
-from rgsc.reporting.tables import TableReport, report
+from rgsc.reporting.table_report import TableReport
+from rgsc.reporting.tables import report
 
 __all__ = ["as_html", "markdown_table", "page_data", "page_path", "results_markdown",
            "results_path", "write_results"]  # fmt: skip

@@ -21,7 +21,7 @@ from rgsc.reporting.labels import (
     parse_label,
     pretty_label,
 )
-from rgsc.reporting.tables import TableReport
+from rgsc.reporting.table_report import TableReport
 
 #: Where the physics check's rows are not a check (no reference controller for that table).
 NO_CEILING = "ceiling not available"

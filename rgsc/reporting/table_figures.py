@@ -13,8 +13,8 @@ from rgsc.experiments.results import HIGHER_IS_BETTER
 from rgsc.reporting.context import ReportContext
 from rgsc.reporting.figures import save_figure
 from rgsc.reporting.labels import AVG
+from rgsc.reporting.table_report import TableReport
 from rgsc.reporting.table_style import two_places
-from rgsc.reporting.tables import TableReport
 
 
 def table_figure(report: TableReport, ctx: ReportContext | None = None) -> plt.Figure:
