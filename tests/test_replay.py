@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 import torch
 
-from rgsc.agents.replay import MinTree, PrioritizedReplayBuffer, ReplayBuffer, SumTree
+from rgsc.agents.replay import PrioritizedReplayBuffer, ReplayBuffer
+from rgsc.agents.trees import MinTree, SumTree
 
 CAPACITIES = [1, 2, 3, 5, 8, 1000]
 

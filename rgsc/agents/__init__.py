@@ -6,7 +6,8 @@ prioritized replay, and the deterministic :class:`Policy` objects they produce.
 * :mod:`~rgsc.agents.optim`: ``FastAdam``, the optimiser;
 * :mod:`~rgsc.agents.ddpg`: the agent, :class:`DDPG`, with its autograd update;
 * :mod:`~rgsc.agents.native`: the same update in C++ (same bits, faster);
-* :mod:`~rgsc.agents.replay`, :mod:`~rgsc.agents.noise`, :mod:`~rgsc.agents.policy`.
+* :mod:`~rgsc.agents.replay` (its trees: :mod:`~rgsc.agents.trees`), :mod:`~rgsc.agents.noise`,
+  :mod:`~rgsc.agents.policy`.
 
 ``load_policy(path)`` loads a saved policy folder with only the actor network; it does not
 need the training code. Training one policy on one fixed setting is :func:`rgsc.training.train`.
@@ -24,8 +25,8 @@ _LAZY = {
     "Actor": "networks", "Critic": "networks",
     "GaussianNoise": "noise", "NoNoise": "noise", "OrnsteinUhlenbeckNoise": "noise",
     "Policy": "policy", "has_policy": "policy", "load_policy": "policy", "save_policy": "policy",
-    "Batch": "replay", "MinTree": "replay", "PrioritizedReplayBuffer": "replay",
-    "ReplayBuffer": "replay", "SumTree": "replay",
+    "Batch": "replay", "PrioritizedReplayBuffer": "replay", "ReplayBuffer": "replay",
+    "MinTree": "trees", "SumTree": "trees",
 }  # fmt: skip
 
 if TYPE_CHECKING:
@@ -33,7 +34,8 @@ if TYPE_CHECKING:
     from rgsc.agents.networks import Actor, Critic
     from rgsc.agents.noise import GaussianNoise, NoNoise, OrnsteinUhlenbeckNoise
     from rgsc.agents.policy import Policy, has_policy, load_policy, save_policy
-    from rgsc.agents.replay import Batch, MinTree, PrioritizedReplayBuffer, ReplayBuffer, SumTree
+    from rgsc.agents.replay import Batch, PrioritizedReplayBuffer, ReplayBuffer
+    from rgsc.agents.trees import MinTree, SumTree
 
 
 def __getattr__(name: str) -> Any:
