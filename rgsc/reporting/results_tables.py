@@ -148,8 +148,9 @@ def learner_reading_parts(read: pd.DataFrame) -> list[str]:
         for r in g.itertuples(index=False):
             p = "" if pd.isna(r.p_base_more) else f", p = {r.p_base_more:.3f}"
             train = pretty_label(r.train, LEARNER_CHECK_ENV)
+            theirs = f"{r.other_dead} of {r.other_runs}" if r.other_runs else "no run yet"
             cells.append(f"{train}: {r.base} {r.base_dead} of {r.base_runs} dead, "
-                         f"{other} {r.other_dead} of {r.other_runs}{p}")  # fmt: skip
+                         f"{other} {theirs}{p}")  # fmt: skip
         parts.append(f"{other}: **{said[other]}**. {'; '.join(cells)}")
     return parts
 
