@@ -139,6 +139,7 @@ def learner_check_table(frame: pd.DataFrame) -> str:
 def learner_reading_parts(read: pd.DataFrame) -> list[str]:
     """``learner_check_reading.csv`` as one phrase per comparison: the declared verdict, then
     the dead counts and one-sided p-value per training setting."""
+    # here: learner_check loads actors, so it imports torch, which the summary never needs
     from rgsc.reporting.learner_check import verdicts
 
     said = verdicts(read)
