@@ -311,6 +311,16 @@ def test_a_cached_store_lists_once_and_hands_each_caller_its_own_frame(tmp_path)
     assert store.done_hashes() == {a.hash, b.hash}
 
 
+def test_a_cached_store_derives_a_value_once_until_refreshed(tmp_path):
+    store = CachedRunStore(tmp_path)
+    made = []
+    for _ in range(3):
+        assert store.memo(("k", 1), lambda: made.append(1) or len(made)) == 1
+    assert store.memo("other", lambda: "x") == "x" and len(made) == 1
+    store.refresh()
+    assert store.memo(("k", 1), lambda: made.append(1) or len(made)) == 2
+
+
 def test_cli_verify_names_each_bad_record_and_passes_a_good_store(tmp_path, capsys):
     store = RunStore(tmp_path / "runs")
     good, bad = _spec(seed=0), _spec(seed=1)

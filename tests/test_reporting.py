@@ -254,6 +254,26 @@ def test_figures_are_written_as_png_and_svg(ctx):
     assert ctx.profile in (ctx.figures_dir / "fig1_curricula.svg").read_text()
 
 
+@pytest.mark.parametrize("n", [2, 3, 6, 7, 40])
+def test_the_learning_curves_interval_is_seaborns_bootstrap_to_the_bit(n):
+    from seaborn._statistics import _percentile_interval
+    from seaborn.algorithms import bootstrap
+
+    from rgsc.reporting.curve_figures import PercentileCI
+
+    rng = np.random.default_rng(n)
+    ties = rng.integers(0, 3, n).astype(float)
+    gaps = rng.normal(size=n)
+    gaps[::3] = np.nan
+    returns = rng.normal(-150, 40, n)
+    for v in (returns, ties, gaps):
+        theirs = _percentile_interval(bootstrap(pd.Series(v), func="mean", n_boot=500, seed=0), 95)
+        ours = PercentileCI(95, n_boot=500, seed=0)(pd.Series(v))
+        assert ours.tobytes() == np.asarray(theirs, dtype=float).tobytes(), v
+    if n > 3:  # two or three values: every seed gives their extremes
+        assert not np.array_equal(PercentileCI(95, 500, seed=1)(returns), PercentileCI()(returns))
+
+
 def test_curriculum_frame(ctx):
     df = figures.curriculum_frame(["fig1", "table4"], ctx)
     joint = df[df["variable"] == "joint"]
@@ -263,6 +283,15 @@ def test_curriculum_frame(ctx):
     cart = df[(df["experiment"] == "table4") & (df["variable"] == "cart_mass")]
     assert set(cart["setting"]) == {"cart_mass=1", "cart_mass=3", "cart_mass=5"}
     assert np.allclose(cart.groupby(["run", "step"])["probability"].sum(), 1.0)
+    # a marginal's drawn arm is the cart mass of the joint arm drawn at the same step
+    picked = joint[joint["drawn"] & (joint["experiment"] == "table4")].set_index(["run", "step"])
+    hit = cart[cart["drawn"]].set_index(["run", "step"])["setting"]
+    assert hit.index.is_unique and len(hit) == len(picked)
+    assert all(hit[k] in picked.loc[k, "setting"].split(",") for k in hit.index)
+    # rows interleave as the history reads: a step's joint rows, then each marginal's
+    first = df[(df["experiment"] == "table4") & (df["run"] == cart["run"].iloc[0])]
+    assert list(dict.fromkeys(first[first["step"] == 1]["variable"]))[0] == "joint"
+    assert first["step"].is_monotonic_increasing
     assert df[df["experiment"] == "fig1"]["run"].nunique() == PROFILES["smoke"].figure_runs["fig1"]
     # env_step: where each bandit step ended in its run's learning curve
     run = joint["run"].iloc[0]

@@ -45,7 +45,7 @@ import json
 import os
 import shutil
 import warnings
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Hashable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -284,6 +284,7 @@ class CachedRunStore(RunStore):
         self._done: frozenset[str] | None = None
         self._texts: dict[tuple[str, str], str] = {}
         self._frames: dict[tuple[str, str], pd.DataFrame] = {}
+        self._derived: dict[Hashable, Any] = {}
 
     def done_hashes(self) -> set[str]:
         if self._done is None:
@@ -310,6 +311,14 @@ class CachedRunStore(RunStore):
         if key not in self._frames:
             self._frames[key] = pd.read_csv(io.StringIO(super().read_text(spec, name)))
         return self._frames[key].copy()
+
+    def memo(self, key: Hashable, make: Callable[[], Any]) -> Any:
+        """``make()``, once per ``key`` until the store forgets what it read: a value derived
+        from the records that several of a report's tables or figures draw on. The value is
+        shared, so a caller must not change it."""
+        if key not in self._derived:
+            self._derived[key] = make()
+        return self._derived[key]
 
 
 def write_record_text(path: Path, text: str) -> Path:

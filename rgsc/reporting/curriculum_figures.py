@@ -26,6 +26,10 @@ from rgsc.reporting.context import ReportContext
 from rgsc.reporting.figures import _empty, save_figure
 from rgsc.reporting.labels import pretty_label
 
+#: :func:`curriculum_frame`'s columns.
+CURRICULUM_COLUMNS = ["experiment", "run", "method", "trial", "step", "env_step", "variable",
+                      "setting", "probability", "drawn"]  # fmt: skip
+
 
 def curriculum_frame(names: list[str] | str, ctx: ReportContext) -> pd.DataFrame:
     """Tidy curriculum histories of the finished RGSC/TD runs of ``names``.
@@ -35,63 +39,92 @@ def curriculum_frame(names: list[str] | str, ctx: ReportContext) -> pd.DataFrame
     curve), ``variable`` (``joint`` for the distribution over settings, else the physics key
     of a per-variable bandit's marginal), ``setting`` (label), ``probability``, ``drawn``
     (whether this arm's setting was drawn at this step).
+
+    Each experiment's rows are built once per report (:meth:`CachedRunStore.memo`): Figures 1
+    and 6, the mean curricula and the saved table all draw on them.
     """
     names = [names] if isinstance(names, str) else list(names)
-    done = ctx.store.done_hashes()
-    rows = []
-    for name in names:
-        for spec in experiment_specs(name, ctx.profile):
-            if spec.method not in ("rgsc", "td") or spec.hash not in done:
-                continue
-            hist = ctx.store.load_json(spec, "curriculum.json").get("history", [])
-            settings = settings_of(spec)
-            labels = [setting_label(x) for x in settings]  # once per run, not per row
-            var_names = [k for k, _ in spec.variables]
-            var_labels = {k: [setting_label({k: v}) for v in vs] for k, vs in spec.variables}
-            ends = ctx.store.load_curve(spec).groupby("bandit_step")["env_step"].max()
-            for h in hist:
-                probs = h["probabilities"]
-                if len(probs) != len(settings):
-                    raise ValueError(
-                        f"run {spec.hash}: {len(probs)} probabilities for {len(settings)} settings"
-                    )
-                drawn = settings[int(h["index"])]
-                if int(h["step"]) not in ends.index:
-                    raise ValueError(
-                        f"run {spec.hash}: bandit step {h['step']} has no episode in its curve"
-                    )
-                step = {"experiment": name, "run": spec.hash, "method": column_of(spec),
-                        "trial": spec.seed, "step": int(h["step"]),
-                        "env_step": int(ends[int(h["step"])])}  # fmt: skip
-                for i, p in enumerate(probs):
-                    label, hit = labels[i], i == int(h["index"])
-                    rows.append(
-                        dict(step, variable="joint", setting=label, probability=float(p), drawn=hit)
-                    )
-                marg = h.get("marginals") or []
-                if len(var_names) > 1:
-                    for k, m in zip(var_names, marg, strict=False):
-                        values = dict(spec.variables)[k]
-                        for v, label, p in zip(values, var_labels[k], m, strict=True):
-                            hit = drawn[k] == v
-                            rows.append(
-                                dict(
-                                    step, variable=k, setting=label, probability=float(p), drawn=hit
-                                )
-                            )
-    cols = [
-        "experiment",
-        "run",
-        "method",
-        "trial",
-        "step",
-        "env_step",
-        "variable",
-        "setting",
-        "probability",
-        "drawn",
+    frames = [
+        ctx.store.memo(("curriculum_frame", ctx.profile, name), lambda n=name: _curricula(n, ctx))
+        for name in names
     ]
-    return pd.DataFrame(rows, columns=cols)
+    frames = [f for f in frames if not f.empty]
+    if not frames:
+        return pd.DataFrame([], columns=CURRICULUM_COLUMNS)
+    return pd.concat(frames, ignore_index=True)
+
+
+def _curricula(name: str, ctx: ReportContext) -> pd.DataFrame:
+    done = ctx.store.done_hashes()
+    runs = [
+        _run_curricula(spec, ctx, name)
+        for spec in experiment_specs(name, ctx.profile)
+        if spec.method in ("rgsc", "td") and spec.hash in done
+    ]
+    if not runs:
+        return pd.DataFrame([], columns=CURRICULUM_COLUMNS)
+    return pd.DataFrame({c: np.concatenate([r[c] for r in runs]) for c in CURRICULUM_COLUMNS})
+
+
+def _run_curricula(spec, ctx, name: str) -> dict[str, np.ndarray]:
+    """One run's rows of :func:`curriculum_frame`, as columns: per bandit step, the joint
+    distribution's rows, then each per-variable bandit's marginal, in the history's order."""
+    hist = ctx.store.load_json(spec, "curriculum.json").get("history", [])
+    settings = settings_of(spec)
+    ends = ctx.store.load_curve(spec).groupby("bandit_step")["env_step"].max()
+    for h in hist:
+        if len(h["probabilities"]) != len(settings):
+            raise ValueError(
+                f"run {spec.hash}: {len(h['probabilities'])} probabilities for "
+                f"{len(settings)} settings"
+            )
+        if int(h["step"]) not in ends.index:
+            raise ValueError(
+                f"run {spec.hash}: bandit step {h['step']} has no episode in its curve"
+            )
+    n = len(settings)
+    steps = np.array([int(h["step"]) for h in hist], dtype=np.int64)
+    drawn = np.array([int(h["index"]) for h in hist], dtype=np.int64)
+    # Each row: (its bandit step's place in the history, its place within that step's rows),
+    # sorted at the end so the rows interleave as the history reads.
+    at = [np.repeat(np.arange(len(hist)), n)]
+    within = [np.tile(np.arange(n), len(hist))]
+    variable = [np.full(n * len(hist), "joint", dtype=object)]
+    setting = [np.tile(np.array([setting_label(x) for x in settings], dtype=object), len(hist))]
+    probability = [np.array([h["probabilities"] for h in hist], dtype=float).reshape(-1)]
+    hit = [within[0] == np.repeat(drawn, n)]
+    if len(spec.variables) > 1:
+        offset = n
+        for k_i, (k, values) in enumerate(spec.variables):
+            labels = np.array([setting_label({k: v}) for v in values], dtype=object)
+            value_of = np.array([settings[i][k] for i in range(n)], dtype=float)
+            have = [j for j, h in enumerate(hist) if len(h.get("marginals") or []) > k_i]
+            marg = [h["marginals"][k_i] for h in (hist[j] for j in have)]
+            if any(len(m) != len(values) for m in marg):
+                raise ValueError(f"run {spec.hash}: a marginal of {k} has not {len(values)} values")
+            m = len(values)
+            rows = np.repeat(np.array(have, dtype=np.int64), m)
+            at.append(rows)
+            within.append(offset + np.tile(np.arange(m), len(have)))
+            variable.append(np.full(len(rows), k, dtype=object))
+            setting.append(np.tile(labels, len(have)))
+            probability.append(np.array(marg, dtype=float).reshape(-1))
+            hit.append(np.tile(np.array(values, dtype=float), len(have)) == value_of[drawn[rows]])
+            offset += m
+    order = np.lexsort((np.concatenate(within), np.concatenate(at)))
+    rows = np.concatenate(at)[order]
+    return {
+        "experiment": np.full(len(rows), name, dtype=object),
+        "run": np.full(len(rows), spec.hash, dtype=object),
+        "method": np.full(len(rows), column_of(spec), dtype=object),
+        "trial": np.full(len(rows), spec.seed, dtype=np.int64),
+        "step": steps[rows],
+        "env_step": ends.reindex(steps).to_numpy(dtype=np.int64)[rows],
+        "variable": np.concatenate(variable)[order],
+        "setting": np.concatenate(setting)[order],
+        "probability": np.concatenate(probability)[order],
+        "drawn": np.concatenate(hit)[order],
+    }
 
 
 def _span(probabilities: pd.Series, n: int) -> float:

@@ -4,6 +4,8 @@
   interval over trials (episodes binned so runs line up).
 * :func:`checkpoint_curves` — the test metric at training checkpoints (profiles with
   ``eval_every``), mean ± interval over trials.
+
+Both draw seaborn's bootstrap interval, computed by :class:`PercentileCI`.
 """
 
 from __future__ import annotations
@@ -22,6 +24,27 @@ from rgsc.names import setting_label
 from rgsc.reporting.context import ReportContext
 from rgsc.reporting.figures import _empty, save_figure
 from rgsc.reporting.labels import METHOD_NAMES, pretty_label
+
+
+class PercentileCI:
+    """seaborn's ``errorbar=("ci", level)`` with ``n_boot`` and ``seed``, to the bit, as the
+    callable ``errorbar`` seaborn also takes: the same resamples, drawn one by one from a
+    generator seeded afresh per group, as seaborn's ``bootstrap`` draws them; their means
+    taken at once, where seaborn takes them in a Python loop (most of a learning-curve
+    figure's time). A test holds it to seaborn's own bootstrap."""
+
+    def __init__(self, level: float = 95, n_boot: int = 500, seed: int = 0) -> None:
+        self.level, self.n_boot, self.seed = level, n_boot, seed
+
+    def __call__(self, values) -> np.ndarray:
+        a = np.asarray(values)
+        rng = np.random.default_rng(self.seed)
+        # One draw per resample, never one for all: numpy's generator draws small ranges
+        # in 32-bit halves of its 64-bit output, and drops the unused half at a call's end.
+        at = np.stack([rng.integers(0, len(a), len(a), dtype=np.intp) for _ in range(self.n_boot)])
+        mean = np.nanmean if np.isnan(np.sum(a)) else np.mean
+        edge = (100 - self.level) / 2
+        return np.nanpercentile(mean(a[at], axis=1), (edge, 100 - edge))
 
 
 def _binned(curves: pd.DataFrame, by: list[str], n_bins: int) -> pd.DataFrame:
@@ -51,7 +74,7 @@ def learning_curves(name: str, ctx: ReportContext, n_bins: int = 25) -> plt.Figu
     first = curves.drop_duplicates(keys)[keys]
     label = {tuple(r): setting_label(dict(zip(keys, r, strict=True))) for _, r in first.iterrows()}
     curves = curves.assign(drawn=[label[t] for t in zip(*(curves[k] for k in keys), strict=True)])
-    kw = {"errorbar": ("ci", 95), "n_boot": 500, "seed": 0, "marker": "o", "markersize": 3}
+    kw = {"errorbar": PercentileCI(95, n_boot=500, seed=0), "marker": "o", "markersize": 3}
     if exp.kind == "grid":
         data = _binned(curves, ["train"], n_bins)
         order = [setting_label(s) for s in exp.train_settings]
@@ -138,9 +161,7 @@ def checkpoint_curves(name: str, ctx: ReportContext) -> plt.Figure | None:
         hue=hue,
         hue_order=hue_order,
         ax=ax,
-        errorbar=("ci", 95),
-        n_boot=500,
-        seed=0,
+        errorbar=PercentileCI(95, n_boot=500, seed=0),
         palette="viridis" if hue == "train" else None,
         marker="o",
         markersize=3,
