@@ -28,7 +28,6 @@ import numpy as np
 import pandas as pd
 
 from rgsc import protocols as pr
-from rgsc.agents.policy import has_policy, torch_threads
 from rgsc.evaluation import max_deviation_deg, pendulum_angle
 from rgsc.experiments.plan import experiment_specs
 from rgsc.experiments.spec import RunSpec
@@ -78,6 +77,10 @@ def table_specs(ctx: ReportContext, name: str) -> list[RunSpec]:
 
 def runs_to_score(ctx: ReportContext, names: Sequence[str] = TABLES) -> list[RunSpec]:
     """The finished runs of ``names`` with a saved actor, each once, by (env, hash)."""
+    # here, not at the top: torch only where policies are read (the summary reads this
+    # module for the protocols' declarations)
+    from rgsc.agents.policy import has_policy
+
     out: dict[str, RunSpec] = {}
     for n in names:
         for s in table_specs(ctx, n):
@@ -320,6 +323,8 @@ def rescore(
     ``protocol_cost.csv`` back after each engine and part (so an interrupted scoring keeps
     what it did).
     """
+
+    from rgsc.agents.policy import torch_threads
 
     draws_of = dict(independent_draws or {})
     cached, cached_cost = (None, None) if recompute else _load_cached(ctx)

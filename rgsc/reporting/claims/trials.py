@@ -29,6 +29,7 @@ class StoreTrials:
     def __init__(self, ctx: ReportContext):
         self.ctx = ctx
         self._memo: dict[str, pd.DataFrame] = {}
+        self._pivots: dict[tuple, dict[str, pd.DataFrame]] = {}
 
     def _rows(self, name: str) -> pd.DataFrame:
         if name not in self._memo:
@@ -36,14 +37,21 @@ class StoreTrials:
         return self._memo[name]
 
     def _groups(self, name: str, by: str, keep: tuple[str, ...]) -> dict[str, pd.DataFrame]:
-        exp = get_experiment(name)
-        df = self._rows(name)
-        df = df[(df["metric"] == exp.metric) & df["method"].isin(keep)]
-        tests = [t for t in _test_labels(name) if t in set(df["test"])]
-        return {
-            key: g.pivot_table(index="trial", columns="test", values="value").reindex(columns=tests)
-            for key, g in df.groupby(by, sort=False)
-        }
+        """Each group's trials × tests frame, pivoted once per experiment and grouping (a
+        table's claims ask for the same groups a few dozen times); a copy for each caller."""
+        key = (name, by, keep)
+        if key not in self._pivots:
+            exp = get_experiment(name)
+            df = self._rows(name)
+            df = df[(df["metric"] == exp.metric) & df["method"].isin(keep)]
+            tests = [t for t in _test_labels(name) if t in set(df["test"])]
+            self._pivots[key] = {
+                k: g.pivot_table(index="trial", columns="test", values="value").reindex(
+                    columns=tests
+                )
+                for k, g in df.groupby(by, sort=False)
+            }
+        return {k: f.copy() for k, f in self._pivots[key].items()}
 
     def grid(self, name: str) -> dict[str, pd.DataFrame]:
         return self._groups(name, "train", ("fixed",))
