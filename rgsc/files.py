@@ -9,12 +9,27 @@ crash leaves either the old file or the new one, never half of one. :func:`to_js
 from __future__ import annotations
 
 import contextlib
+import fcntl
 import gzip
 import json
 import os
 import tempfile
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
+
+
+@contextlib.contextmanager
+def locked(path: Path) -> Iterator[None]:
+    """Hold an exclusive ``flock`` on ``path`` (created if missing) for the block: one process
+    at a time builds what several may want (a compiled library, a cached ceiling). The
+    kernel releases it if the process dies."""
+    fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX)
+        yield
+    finally:
+        os.close(fd)
 
 
 def atomic_write_bytes(path: Path, data: bytes) -> None:

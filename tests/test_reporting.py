@@ -903,6 +903,33 @@ def test_a_report_lists_the_finished_runs_once_and_reads_each_file_once(tmp_path
     assert reads and len(reads) == len(set(reads)), "a record file was read twice"
 
 
+def test_a_kernel_waits_for_the_ceiling_another_is_computing(tmp_path, monkeypatch):
+    """Two notebooks that need one ceiling at once: the second waits for the first's file
+    (held lock) and reads it, rather than computing it again."""
+    import threading
+    import time
+
+    from rgsc.files import atomic_write_text, locked
+    from rgsc.reporting import ceilings
+
+    monkeypatch.setenv("RGSC_CACHE", str(tmp_path))
+    monkeypatch.setattr(ceilings, "ceiling_rows", lambda *a, **k: pytest.fail("computed twice"))
+    args = ("rgsc/Pendulum-v0", ((("mass", 1.0),),), 2)
+    ceilings._ceiling_cached.cache_clear()
+    path = ceilings._cache_path(*args)
+    path.parent.mkdir(parents=True)
+    got = []
+    with locked(path.with_suffix(".lock")):  # the first kernel, computing
+        waiter = threading.Thread(target=lambda: got.append(ceilings._ceiling_cached(*args)))
+        waiter.start()
+        time.sleep(0.3)
+        assert waiter.is_alive() and not got
+        atomic_write_text(path, json.dumps([["mass=1", "success", 0.25]]))
+    waiter.join(10)
+    assert got == [(("mass=1", "success", 0.25),)]
+    ceilings._ceiling_cached.cache_clear()
+
+
 def test_reference_ceilings_are_computed_once_per_code_version(tmp_path, monkeypatch):
     """A second kernel reads the first one's ceiling to the bit; other code is another entry."""
     from rgsc.reporting import ceilings

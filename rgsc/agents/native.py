@@ -26,8 +26,6 @@ CUDA autograd runs (the C++ calls would dispatch there too, but it is not tested
 
 from __future__ import annotations
 
-import contextlib
-import fcntl
 import functools
 import hashlib
 import importlib.machinery
@@ -48,6 +46,7 @@ from rgsc.agents.networks import Actor, Critic
 from rgsc.agents.optim import AdamState
 from rgsc.agents.replay import Batch
 from rgsc.checks import check_choice
+from rgsc.files import locked
 from rgsc.paths import extensions_dir
 
 SOURCE = Path(__file__).with_name("native_update.cpp")
@@ -67,17 +66,6 @@ def module_name() -> str:
     for part in (torch.__version__, sys.version, sysconfig.get_platform(), *CFLAGS):
         h.update(b"\0" + part.encode())
     return f"rgsc_native_{h.hexdigest()[:12]}"
-
-
-@contextlib.contextmanager
-def _locked(path: Path):
-    """An exclusive ``flock`` on ``path`` (released by the kernel if the process dies)."""
-    fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
-    try:
-        fcntl.flock(fd, fcntl.LOCK_EX)
-        yield
-    finally:
-        os.close(fd)
 
 
 def _import(name: str, so: Path) -> ModuleType:
@@ -100,7 +88,7 @@ def build(verbose: bool = False) -> ModuleType:
         return sys.modules[name]
     if so.exists():
         return _import(name, so)
-    with _locked(root / f"{name}.lock"):
+    with locked(root / f"{name}.lock"):
         if so.exists():  # another process built it while this one waited
             return _import(name, so)
         from torch.utils import cpp_extension

@@ -14,7 +14,7 @@ import pandas as pd
 
 from rgsc.controllers.ceiling import ceiling_rows
 from rgsc.experiments.profiles import Experiment, get_profile
-from rgsc.files import atomic_write_text
+from rgsc.files import atomic_write_text, locked
 from rgsc.machine import machine_info
 from rgsc.names import setting_label
 from rgsc.paths import ROOT, cache_dir
@@ -51,12 +51,18 @@ def _ceiling_cached(env_id: str, tests: tuple, n_episodes: int) -> tuple[tuple[s
     """The rows once per code version and machine, not once per notebook kernel: the reference
     controllers plan every step in Python, and several notebooks show each env's ceiling."""
     path = _cache_path(env_id, tests, n_episodes)
-    if path.is_file():
-        return tuple((label, metric, float(v)) for label, metric, v in json.loads(path.read_text()))
-    rows = ceiling_rows(env_id, [dict(t) for t in tests], n_episodes=n_episodes)
-    out = tuple((setting_label(r["test"]), str(r["metric"]), float(r["value"])) for r in rows)
-    atomic_write_text(path, json.dumps(out))  # floats as repr: read back to the bit
-    return out
+    if not path.is_file():
+        path.parent.mkdir(parents=True, exist_ok=True)
+        # One kernel computes a ceiling while the others that need it wait for its file: on
+        # a fresh clone two notebooks run at once, and the pymunk pendulum's takes seconds.
+        with locked(path.with_suffix(".lock")):
+            if not path.is_file():
+                rows = ceiling_rows(env_id, [dict(t) for t in tests], n_episodes=n_episodes)
+                out = [
+                    (setting_label(r["test"]), str(r["metric"]), float(r["value"])) for r in rows
+                ]
+                atomic_write_text(path, json.dumps(out))  # floats as repr: read back to the bit
+    return tuple((label, metric, float(v)) for label, metric, v in json.loads(path.read_text()))
 
 
 def ceiling_values(exp: Experiment, profile: str) -> tuple[pd.Series, str]:
