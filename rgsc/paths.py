@@ -60,6 +60,17 @@ def output_dirs(profile: str) -> dict[str, Path]:
     }
 
 
+def results_page_path(profile: str, results_dir: str | os.PathLike) -> Path:
+    """Where a profile's RESULTS.md goes beside the CSVs of ``results_dir``: the root
+    ``RESULTS.md`` for paper's default outputs, else ``<results_dir>/RESULTS.md``."""
+    if (
+        profile == "paper"
+        and Path(results_dir).resolve() == output_dirs("paper")["results"].resolve()
+    ):
+        return ROOT / "RESULTS.md"
+    return Path(results_dir) / "RESULTS.md"
+
+
 def cache_dir() -> Path:
     """Results computed from code alone, reused across notebook kernels (the reference
     controllers' ceilings): ``$RGSC_CACHE`` if set, else ``build/cache``. Never committed;

@@ -13,7 +13,7 @@ import re
 import shutil
 from pathlib import Path
 
-from rgsc.paths import ROOT, relative_link
+from rgsc.paths import ROOT, relative_link, results_page_path
 from rgsc.reporting.report_files import Dirs, Step
 
 
@@ -57,6 +57,21 @@ def _published_page(html_text: str, dirs: Dirs) -> str:
     return re.sub(r'((?:src|href)=)"([^"]+)"', repoint, html_text)
 
 
+def as_html(page: Path, at: Path) -> str:
+    """The page rendered as HTML for a file in the folder ``at``, its relative links and
+    images re-pointed from the page's folder to that one (the landing page)."""
+    import mistune
+
+    def move(m: re.Match) -> str:
+        target = m.group(2)
+        if re.match(r"[a-z]+:|#|/", target):
+            return m.group(0)
+        return f"{m.group(1)}({relative_link(page.parent / target, at)})"
+
+    text = re.sub(r"(!?\[[^\]]*\])\(([^)\s]+)\)", move, page.read_text(encoding="utf-8"))
+    return mistune.html(text)
+
+
 def write_index(steps: list[Step], dirs: Dirs, profile: str, seconds: float) -> Path:
     """``reports/<profile>/index.html``: a landing page. First the profile's RESULTS.md, in
     its order (the claims summary figure, what reproduces, the claims, the tables beside the
@@ -64,7 +79,6 @@ def write_index(steps: list[Step], dirs: Dirs, profile: str, seconds: float) -> 
     every notebook's report, status, time and outputs (``seconds``: the rebuild's so far).
     Returns the page's path."""
     from rgsc.machine import machine_label
-    from rgsc.reporting.results_page import as_html, page_path
 
     now = _dt.datetime.now().astimezone().isoformat(timespec="seconds")
     rows = []
@@ -93,7 +107,7 @@ def write_index(steps: list[Step], dirs: Dirs, profile: str, seconds: float) -> 
                 else ""
             )
         )
-    results = page_path(profile, dirs.results)
+    results = results_page_path(profile, dirs.results)
     landing = (
         _published_page(as_html(results, dirs.reports), dirs)
         if results.is_file()

@@ -29,7 +29,7 @@ from rgsc.experiments.plan import budget_specs, experiment_specs
 from rgsc.experiments.profiles import column_of
 from rgsc.experiments.results import status_table
 from rgsc.files import atomic_write_text
-from rgsc.paths import ROOT, output_dirs, relative_link
+from rgsc.paths import relative_link, results_page_path
 from rgsc.reporting.ablation import ablation_report
 from rgsc.reporting.claims import paper_self_test, withhold_unfinished
 from rgsc.reporting.context import ReportContext
@@ -58,7 +58,7 @@ from rgsc.reporting.results_tables import (
 from rgsc.reporting.table_report import TableReport
 from rgsc.reporting.tables import report
 
-__all__ = ["as_html", "markdown_table", "page_data", "page_path", "results_markdown",
+__all__ = ["markdown_table", "page_data", "results_markdown",
            "results_path", "write_results"]  # fmt: skip
 
 #: Table groups in the order the paper sweep runs them.
@@ -81,30 +81,7 @@ TEMPLATE = "RESULTS.md.j2"
 
 def results_path(ctx: ReportContext) -> Path:
     """Where the page goes: the root ``RESULTS.md`` for paper's default outputs."""
-    return page_path(ctx.profile, ctx.results_dir)
-
-
-def page_path(profile: str, results_dir: Path) -> Path:
-    """:func:`results_path` from a profile and its results folder."""
-    published = output_dirs("paper")["results"].resolve()
-    if profile == "paper" and Path(results_dir).resolve() == published:
-        return ROOT / "RESULTS.md"
-    return Path(results_dir) / "RESULTS.md"
-
-
-def as_html(page: Path, at: Path) -> str:
-    """The page rendered as HTML for a file in the folder ``at``, its relative links and
-    images re-pointed from the page's folder to that one (the reports' landing page)."""
-    import mistune
-
-    def move(m: re.Match) -> str:
-        target = m.group(2)
-        if re.match(r"[a-z]+:|#|/", target):
-            return m.group(0)
-        return f"{m.group(1)}({relative_link(page.parent / target, at)})"
-
-    text = re.sub(r"(!?\[[^\]]*\])\(([^)\s]+)\)", move, page.read_text(encoding="utf-8"))
-    return mistune.html(text)
+    return results_page_path(ctx.profile, ctx.results_dir)
 
 
 @cache
