@@ -205,15 +205,19 @@ def test_evaluation_lengths_follow_from_the_returns():
 
 
 # -- curricula ---------------------------------------------------------------------------------
-def test_the_no_preference_bandit_stays_near_uniform():
+def test_the_no_preference_bandit_stays_near_uniform(tmp_path, monkeypatch):
     variables = (("mass", (2.0, 4.0, 6.0, 8.0, 10.0)),)
     params = (("beta", 0.05), ("eps", 0.05), ("eta", 0.03), ("importance", "joint"),
               ("multi", True))  # fmt: skip
-    null = claims.null_curricula(variables, params, 20, runs=20)
+    monkeypatch.setenv("RGSC_CACHE", str(tmp_path / "first"))
+    null = claims.null_curricula.__wrapped__(variables, params, 20, runs=20)
     assert null.shape == (20, 20, 5) and np.allclose(null.sum(-1), 1.0)
     assert _mean_tv_uniform(null).max() < 0.2
+    (saved,) = (tmp_path / "first").rglob("*.npy")  # what the next kernel reads
+    assert np.load(saved).tobytes() == null.tobytes()
+    monkeypatch.setenv("RGSC_CACHE", str(tmp_path / "second"))
     again = claims.null_curricula.__wrapped__(variables, params, 20, runs=20)
-    assert np.array_equal(null, again)  # seeded
+    assert np.array_equal(null, again)  # seeded: simulated again, the same bits
 
 
 def test_each_table_notebook_gets_the_claims_read_off_its_table(tmp_path):

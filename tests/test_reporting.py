@@ -910,16 +910,16 @@ def test_a_kernel_waits_for_the_ceiling_another_is_computing(tmp_path, monkeypat
     import time
 
     from rgsc.files import atomic_write_text, locked
-    from rgsc.reporting import ceilings
+    from rgsc.reporting import build_cache, ceilings
 
     monkeypatch.setenv("RGSC_CACHE", str(tmp_path))
     monkeypatch.setattr(ceilings, "ceiling_rows", lambda *a, **k: pytest.fail("computed twice"))
     args = ("rgsc/Pendulum-v0", ((("mass", 1.0),),), 2)
     ceilings._ceiling_cached.cache_clear()
-    path = ceilings._cache_path(*args)
+    path = build_cache.entry("ceilings", list(args), ceilings.CEILING_CODE)
     path.parent.mkdir(parents=True)
     got = []
-    with locked(path.with_suffix(".lock")):  # the first kernel, computing
+    with locked(path.with_name(path.name + ".lock")):  # the first kernel, computing
         waiter = threading.Thread(target=lambda: got.append(ceilings._ceiling_cached(*args)))
         waiter.start()
         time.sleep(0.3)
@@ -932,7 +932,7 @@ def test_a_kernel_waits_for_the_ceiling_another_is_computing(tmp_path, monkeypat
 
 def test_reference_ceilings_are_computed_once_per_code_version(tmp_path, monkeypatch):
     """A second kernel reads the first one's ceiling to the bit; other code is another entry."""
-    from rgsc.reporting import ceilings
+    from rgsc.reporting import build_cache, ceilings
 
     monkeypatch.setenv("RGSC_CACHE", str(tmp_path))
     args = ("rgsc/CartPoleContinuous-v0", ((("cart_mass", 1.0), ("pole_mass", 1.0)),), 2)
@@ -947,7 +947,7 @@ def test_reference_ceilings_are_computed_once_per_code_version(tmp_path, monkeyp
     ceilings._ceiling_cached.cache_clear()
     assert ceilings._ceiling_cached(*args) == first
 
-    monkeypatch.setattr(ceilings, "code_fingerprint", lambda: "other code")
+    monkeypatch.setattr(build_cache, "code_fingerprint", lambda code: "other code")
     ceilings._ceiling_cached.cache_clear()
     with pytest.raises(AssertionError, match="recomputed"):
         ceilings._ceiling_cached(*args)

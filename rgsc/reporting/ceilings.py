@@ -4,65 +4,42 @@
 
 from __future__ import annotations
 
-import hashlib
 import json
 from functools import lru_cache
-from importlib import metadata
 from pathlib import Path
 
 import pandas as pd
 
 from rgsc.controllers.ceiling import ceiling_rows
 from rgsc.experiments.profiles import Experiment, get_profile
-from rgsc.files import atomic_write_text, locked
-from rgsc.machine import machine_info
+from rgsc.files import atomic_write_text
 from rgsc.names import setting_label
-from rgsc.paths import ROOT, cache_dir
+from rgsc.reporting import build_cache
 from rgsc.reporting.context import ReportContext
 from rgsc.reporting.labels import AVG, CEILING_MET, CEILING_OPEN, setting_labels
 
 #: The code a reference controller's ceiling depends on: a change to any of it is a new cache
-#: entry (:func:`code_fingerprint`).
+#: entry (:mod:`rgsc.reporting.build_cache`).
 CEILING_CODE = ("rgsc/controllers", "rgsc/envs", "rgsc/evaluation.py", "rgsc/rollout.py")
-
-
-@lru_cache(maxsize=1)
-def code_fingerprint() -> str:
-    """A hash of :data:`CEILING_CODE`'s sources, the numerical libraries' versions and the CPU
-    model: what the ceilings' bits depend on."""
-    h = hashlib.sha256()
-    for part in CEILING_CODE:
-        path = ROOT / part
-        for f in sorted(path.rglob("*.py")) if path.is_dir() else [path]:
-            h.update(f.relative_to(ROOT).as_posix().encode() + b"\0" + f.read_bytes() + b"\0")
-    for lib in ("numpy", "pymunk", "gymnasium"):
-        h.update(f"{lib}=={metadata.version(lib)}\0".encode())
-    h.update(str(machine_info()["cpu"]).encode())
-    return h.hexdigest()[:16]
-
-
-def _cache_path(env_id: str, tests: tuple, n_episodes: int) -> Path:
-    key = json.dumps([env_id, tests, n_episodes, code_fingerprint()])
-    return cache_dir() / "ceilings" / f"{hashlib.sha256(key.encode()).hexdigest()[:20]}.json"
 
 
 @lru_cache(maxsize=32)
 def _ceiling_cached(env_id: str, tests: tuple, n_episodes: int) -> tuple[tuple[str, str, float]]:
     """The rows once per code version and machine, not once per notebook kernel: the reference
     controllers plan every step in Python, and several notebooks show each env's ceiling."""
-    path = _cache_path(env_id, tests, n_episodes)
-    if not path.is_file():
-        path.parent.mkdir(parents=True, exist_ok=True)
-        # One kernel computes a ceiling while the others that need it wait for its file: on
-        # a fresh clone two notebooks run at once, and the pymunk pendulum's takes seconds.
-        with locked(path.with_suffix(".lock")):
-            if not path.is_file():
-                rows = ceiling_rows(env_id, [dict(t) for t in tests], n_episodes=n_episodes)
-                out = [
-                    (setting_label(r["test"]), str(r["metric"]), float(r["value"])) for r in rows
-                ]
-                atomic_write_text(path, json.dumps(out))  # floats as repr: read back to the bit
-    return tuple((label, metric, float(v)) for label, metric, v in json.loads(path.read_text()))
+
+    def compute() -> list[tuple[str, str, float]]:
+        rows = ceiling_rows(env_id, [dict(t) for t in tests], n_episodes=n_episodes)
+        return [(setting_label(r["test"]), str(r["metric"]), float(r["value"])) for r in rows]
+
+    def write(path: Path, rows: list) -> None:
+        atomic_write_text(path, json.dumps(rows))  # floats as repr: read back to the bit
+
+    def read(path: Path) -> tuple[tuple[str, str, float]]:
+        return tuple((label, metric, float(v)) for label, metric, v in json.loads(path.read_text()))
+
+    path = build_cache.entry("ceilings", [env_id, tests, n_episodes], CEILING_CODE)
+    return build_cache.computed_once(path, compute, write, read)
 
 
 def ceiling_values(exp: Experiment, profile: str) -> tuple[pd.Series, str]:

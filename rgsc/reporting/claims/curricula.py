@@ -3,6 +3,7 @@ does when no setting pays more than another (:func:`null_curricula`)."""
 
 from __future__ import annotations
 
+import io
 from functools import cache
 
 import numpy as np
@@ -53,23 +54,41 @@ def _bandit_of(name: str, ctx: ReportContext) -> tuple[dict, dict]:
                                   "importance": c.importance}  # fmt: skip
 
 
+#: The code a no-preference bandit's curricula depend on (:mod:`rgsc.reporting.build_cache`).
+NULL_CODE = ("rgsc/curriculum",)
+
+
 @cache
 def null_curricula(variables: tuple, params: tuple, steps: int, runs: int = NULL_RUNS,
                    seed: int = 0) -> np.ndarray:  # fmt: skip
     """π_t of ``runs`` simulated bandits like the RGSC runs' whose payoffs are the same for
     every setting (independent standard normals): (runs, steps, arms). What the curriculum
-    does when no setting teaches more than another."""
-    from rgsc.curriculum.loop import make_curriculum
+    does when no setting teaches more than another. Simulated once per rebuild (the
+    curricula's notebook and the summary both ask), then read from ``build/cache``."""
+    from rgsc.files import atomic_write_bytes
+    from rgsc.reporting import build_cache
 
-    rng = np.random.default_rng(seed)
-    out = []
-    for r in range(runs):
-        cur = make_curriculum("rgsc", dict(variables), seed=seed * 100_003 + r, **dict(params))
-        for _ in range(steps):
-            i, _setting = cur.next_setting()
-            cur.feedback(i, float(rng.normal()))
-        out.append([h.probabilities for h in cur.history])
-    return np.asarray(out)
+    def simulate() -> np.ndarray:
+        from rgsc.curriculum.loop import make_curriculum
+
+        rng = np.random.default_rng(seed)
+        out = []
+        for r in range(runs):
+            cur = make_curriculum("rgsc", dict(variables), seed=seed * 100_003 + r, **dict(params))
+            for _ in range(steps):
+                i, _setting = cur.next_setting()
+                cur.feedback(i, float(rng.normal()))
+            out.append([h.probabilities for h in cur.history])
+        return np.asarray(out)
+
+    def write(path, pi: np.ndarray) -> None:
+        buf = io.BytesIO()
+        np.save(buf, pi)
+        atomic_write_bytes(path, buf.getvalue())
+
+    key = [variables, params, steps, runs, seed]
+    path = build_cache.entry("null_curricula", key, NULL_CODE, suffix=".npy")
+    return build_cache.computed_once(path, simulate, write, np.load)
 
 
 def _null(name: str, ctx: ReportContext, steps: int) -> np.ndarray:
