@@ -73,8 +73,9 @@ def results_page_path(profile: str, results_dir: str | os.PathLike) -> Path:
 
 def cache_dir() -> Path:
     """Results computed from code alone, reused across notebook kernels (the reference
-    controllers' ceilings): ``$RGSC_CACHE`` if set, else ``build/cache``. Never committed;
-    each entry's name holds a fingerprint of the code and machine that made it."""
+    controllers' ceilings, a no-preference bandit's curricula: :mod:`rgsc.reporting.build_cache`):
+    ``$RGSC_CACHE`` if set, else ``build/cache``. Never committed; each entry's name holds a
+    fingerprint of the code and machine that made it."""
     return Path(os.environ.get("RGSC_CACHE", BUILD / "cache")).expanduser()
 
 
