@@ -193,6 +193,29 @@ def test_the_declared_reading_of_dead_counts():
     assert verdicts(reading(runs))["rgsc_gaussian"] == "removes the dead runs"
 
 
+def test_the_reading_says_when_the_runs_to_come_cannot_change_the_verdict():
+    from rgsc.reporting.learner_check import reading, verdicts
+
+    hard, easy = "hard", "easy"
+    # the committed check's state: the peer 1 of 4 dead where rgsc_ou has 4 of 6, and none
+    # finished on the easy setting: however its 8 runs end, 4 of 6 against at most 3 of 6
+    # is never significant, so the rule can only read "inconclusive"
+    runs = _runs({
+        ("rgsc_ou", hard): [True] * 4 + [False] * 2, ("rgsc_ou", easy): [False] * 6,
+        ("sb3_ou", hard): [False, False, True, False, None, None], ("sb3_ou", easy): [None] * 6,
+        ("rgsc_gaussian", hard): [True] + [False] * 5, ("rgsc_gaussian", easy): [False] * 6,
+    })  # fmt: skip
+    read = reading(runs)
+    assert verdicts(read)["sb3_ou"] == "not yet"
+    settled = read.groupby("other")["settled"].first()
+    assert settled["sb3_ou"] == "inconclusive"
+    assert settled["rgsc_gaussian"] == verdicts(read)["rgsc_gaussian"]
+    # with none of the peer's hard runs in yet, 0 of 6 dead could still read "only rgsc's
+    # DDPG dies" and 6 of 6 "DDPG dies on this task": open
+    runs.loc[(runs["arm"] == "sb3_ou") & (runs["train"] == hard), ["done", "dead"]] = [False, None]
+    assert set(reading(runs)["settled"][lambda s: reading(runs)["other"] == "sb3_ou"]) == {""}
+
+
 def test_results_page_shows_the_check_as_a_table_and_its_reading():
     import pandas as pd
 
@@ -214,4 +237,10 @@ def test_results_page_shows_the_check_as_a_table_and_its_reading():
     (line,) = learner_reading_parts(reading(runs)[lambda r: r["other"] == "sb3_ou"])
     assert line == (
         "sb3_ou: **only rgsc's DDPG dies**. (0.1,5): rgsc_ou 4 of 6 dead, sb3_ou 0 of 6, p = 0.030"
+    )
+    runs = _runs({("rgsc_ou", hard): [True] * 4 + [False] * 2,
+                  ("sb3_ou", hard): [False, True, False, False, None, None]})  # fmt: skip
+    (line,) = learner_reading_parts(reading(runs)[lambda r: r["other"] == "sb3_ou"])
+    assert line.startswith(
+        "sb3_ou: **not yet**; **inconclusive** whatever the runs still to come give. (0.1,5): "
     )

@@ -21,14 +21,15 @@ noise. Per run, from its record and its saved actor, with no training:
 
 from __future__ import annotations
 
+import itertools
 from dataclasses import dataclass
+from functools import lru_cache
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pandas as pd
 
-from rgsc.agents.policy import torch_threads
 from rgsc.evaluation import CARTPOLE_STEPS, N_EPISODES, eval_seeds
 from rgsc.experiments.plan import learner_check_specs
 from rgsc.experiments.profiles import (
@@ -54,6 +55,7 @@ COMPARISONS = (("rgsc_ou", "sb3_ou"), ("rgsc_ou", "rgsc_gaussian"))
 Gaussian exploration noise."""
 
 
+@lru_cache(maxsize=1024)
 def fisher_more_dead(dead_a: int, runs_a: int, dead_b: int, runs_b: int) -> float:
     """One-sided Fisher exact p-value that arm a's runs die more often than arm b's."""
     from scipy.stats import fisher_exact
@@ -71,33 +73,60 @@ def reading(runs: pd.DataFrame) -> pd.DataFrame:
     * ``"as often"``: neither, and the other arm has at least as many dead runs;
     * ``"fewer, not significant"``: neither, and the other arm has fewer dead runs;
     * ``"not yet"``: an arm has unfinished runs (or runs kept without their actor).
+
+    ``settled``: the comparison's verdict (:func:`verdicts`) where every way its unfinished
+    runs could end (each dead or not) gives the same one, else empty. The rule is the same;
+    this only says when the runs still to come can no longer change what it will read.
     """
-    rows = []
-    for train in dict.fromkeys(runs["train"]):
-        for base, other in COMPARISONS:
-            row: dict[str, Any] = {"train": train, "base": base, "other": other}
-            counts = {}
-            for side, arm in (("base", base), ("other", other)):
-                g = runs[(runs["arm"] == arm) & (runs["train"] == train)]
-                known = g[g["done"]]["dead"].dropna()
-                counts[side] = (int(known.astype(bool).sum()), len(known), len(g))
-                row[f"{side}_dead"], row[f"{side}_runs"] = counts[side][:2]
-            (db, nb, tb), (do, no, to) = counts["base"], counts["other"]
-            if nb < tb or no < to or not (nb and no):
-                row.update(p_base_more=np.nan, p_other_more=np.nan, outcome="not yet")
-            else:
-                p_base, p_other = fisher_more_dead(db, nb, do, no), fisher_more_dead(do, no, db, nb)
-                if p_base < ALPHA:
-                    outcome = "base dies more"
-                elif p_other < ALPHA:
-                    outcome = "other dies more"
-                else:
-                    outcome = "as often" if do / no >= db / nb else "fewer, not significant"
-                row.update(p_base_more=p_base, p_other_more=p_other, outcome=outcome)
-            rows.append(row)
+    trains = list(dict.fromkeys(runs["train"]))
+    rows = [_row(t, b, o, _counts(runs, b, t), _counts(runs, o, t))
+            for t in trains for b, o in COMPARISONS]  # fmt: skip
     cols = ["train", "base", "other", "base_dead", "base_runs", "other_dead", "other_runs",
-            "p_base_more", "p_other_more", "outcome"]  # fmt: skip
-    return pd.DataFrame(rows, columns=cols)
+            "p_base_more", "p_other_more", "outcome", "settled"]  # fmt: skip
+    out = pd.DataFrame(rows, columns=cols[:-1])
+    out["settled"] = out["other"].map(_settled(runs, trains))
+    return out.reindex(columns=cols)
+
+
+def _counts(runs: pd.DataFrame, arm: str, train: str) -> tuple[int, int, int]:
+    """An arm's (dead, known, total) runs on a training setting: known ones are finished with
+    their actor read."""
+    g = runs[(runs["arm"] == arm) & (runs["train"] == train)]
+    known = g[g["done"]]["dead"].dropna()
+    return int(known.astype(bool).sum()), len(known), len(g)
+
+
+def _row(train: str, base: str, other: str, cb: tuple, co: tuple) -> dict[str, Any]:
+    (db, nb, tb), (do, no, to) = cb, co
+    row: dict[str, Any] = {"train": train, "base": base, "other": other, "base_dead": db,
+                           "base_runs": nb, "other_dead": do, "other_runs": no}  # fmt: skip
+    if nb < tb or no < to or not (nb and no):
+        return row | {"p_base_more": np.nan, "p_other_more": np.nan, "outcome": "not yet"}
+    p_base, p_other = fisher_more_dead(db, nb, do, no), fisher_more_dead(do, no, db, nb)
+    if p_base < ALPHA:
+        outcome = "base dies more"
+    elif p_other < ALPHA:
+        outcome = "other dies more"
+    else:
+        outcome = "as often" if do / no >= db / nb else "fewer, not significant"
+    return row | {"p_base_more": p_base, "p_other_more": p_other, "outcome": outcome}
+
+
+def _settled(runs: pd.DataFrame, trains: list[str]) -> dict[str, str]:
+    """Per comparison: the verdict every completion of its unfinished runs gives, or ""."""
+    out = {other: "" for _, other in COMPARISONS}
+    for base, other in COMPARISONS if trains else ():
+        ways = []  # per setting: every (base, other) count its runs may end with
+        for t in trains:
+            (db, nb, tb), (do, no, to) = _counts(runs, base, t), _counts(runs, other, t)
+            ways.append([(t, (db + i, tb, tb), (do + j, to, to))
+                         for i in range(tb - nb + 1) for j in range(to - no + 1)])  # fmt: skip
+        said = {
+            verdicts(pd.DataFrame([_row(t, base, other, cb, co) for t, cb, co in way]))[other]
+            for way in itertools.product(*ways)
+        }
+        out[other] = said.pop() if len(said) == 1 and "not yet" not in said else ""
+    return out
 
 
 def episode_ends(policy: Any, test_settings: list[dict[str, float]]) -> dict[str, float]:
@@ -279,6 +308,8 @@ def verdicts(read: pd.DataFrame) -> dict[str, str]:
 
 def learner_check(ctx: ReportContext) -> LearnerCheck:
     """The profile's learner-check runs from its store (finished ones scored, others listed)."""
+    from rgsc.agents.policy import torch_threads  # here: the summary reads the verdicts alone
+
     rows = []
     finished = ctx.store.done_hashes()
     for spec in learner_check_specs(ctx.profile):

@@ -137,8 +137,9 @@ def learner_check_table(frame: pd.DataFrame) -> str:
 
 
 def learner_reading_parts(read: pd.DataFrame) -> list[str]:
-    """``learner_check_reading.csv`` as one phrase per comparison: the declared verdict, then
-    the dead counts and one-sided p-value per training setting."""
+    """``learner_check_reading.csv`` as one phrase per comparison: the declared verdict (and,
+    while runs are missing, the one they can no longer change), then the dead counts and
+    one-sided p-value per training setting."""
     # here: learner_check loads actors, so it imports torch, which the summary never needs
     from rgsc.reporting.learner_check import verdicts
 
@@ -152,7 +153,11 @@ def learner_reading_parts(read: pd.DataFrame) -> list[str]:
             theirs = f"{r.other_dead} of {r.other_runs}" if r.other_runs else "no run yet"
             cells.append(f"{train}: {r.base} {r.base_dead} of {r.base_runs} dead, "
                          f"{other} {theirs}{p}")  # fmt: skip
-        parts.append(f"{other}: **{said[other]}**. {'; '.join(cells)}")
+        settled = g["settled"].iloc[0] if "settled" in g else ""
+        verdict = f"**{said[other]}**"
+        if said[other] == "not yet" and isinstance(settled, str) and settled:
+            verdict += f"; **{settled}** whatever the runs still to come give"
+        parts.append(f"{other}: {verdict}. {'; '.join(cells)}")
     return parts
 
 
