@@ -108,6 +108,20 @@ check.reading()
 check.runs
 
 # %% [markdown]
+# ## Live runs whose final actor fails its own setting
+#
+# Tables 4 and 7 score each run's final actor. A live run whose final actor fails its own
+# training setting may have passed it at most of its second-half checkpoints (`late_pass`):
+# its success still flips late in training.
+
+# %%
+runs = check.runs
+live = runs["done"] & runs["dead"].eq(False)
+runs[live & (runs["own_success"] == 0)][
+    ["arm", "train", "seed", "own_success", "late_pass", "ends_track", "ends_pole"]
+]
+
+# %% [markdown]
 # ## Save (CSV under the results folder)
 
 # %%

@@ -225,14 +225,20 @@ def test_results_page_shows_the_check_as_a_table_and_its_reading():
     hard = "cart_mass=5,pole_mass=0.1"
     summary = pd.DataFrame([
         {"arm": "rgsc_ou", "train": hard, "runs": "6 of 6", "dead": 4.0, "success": 0.0,
-         "ci_low": 0.0, "ci_high": 0.0},
+         "ci_low": 0.0, "ci_high": 0.0, "survived": 0.1, "ends_track": 0.25, "ends_pole": 0.65,
+         "late_pass": 0.25},
         {"arm": "sb3_ou", "train": hard, "runs": "0 of 6", "dead": None, "success": None,
-         "ci_low": None, "ci_high": None},
+         "ci_low": None, "ci_high": None, "survived": None, "ends_track": None,
+         "ends_pole": None, "late_pass": None},
     ])  # fmt: skip
     table = learner_check_table(summary)
-    assert "| arm | (pole, cart) | runs | dead | success | 95% interval |" in table
-    assert "| rgsc_ou | (0.1,5) | 6 | 4 | 0.00 | [0.00, 0.00] |" in table
-    assert "| sb3_ou | (0.1,5) | 0 of 6 | – | – |  |" in table
+    assert table.startswith(
+        "| arm | (pole, cart) | runs | dead | success | 95% interval "
+        "| test episodes: survive / track / pole | late pass |"
+    )
+    row = "| rgsc_ou | (0.1,5) | 6 | 4 | 0.00 | [0.00, 0.00] | 0.10 / 0.25 / 0.65 | 0.25 |"
+    assert row in table
+    assert "| sb3_ou | (0.1,5) | 0 of 6 | – | – |  | – | – |" in table
     runs = _runs({("rgsc_ou", hard): [True] * 4 + [False] * 2, ("sb3_ou", hard): [False] * 6})
     (line,) = learner_reading_parts(reading(runs)[lambda r: r["other"] == "sb3_ou"])
     assert line == (
@@ -244,3 +250,83 @@ def test_results_page_shows_the_check_as_a_table_and_its_reading():
     assert line.startswith(
         "sb3_ou: **not yet**; **inconclusive** whatever the runs still to come give. (0.1,5): "
     )
+
+
+def _learner_block(learner: dict) -> str:
+    """RESULTS.md's learner-check block alone, rendered from ``learner``."""
+    from rgsc.reporting import results_page
+
+    env = results_page._template().environment
+    return env.get_template("learner_check.md.j2").render(group={"learner": learner})
+
+
+@pytest.mark.parametrize(
+    ("flags", "says"),
+    [
+        # 4 of 6 against 1 of 6 (p = 0.121): the peer dies too, less often, not significantly
+        (
+            [True] + [False] * 5,
+            "The check cannot say whose the dead runs are. Stable-Baselines3's"
+            " DDPG, set up as rgsc's, dies on this task too (1 run, ",
+        ),
+        (
+            [True] * 4 + [False] * 2,
+            "Stable-Baselines3's DDPG, set up as rgsc's, dies at least "
+            "as often on every setting: the dead runs are DDPG's",
+        ),
+        ([False] * 6, "Only rgsc's DDPG dies more often than the peer"),
+        ([True, False, False, False, None, None], None),  # not yet: no meaning is drawn
+    ],
+)
+def test_results_page_says_what_the_peer_reading_means_for_the_tables(flags, says):
+    from rgsc.reporting.learner_check import reading
+    from rgsc.reporting.results_tables import learner_peer
+
+    hard = "cart_mass=5,pole_mass=0.1"
+    runs = _runs({("rgsc_ou", hard): [True] * 4 + [False] * 2, ("sb3_ou", hard): flags})
+    peer = learner_peer(reading(runs))
+    text = _learner_block({"table": "| t |", "reading": [], "peer": peer, "flips": None})
+    head = "**What this means for Tables 4 and 7.** "
+    if says is None:
+        assert peer["verdict"] == "not yet" and head not in text
+    else:
+        assert head + says in text
+        assert text.count(head) == 1
+    assert _learner_block({"table": "", "reading": [], "peer": peer, "flips": None}) == ""
+
+
+def test_results_page_says_so_when_each_learner_dies_more_on_one_setting():
+    from rgsc.reporting.learner_check import reading
+    from rgsc.reporting.results_tables import learner_peer
+
+    four, none = [True] * 4 + [False] * 2, [False] * 6
+    runs = _runs({("rgsc_ou", "hard"): four, ("rgsc_ou", "easy"): none,
+                  ("sb3_ou", "hard"): none, ("sb3_ou", "easy"): four})  # fmt: skip
+    peer = learner_peer(reading(runs))
+    assert peer == {"verdict": "inconclusive", "dead": 4, "fewer": False}
+    text = _learner_block({"table": "| t |", "reading": [], "peer": peer, "flips": None})
+    assert "neither learner dies more often than the other on every setting" in text
+
+
+def test_results_page_counts_live_runs_whose_final_actor_fails():
+    import pandas as pd
+
+    from rgsc.reporting.results_tables import learner_flips
+
+    rows = [  # arm, done, dead, own_success, late_pass
+        ("rgsc_ou", True, True, 0.0, 0.0),  # dead: not a flip
+        ("rgsc_ou", True, False, 0.0, 0.75),
+        ("rgsc_ou", True, False, 1.0, 0.5),  # passes at the end
+        ("sb3_ou", True, False, 0.0, 0.25),
+        ("sb3_ou", True, None, 0.0, 0.9),  # kept without its actor: neither
+        ("sb3_ou", False, None, None, None),  # unfinished
+    ]
+    cols = ["arm", "done", "dead", "own_success", "late_pass"]
+    runs = pd.DataFrame(rows, columns=cols).astype({"dead": object})
+    flips = learner_flips(runs)
+    assert flips == {"n": 2, "alive": 3, "per_arm": "rgsc_ou 1, sb3_ou 1", "late_pass": "0.50",
+                     "late_min": "0.25"}  # fmt: skip
+    text = _learner_block({"table": "| t |", "reading": [], "peer": None, "flips": flips})
+    assert "2 of 3 live runs (rgsc_ou 1, sb3_ou 1) end with a final actor that fails" in text
+    assert "at 0.50 of their second-half checkpoints on average (the lowest, 0.25)" in text
+    assert learner_flips(runs[runs["own_success"] != 0]) is None

@@ -49,6 +49,8 @@ from rgsc.reporting.results_tables import (
     budget_table,
     dead_run_parts,
     learner_check_table,
+    learner_flips,
+    learner_peer,
     learner_reading_parts,
     markdown_table,
     physics_counts,
@@ -151,15 +153,19 @@ def _groups(ctx, reports, rule, page) -> list[dict]:
             if name in reports:
                 block = table_block(reports[name], rule)
                 tables.append({**block, "links": _table_links(reports[name], page)})
-        learner, dead = {"table": "", "reading": []}, {}
-        path, read = (
+        learner, dead = {"table": "", "reading": [], "peer": None, "flips": None}, {}
+        path, read, runs = (
             ctx.result_path("learner_check.csv"),
             ctx.result_path("learner_check_reading.csv"),
+            ctx.result_path("learner_check_runs.csv"),
         )
         if "table7" in names and path.is_file():
             learner["table"] = learner_check_table(pd.read_csv(path))
         if "table7" in names and read.is_file():
             learner["reading"] = learner_reading_parts(pd.read_csv(read))
+            learner["peer"] = learner_peer(pd.read_csv(read))
+        if "table7" in names and runs.is_file():
+            learner["flips"] = learner_flips(pd.read_csv(runs))
         counts, t4 = ctx.result_path("dead_runs.csv"), ctx.result_path("dead_runs_table4.csv")
         if "table7" in names and counts.is_file() and t4.is_file():
             dead = dead_run_parts(pd.read_csv(counts), pd.read_csv(t4))

@@ -120,11 +120,12 @@ def physics_counts(ceiling: pd.DataFrame) -> dict:
 
 def learner_check_table(frame: pd.DataFrame) -> str:
     """``learner_check.csv`` as a Markdown table: per arm and training setting, runs finished,
-    dead runs and success with its interval."""
+    dead runs, success with its interval, how the test episodes end and the late pass rate."""
     rows, env = [], LEARNER_CHECK_ENV
     for r in frame.itertuples(index=False):
         done, _, total = str(r.runs).partition(" of ")
         ok = not pd.isna(r.success)
+        ends = (r.survived, r.ends_track, r.ends_pole)
         rows.append({
             "arm": r.arm,
             key_heading(env, list(parse_label(r.train))): pretty_label(r.train, env),
@@ -132,8 +133,47 @@ def learner_check_table(frame: pd.DataFrame) -> str:
             "dead": "–" if pd.isna(r.dead) else int(r.dead),
             "success": f"{r.success:.2f}" if ok else "–",
             "95% interval": interval(r.ci_low, r.ci_high, missing=""),
+            "test episodes: survive / track / pole": (
+                " / ".join(f"{v:.2f}" for v in ends) if ok else "–"
+            ),
+            "late pass": f"{r.late_pass:.2f}" if ok else "–",
         })  # fmt: skip
     return markdown_table(pd.DataFrame(rows), index=False)
+
+
+def learner_peer(read: pd.DataFrame) -> dict | None:
+    """The peer comparison's declared verdict with what its prose needs (``verdict``; ``dead``,
+    the peer's dead runs; ``fewer``, whether it died less often, not significantly, on some
+    setting), or None while the peer has no reading."""
+    from rgsc.reporting.learner_check import verdicts  # here: see learner_reading_parts
+
+    g = read[read["other"] == "sb3_ou"]
+    if g.empty:
+        return None
+    return {
+        "verdict": verdicts(g)["sb3_ou"],
+        "dead": int(g["other_dead"].sum()),
+        "fewer": bool((g["outcome"] == "fewer, not significant").any()),
+    }
+
+
+def learner_flips(runs: pd.DataFrame) -> dict | None:
+    """``learner_check_runs.csv``'s live runs whose final actor fails its own training setting:
+    how many (per arm) and how often they had passed it at the second half's checkpoints.
+    None when there is no such run."""
+    # A run kept without its actor has no dead flag (NaN): it is neither alive nor dead here.
+    alive = runs[runs["done"].astype(bool) & runs["dead"].eq(False)]
+    fails = alive[alive["own_success"] == 0]
+    if fails.empty:
+        return None
+    per = fails.groupby("arm", sort=False).size()
+    return {
+        "n": len(fails),
+        "alive": len(alive),
+        "per_arm": ", ".join(f"{arm} {n}" for arm, n in per.items()),
+        "late_pass": f"{fails['late_pass'].mean():.2f}",
+        "late_min": f"{fails['late_pass'].min():.2f}",
+    }
 
 
 def learner_reading_parts(read: pd.DataFrame) -> list[str]:
