@@ -330,3 +330,7 @@ def test_results_page_counts_live_runs_whose_final_actor_fails():
     assert "2 of 3 live runs (rgsc_ou 1, sb3_ou 1) end with a final actor that fails" in text
     assert "at 0.50 of their second-half checkpoints on average (the lowest, 0.25)" in text
     assert learner_flips(runs[runs["own_success"] != 0]) is None
+    # beside the peer's meaning, each is a paragraph of its own
+    peer = {"verdict": "inconclusive", "dead": 1, "fewer": True}
+    text = _learner_block({"table": "| t |", "reading": [], "peer": peer, "flips": flips})
+    assert "dead-run counts above.\n\n2 of 3 live runs" in text

@@ -236,8 +236,11 @@ def page_data(
     rule = budget_rule(ctx)
     status = status_table(ctx.profile, ctx.store)
     status = status[["experiment", "done", "total", "hours", "hours_left"]]
-    # the total and the experiments with runs missing; every experiment is in status.csv
-    status = status[(status["done"] < status["total"]) | (status["experiment"] == "total")]
+    # the total, the experiments with runs missing, and the studies outside the total (listed
+    # after it: their hours are in no other row); every experiment is in status.csv
+    is_total = status["experiment"] == "total"
+    outside = (is_total.cumsum() > 0) & ~is_total & (status["total"] > 0)
+    status = status[(status["done"] < status["total"]) | is_total | outside]
     status = status.rename(
         columns={"hours": "training hours (1 worker)", "hours_left": "hours left (estimated)"}
     )
