@@ -239,6 +239,7 @@ def test_results_page_shows_the_check_as_a_table_and_its_reading():
     row = "| rgsc_ou | (0.1,5) | 6 | 4 | 0.00 | [0.00, 0.00] | 0.10 / 0.25 / 0.65 | 0.25 |"
     assert row in table
     assert "| sb3_ou | (0.1,5) | 0 of 6 | – | – |  | – | – |" in table
+    assert learner_check_table(summary.iloc[:0]) == ""  # quick: no check, no block
     runs = _runs({("rgsc_ou", hard): [True] * 4 + [False] * 2, ("sb3_ou", hard): [False] * 6})
     (line,) = learner_reading_parts(reading(runs)[lambda r: r["other"] == "sb3_ou"])
     assert line == (

@@ -120,7 +120,10 @@ def physics_counts(ceiling: pd.DataFrame) -> dict:
 
 def learner_check_table(frame: pd.DataFrame) -> str:
     """``learner_check.csv`` as a Markdown table: per arm and training setting, runs finished,
-    dead runs, success with its interval, how the test episodes end and the late pass rate."""
+    dead runs, success with its interval, how the test episodes end and the late pass rate;
+    empty for a profile without the check (its page then shows no learner-check block)."""
+    if frame.empty:
+        return ""
     rows, env = [], LEARNER_CHECK_ENV
     for r in frame.itertuples(index=False):
         done, _, total = str(r.runs).partition(" of ")
