@@ -115,11 +115,8 @@ check.runs
 # its success still flips late in training.
 
 # %%
-runs = check.runs
-live = runs["done"] & runs["dead"].eq(False)
-runs[live & (runs["own_success"] == 0)][
-    ["arm", "train", "seed", "own_success", "late_pass", "ends_track", "ends_pole"]
-]
+_, fails = learner_check.final_fails(check.runs)
+fails[["arm", "train", "seed", "own_success", "late_pass", "ends_track", "ends_pole"]]
 
 # %% [markdown]
 # ## Save (CSV under the results folder)

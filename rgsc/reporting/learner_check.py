@@ -306,6 +306,14 @@ def verdicts(read: pd.DataFrame) -> dict[str, str]:
     return out
 
 
+def final_fails(runs: pd.DataFrame) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """``runs``' live runs (finished, not dead), and those of them whose final actor fails
+    its own training setting. A run kept without its actor has no dead flag (NaN): it is
+    neither alive nor dead here."""
+    alive = runs[runs["done"].astype(bool) & runs["dead"].eq(False)]
+    return alive, alive[alive["own_success"] == 0]
+
+
 def learner_check(ctx: ReportContext) -> LearnerCheck:
     """The profile's learner-check runs from its store (finished ones scored, others listed)."""
     from rgsc.agents.policy import torch_threads  # here: the summary reads the verdicts alone
@@ -333,6 +341,7 @@ __all__ = [
     "LEARNER_CHECK_SETTINGS",
     "LearnerCheck",
     "episode_ends",
+    "final_fails",
     "fisher_more_dead",
     "learner_check",
     "reading",

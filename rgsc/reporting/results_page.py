@@ -162,8 +162,9 @@ def _groups(ctx, reports, rule, page) -> list[dict]:
         if "table7" in names and path.is_file():
             learner["table"] = learner_check_table(pd.read_csv(path))
         if "table7" in names and read.is_file():
-            learner["reading"] = learner_reading_parts(pd.read_csv(read))
-            learner["peer"] = learner_peer(pd.read_csv(read))
+            reading = pd.read_csv(read)
+            learner["reading"] = learner_reading_parts(reading)
+            learner["peer"] = learner_peer(reading)
         if "table7" in names and runs.is_file():
             learner["flips"] = learner_flips(pd.read_csv(runs))
         counts, t4 = ctx.result_path("dead_runs.csv"), ctx.result_path("dead_runs_table4.csv")

@@ -164,9 +164,9 @@ def learner_flips(runs: pd.DataFrame) -> dict | None:
     """``learner_check_runs.csv``'s live runs whose final actor fails its own training setting:
     how many (per arm) and how often they had passed it at the second half's checkpoints.
     None when there is no such run."""
-    # A run kept without its actor has no dead flag (NaN): it is neither alive nor dead here.
-    alive = runs[runs["done"].astype(bool) & runs["dead"].eq(False)]
-    fails = alive[alive["own_success"] == 0]
+    from rgsc.reporting.learner_check import final_fails  # here: see learner_reading_parts
+
+    alive, fails = final_fails(runs)
     if fails.empty:
         return None
     per = fails.groupby("arm", sort=False).size()
